@@ -1,0 +1,21 @@
+"""Argument definitions of the dashboards' sub-commands (``dashboard``, ``report``)."""
+
+from __future__ import annotations
+
+from swarm.commands import Subparsers, add_zenoh_args, lazy
+
+
+def register_dashboard(sub: Subparsers) -> None:
+    p = sub.add_parser("dashboard", help="live terminal view of a running swarm (listen only)")
+    add_zenoh_args(p)
+    p.add_argument("--scenario", default=None,
+                   help="scenario for the map (default: from telemetry)")
+    p.add_argument("--duration", type=float, default=None)
+    p.set_defaults(func=lazy("dashboards.live"))
+
+
+def register_report(sub: Subparsers) -> None:
+    p = sub.add_parser("report", help="write the paper's figures (Fig. 10-13) for a recording")
+    p.add_argument("file", nargs="+", help="recording; a second one adds the comparison")
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.set_defaults(func=lazy("dashboards.report"))

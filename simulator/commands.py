@@ -1,0 +1,48 @@
+"""Argument definitions of the simulator's sub-commands (``simulate``, ``physics``, ``camera``)."""
+
+from __future__ import annotations
+
+from swarm.commands import (
+    Subparsers,
+    add_clock_args,
+    add_zenoh_args,
+    lazy,
+    positive_float,
+    trigger_spec,
+)
+
+
+def register_simulate(sub: Subparsers) -> None:
+    p = sub.add_parser("simulate", help="run a scenario in the fast in-process engine")
+    p.add_argument("scenario", help="scenario name or YAML path")
+    p.add_argument("--duration", type=positive_float, default=None, help="simulated seconds")
+    p.add_argument("--trigger", type=trigger_spec, default="event",
+                   help="event | continuous | periodic:SECONDS (default: event)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--json", metavar="FILE", help="write the run summary as JSON")
+    p.add_argument("--trace", metavar="FILE", help="write a per-tick trace as .npz")
+    p.add_argument("--record", metavar="FILE", help="write a recording (swarm record format)")
+    p.add_argument("--noise", action="store_true", help="enable the localization-noise model")
+    p.add_argument("--quiet", action="store_true", help="no progress bar or table")
+    p.set_defaults(func=lazy("simulator.engine", "run"))
+
+
+def register_physics(sub: Subparsers) -> None:
+    p = sub.add_parser("physics", help="pool-physics process: moves the robots")
+    p.add_argument("scenario")
+    add_zenoh_args(p)
+    add_clock_args(p)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--duration", type=positive_float, default=None)
+    p.set_defaults(func=lazy("simulator.physics_node"))
+
+
+def register_camera(sub: Subparsers) -> None:
+    p = sub.add_parser("camera", help="overhead-camera process: renders, detects, publishes fixes")
+    p.add_argument("scenario")
+    add_zenoh_args(p)
+    add_clock_args(p)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--no-noise", action="store_true", help="ideal camera: no noise, blur or misses")
+    p.add_argument("--rate", type=positive_float, default=None, help="frames per simulated second")
+    p.set_defaults(func=lazy("simulator.camera_node"))

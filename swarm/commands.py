@@ -1,0 +1,142 @@
+"""Argument definitions of the core package's sub-commands.
+
+Each ``register_<name>`` adds one sub-parser. Parsing stays light: the module that does
+the work is imported only when its command runs (:func:`lazy`), so ``swarm --help`` and
+every child process of the launcher start quickly.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+from collections.abc import Callable
+from typing import Any
+
+__all__ = [
+    "add_clock_args",
+    "add_zenoh_args",
+    "lazy",
+    "positive_float",
+    "register_compose",
+    "register_launch",
+    "register_record",
+    "register_replay",
+    "register_router",
+    "register_wire",
+    "trigger_spec",
+]
+
+Subparsers = Any  # argparse._SubParsersAction has no public type
+
+
+def lazy(module: str, func: str = "run") -> Callable[[argparse.Namespace], int | None]:
+    """Return a handler that imports ``module`` and calls ``module.func(args)``."""
+
+    def handler(args: argparse.Namespace) -> int | None:
+        return getattr(importlib.import_module(module), func)(args)
+
+    return handler
+
+
+def positive_float(text: str) -> float:
+    """argparse type: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (value > 0 and value != float("inf")):
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
+    return value
+
+
+def trigger_spec(text: str) -> str:
+    """argparse type: ``event``, ``continuous`` or ``periodic:SECONDS``."""
+    if text in ("event", "continuous"):
+        return text
+    if text.startswith("periodic:"):
+        positive_float(text.split(":", 1)[1])
+        return text
+    raise argparse.ArgumentTypeError(
+        f"expected event, continuous or periodic:SECONDS, got {text!r}"
+    )
+
+
+def add_zenoh_args(p: argparse.ArgumentParser, *, ns: bool = True) -> None:
+    """The options every Zenoh process takes: ``--config``, ``--connect``, ``--ns``."""
+    p.add_argument("--config", metavar="FILE", help="Zenoh JSON5 config (default: client)")
+    p.add_argument(
+        "--connect", metavar="ENDPOINT", action="append", default=[],
+        help="router endpoint, e.g. tcp/127.0.0.1:7447 (repeatable; overrides the config)",
+    )
+    if ns:
+        p.add_argument("--ns", default="default", help="swarm namespace (default: default)")
+
+
+def add_clock_args(p: argparse.ArgumentParser) -> None:
+    """The shared-clock options: ``--epoch`` and ``--speed``."""
+    p.add_argument("--epoch", type=float, default=None,
+                   help="wall time (s since 1970) of simulation time 0; default: ask physics")
+    p.add_argument("--speed", type=positive_float, default=None,
+                   help="simulation seconds per wall second (default: ask physics, or 1)")
+
+
+def register_router(sub: Subparsers) -> None:
+    p = sub.add_parser("router", help="run a Zenoh router in this process")
+    p.add_argument("--config", metavar="FILE", help="router JSON5 config (default: embedded)")
+    p.add_argument("--listen", metavar="ENDPOINT", action="append", default=[],
+                   help="endpoint to listen on (repeatable; overrides the config)")
+    p.add_argument("--connect", metavar="ENDPOINT", action="append", default=[],
+                   help="another router to join (repeatable)")
+    p.set_defaults(func=lazy("swarm.router"))
+
+
+def register_wire(sub: Subparsers) -> None:
+    p = sub.add_parser("wire", help="listen only: count messages and bytes per key class")
+    add_zenoh_args(p)
+    p.add_argument("--duration", type=positive_float, default=None,
+                   help="seconds (default: until Ctrl-C)")
+    p.add_argument("--json", metavar="FILE", help="write the summary as JSON")
+    p.add_argument("--quiet", action="store_true", help="no live table, summary only")
+    p.set_defaults(func=lazy("swarm.wiremon"))
+
+
+def register_launch(sub: Subparsers) -> None:
+    p = sub.add_parser("launch", help="run a whole swarm as local processes")
+    p.add_argument("scenario", help="scenario name or YAML path")
+    p.add_argument("--duration", type=positive_float, default=None, help="simulated seconds")
+    p.add_argument("--trigger", type=trigger_spec, default="event")
+    p.add_argument("--speed", type=positive_float, default=1.0, help="simulated s per wall s")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--headless", action="store_true", help="no dashboard, summary only")
+    p.add_argument("--dashboard", action="store_true", help="show the live dashboard (default)")
+    p.add_argument("--summary-json", metavar="FILE")
+    p.add_argument("--compare", action="store_true",
+                   help="run the continuous baseline, then the event-triggered run")
+    p.add_argument("--record", metavar="FILE", help="record every sample to FILE")
+    p.add_argument("--ns", default=None, help="namespace (default: a fresh one)")
+    p.add_argument("--listen", metavar="ENDPOINT", default=None,
+                   help="endpoint of the embedded router (default: a free loopback port)")
+    p.add_argument("--no-camera-noise", action="store_true", help="ideal camera")
+    p.set_defaults(func=lazy("swarm.launch"))
+
+
+def register_record(sub: Subparsers) -> None:
+    p = sub.add_parser("record", help="record every sample under a namespace to a file")
+    p.add_argument("file")
+    add_zenoh_args(p)
+    p.add_argument("--duration", type=positive_float, default=None)
+    p.set_defaults(func=lazy("swarm.bag", "run_record"))
+
+
+def register_replay(sub: Subparsers) -> None:
+    p = sub.add_parser("replay", help="publish a recording back onto Zenoh with its timing")
+    p.add_argument("file")
+    add_zenoh_args(p)
+    p.add_argument("--speed", type=positive_float, default=1.0)
+    p.set_defaults(func=lazy("swarm.bag", "run_replay"))
+
+
+def register_compose(sub: Subparsers) -> None:
+    p = sub.add_parser("compose", help="print a docker-compose.yml for a scenario")
+    p.add_argument("scenario", nargs="?", default="paper_pool")
+    p.set_defaults(func=lazy("swarm.compose"))
