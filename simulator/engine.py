@@ -1,0 +1,340 @@
+"""The in-process engine: a whole swarm stepped in lockstep, deterministic for a seed.
+
+Leader, every robot's :class:`~swarm.controller.RobotController` (the very code the
+robot processes run), the pool physics and an optional localization-noise model are
+stepped at the scenario's control tick. Broadcasts go through an in-memory "bus" of
+last states: robots are stepped parents first, so a robot sees the states its
+ancestors broadcast this tick and its descendants' from before, as on a fast network.
+
+It is a product feature (fast runs, parameter sweeps, benchmarks), used by
+``swarm simulate``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from simulator.physics import PoolPhysics
+from swarm.controller import NeighbourState, RobotController
+from swarm.estimator import PositionKalman
+from swarm.leader import LeaderController
+from swarm.linkage import desired_edge, link_state, wrap
+from swarm.scenario import Scenario, load_scenario
+from swarm.trigger import parse_policy
+
+__all__ = ["Engine", "RunResult", "run"]
+
+
+@dataclass
+class Trace:
+    """Per-tick arrays of a run (for figures); rows are ticks, columns robots.
+
+    ``ids`` lists the leader first, then the robots in scenario order.
+    """
+
+    ids: list[int]
+    t: list[float] = field(default_factory=list)
+    p: list[np.ndarray] = field(default_factory=list)          # (N, 3)
+    p_des: list[np.ndarray] = field(default_factory=list)      # (N, 3)
+    err: list[np.ndarray] = field(default_factory=list)        # (N,)
+    mode: list[np.ndarray] = field(default_factory=list)       # (N,) 0/1
+    event: list[np.ndarray] = field(default_factory=list)      # (N,) bool
+    link: list[np.ndarray] = field(default_factory=list)       # (N, 3) α, β, d actual
+    link_d: list[np.ndarray] = field(default_factory=list)     # (N, 3) α, β, d desired
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The trace as numpy arrays (for ``np.savez``)."""
+        out = {"ids": np.array(self.ids), "t": np.array(self.t)}
+        for name in ("p", "p_des", "err", "mode", "event", "link", "link_d"):
+            out[name] = np.array(getattr(self, name))
+        return out
+
+
+@dataclass
+class RunResult:
+    """The summary of a run, in the JSON layout of ``swarm simulate --json``."""
+
+    summary: dict[str, Any]
+    trace: Trace | None
+
+
+class Engine:
+    """Lockstep simulation of one scenario.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    trigger : str
+        ``event`` | ``continuous`` | ``periodic:SECONDS``.
+    seed : int
+        Seeds the current and the localization noise.
+    noise : bool
+        Robots localize with noisy fixes filtered by their Kalman filter.
+    trace : bool
+        Keep per-tick arrays.
+    """
+
+    def __init__(self, scenario: Scenario, trigger: str = "event", seed: int = 0,
+                 noise: bool = False, trace: bool = False) -> None:
+        self.sc = scenario
+        self.trigger = trigger
+        policy, period = parse_policy(trigger)
+        self.dt = scenario.tick
+        self.leader_id = scenario.leader.id
+        self.ids = list(scenario.robot_ids)
+        self.order = [r for r in scenario.graph.topological_order() if r != self.leader_id]
+        self.leader = LeaderController(scenario.leader.trajectory())
+        self.ctrl: dict[int, RobotController] = {}
+        for spec in scenario.robots:
+            parent = scenario.graph.parent(spec.id)
+            assert parent is not None
+            self.ctrl[spec.id] = RobotController(
+                spec.id, parent, scenario.link_of(spec.id), scenario.child_lengths(spec.id),
+                spec.radius, scenario.control, scenario.trigger, scenario.apf,
+                scenario.pendulum, scenario.obstacles, self.dt, policy, period,
+                planar=scenario.planar)
+        ph = scenario.physics
+        self.physics = PoolPhysics(
+            self.ids, [r.radius for r in scenario.robots], [r.max_speed for r in scenario.robots],
+            scenario.obstacles, ph.actuator_tau, ph.current_mean, ph.current_std,
+            ph.current_tau, seed)
+        self.state = self.physics.initial_state(np.array([r.initial for r in scenario.robots]))
+        self._row = {rid: k for k, rid in enumerate(self.ids)}
+        self._radius = {r.id: r.radius for r in scenario.robots}
+        self.bus: dict[int, NeighbourState] = {}
+        self.noise = noise
+        self._rng = np.random.default_rng(seed + 7919)
+        loc = scenario.localization
+        self._fix_every = max(1, round(scenario.tick_hz / loc.rate_hz))
+        self._fix_std = np.array([loc.std_m, loc.std_m, loc.depth_std_m])
+        self.filters: dict[int, PositionKalman] = {}
+        self._fixes: dict[int, np.ndarray] = {}
+        if noise:
+            for r in scenario.robots:
+                z = np.asarray(r.initial) + self._rng.normal(0.0, self._fix_std)
+                self.filters[r.id] = PositionKalman(z, float(loc.std_m ** 2 + 1e-6), loc.q)
+                self._fixes[r.id] = z
+        self.k = 0
+        self.triggering: set[str] = set()
+        self._robot_names = {f"robot{i}" for i in self.ids}
+        self.err_hist: list[np.ndarray] = []
+        self.trace = Trace([self.leader_id, *self.ids]) if trace else None
+
+    # -- one tick -----------------------------------------------------------------
+    def _estimate(self, rid: int) -> np.ndarray:
+        if not self.noise:
+            return self.state.p[self._row[rid]]
+        return self.filters[rid].x
+
+    def _perceived(self, rid: int, estimates: np.ndarray, close: np.ndarray) -> list:
+        row = self._row[rid]
+        return [(f"robot{self.ids[j]}", estimates[j], self._radius[self.ids[j]])
+                for j in np.flatnonzero(close[row]) if j != row]
+
+    def step(self) -> None:
+        """Advance the swarm by one control tick."""
+        t = self.k * self.dt
+        sc = self.sc
+        lead = self.leader.step(t)
+        if lead.publish:
+            self.bus[self.leader_id] = NeighbourState(self.leader_id, t, lead.p, lead.u)
+        if self.noise and self.k % self._fix_every == 0:
+            for rid in self.ids:
+                z = self.state.p[self._row[rid]] + self._rng.normal(0.0, self._fix_std)
+                self._fixes[rid] = z
+                self.filters[rid].update(z, self._fix_std)
+        est = np.array([self._estimate(r) for r in self.ids])
+        seen = np.array([self._fixes[r] for r in self.ids]) if self.noise else est
+        if len(self.ids) > 1:
+            diff = seen[:, None, :] - seen[None, :, :]
+            close = np.einsum("ijk,ijk->ij", diff, diff) < sc.apf.d_sen ** 2
+        else:
+            close = np.zeros((1, 1), dtype=bool)
+        u = np.zeros((len(self.ids), 3))
+        trace = self.trace
+        modes = np.zeros(len(self.ids) + 1)
+        events = np.zeros(len(self.ids) + 1, dtype=bool)
+        events[0] = lead.publish
+        for rid in self.order:
+            c = self.ctrl[rid]
+            row = self._row[rid]
+            children = {ch: self.bus[ch] for ch in c.children if ch in self.bus}
+            d = c.step(t, est[row], self.bus.get(c.parent_id), children,
+                       self._perceived(rid, seen, close))
+            if d.publish:
+                self.bus[rid] = NeighbourState(rid, t, est[row].copy(), d.u.copy(), d.A, d.B,
+                                               int(d.avoidance))
+            if d.avoidance and d.repulsion is not None:
+                self.triggering.update(s for s in d.repulsion.sources
+                                       if s not in self._robot_names)
+            u[row] = d.u
+            modes[row + 1] = d.avoidance
+            events[row + 1] = d.event
+        self._record(t, lead.p, modes, events)
+        if self.noise:
+            for rid in self.ids:
+                self.filters[rid].predict(u[self._row[rid]], self.dt)
+        self.physics.step(self.state, u, self.dt)
+        self.k += 1
+
+    def _record(self, t: float, p_leader: np.ndarray, modes: np.ndarray,
+                events: np.ndarray) -> None:
+        """True formation error of every robot, ‖Δe_l‖ of its incoming link (SPEC §3)."""
+        sc = self.sc
+        truth = {self.leader_id: p_leader}
+        angles = {self.leader_id: (0.0, 0.0)}
+        err = np.zeros(len(self.ids))
+        tr = self.trace
+        if tr is not None:
+            p_all = np.zeros((len(self.ids) + 1, 3))
+            p_des = np.zeros_like(p_all)
+            link = np.zeros_like(p_all)
+            link_d = np.zeros_like(p_all)
+            p_all[0] = p_leader
+            p_des[0] = p_leader
+        for rid in self.order:
+            c = self.ctrl[rid]
+            row = self._row[rid]
+            pa, pb = angles[c.parent_id]
+            A, B = pa + c.adapt.alpha_d, pb + c.adapt.beta_d
+            angles[rid] = (A, B)
+            p = self.state.p[row]
+            truth[rid] = p
+            e = p - truth[c.parent_id]
+            ed = desired_edge(A, B, c.link.d)
+            err[row] = float(np.linalg.norm(e - ed))
+            if tr is not None:
+                p_all[row + 1] = p
+                p_des[row + 1] = truth[c.parent_id] + ed
+                la, lb, ld = link_state(e)
+                link[row + 1] = (wrap(la - pa), lb - pb, ld)
+                link_d[row + 1] = (c.adapt.alpha_d, c.adapt.beta_d, c.link.d)
+        self.err_hist.append(err)
+        if tr is not None:
+            tr.t.append(t)
+            tr.p.append(p_all)
+            tr.p_des.append(p_des)
+            tr.err.append(np.concatenate([[0.0], err]))
+            tr.mode.append(modes)
+            tr.event.append(events)
+            tr.link.append(link)
+            tr.link_d.append(link_d)
+
+    # -- a whole run ------------------------------------------------------------------
+    def run(self, duration: float | None = None,
+            progress: Callable[[int, int], None] | None = None) -> RunResult:
+        """Run for ``duration`` simulated seconds (default: the scenario's mission)."""
+        duration = self.sc.duration_s if duration is None else duration
+        n_ticks = int(round(duration * self.sc.tick_hz))
+        wall0 = time.perf_counter()
+        every = max(1, n_ticks // 200)
+        for k in range(n_ticks):
+            self.step()
+            if progress is not None and k % every == 0:
+                progress(k, n_ticks)
+        wall = time.perf_counter() - wall0
+        return RunResult(self.summary(duration, wall), self.trace)
+
+    def summary(self, duration: float, wall: float) -> dict[str, Any]:
+        """The run summary (the ``swarm simulate --json`` layout)."""
+        errs = np.array(self.err_hist) if self.err_hist else np.zeros((0, len(self.ids)))
+        tail = max(1, int(math.ceil(0.1 * len(errs))))
+        robots: dict[str, Any] = {}
+        for rid in self.ids:
+            c = self.ctrl[rid].counters
+            row = self._row[rid]
+            updates = c.events + c.avoidance_ticks
+            robots[str(rid)] = {
+                "ticks": c.ticks,
+                "events": c.events,
+                "avoidance_ticks": c.avoidance_ticks,
+                "updates": updates,
+                "reduction": 1.0 - updates / c.ticks if c.ticks else 0.0,
+                "final_error_m": float(errs[-1, row]) if len(errs) else math.nan,
+                "rms_error_last10pct_m": float(np.sqrt(np.mean(errs[-tail:, row] ** 2)))
+                if len(errs) else math.nan,
+                "max_deflection_rad": 0.0,
+            }
+        if self.trace is not None and self.trace.link_d:
+            ld = np.array(self.trace.link_d)
+            nominal = {rid: self.ctrl[rid].link for rid in self.ids}
+            for rid in self.ids:
+                col = self._row[rid] + 1
+                dev = np.abs(ld[:, col, 0] - nominal[rid].alpha)
+                dev = np.maximum(dev, np.abs(ld[:, col, 1] - nominal[rid].beta))
+                robots[str(rid)]["max_deflection_rad"] = float(dev.max())
+        else:
+            for rid in self.ids:
+                del robots[str(rid)]["max_deflection_rad"]
+        return {
+            "scenario": self.sc.name,
+            "trigger": self.trigger.split(":")[0],
+            "trigger_spec": self.trigger,
+            "duration_s": duration,
+            "tick_hz": self.sc.tick_hz,
+            "wall_s": wall,
+            "collisions": self.physics.contacts,
+            "min_clearance_m": float(self.physics.min_clearance),
+            "obstacles_triggering_avoidance": sorted(self.triggering),
+            "leader": {"events": self.leader.events, "ticks": self.leader.ticks},
+            "noise": self.noise,
+            "robots": robots,
+        }
+
+
+def print_summary(summary: dict[str, Any]) -> None:
+    """A rich table of a run summary."""
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title=f"{summary['scenario']} — trigger {summary['trigger_spec']}, "
+                        f"{summary['duration_s']:.1f} s at {summary['tick_hz']:g} Hz")
+    for col in ("robot", "ticks", "events", "avoid ticks", "updates", "reduction",
+                "final err (m)", "rms err last 10% (m)"):
+        table.add_column(col, justify="right")
+    for rid, r in summary["robots"].items():
+        table.add_row(rid, str(r["ticks"]), str(r["events"]), str(r["avoidance_ticks"]),
+                      str(r["updates"]), f"{100 * r['reduction']:.1f} %",
+                      f"{r['final_error_m']:.4f}", f"{r['rms_error_last10pct_m']:.4f}")
+    console = Console()
+    console.print(table)
+    console.print(f"collisions {summary['collisions']}   min clearance "
+                  f"{summary['min_clearance_m']:.3f} m   obstacles triggering avoidance "
+                  f"{summary['obstacles_triggering_avoidance']}   wall {summary['wall_s']:.2f} s "
+                  f"({summary['duration_s'] / max(summary['wall_s'], 1e-9):.0f}× real time)")
+
+
+def run(args: argparse.Namespace) -> int:
+    """``swarm simulate``: run a scenario in the engine, print and write its summary."""
+    scenario = load_scenario(args.scenario)
+    keep_trace = bool(args.trace or args.record)
+    engine = Engine(scenario, args.trigger, args.seed, noise=args.noise, trace=keep_trace)
+    duration = args.duration if args.duration is not None else scenario.duration_s
+    if args.quiet:
+        result = engine.run(duration)
+    else:
+        from rich.progress import Progress
+
+        with Progress(transient=True) as bar:
+            task = bar.add_task(f"simulating {scenario.name}", total=int(duration * scenario.tick_hz))
+            result = engine.run(duration, lambda k, n: bar.update(task, completed=k))
+    if not args.quiet:
+        print_summary(result.summary)
+    if args.json:
+        Path(args.json).write_text(json.dumps(result.summary, indent=2) + "\n")
+    if args.trace and result.trace is not None:
+        np.savez_compressed(args.trace, **result.trace.arrays())
+    if args.record and result.trace is not None:
+        from swarm.bag import write_engine_trace
+
+        write_engine_trace(args.record, scenario, result)
+    return 0

@@ -1,0 +1,277 @@
+"""One robot's formation controller: dual event trigger, control laws and adaptation.
+
+This is the code that runs unchanged in the in-process engine (``swarm simulate``) and in
+each robot's process (``swarm agent``). It holds no clock and does no I/O: every tick
+the shell passes the time, the robot's position estimate, the last states its parent
+and children broadcast, and what the robot perceives; it gets back a :class:`Decision`
+that says what to actuate and whether to publish.
+
+Per tick (section III-B, Fig. 5):
+
+1. monitored state ``F_i^o`` (7) and mode trigger (8)–(9);
+2. pendulum adaptation of the incoming link's desired angles (15)–(16);
+3. link error ``Δe_l = e_l − e_l^d`` with the parent's position extrapolated from its
+   last broadcast (``p + u (t − t_k)``: between its events a cruising parent moves with
+   its held control, so the extrapolation is what it actually does);
+4. avoidance mode: law (13)–(14) every tick, state published every tick;
+   cruise mode: communication trigger (10)–(11); at an event ``Δê_l := Δe_l``, law (12),
+   state published; otherwise nothing is sent and the control is held.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from swarm.control import ControlParams, avoidance_control, cruise_control
+from swarm.linkage import LinkSpec, desired_edge, link_state, wrap
+from swarm.pendulum import PendulumLink, PendulumParams
+from swarm.potential import APFParams, Obstacle, Repulsion, repulsion
+from swarm.trigger import CommTrigger, ModeTrigger, Policy, TriggerParams
+
+__all__ = ["Decision", "NeighbourState", "RobotController"]
+
+_ZERO = np.zeros(3)
+
+
+@dataclass(frozen=True)
+class NeighbourState:
+    """What a robot last broadcast (a ``RobotState`` message, decoded).
+
+    Attributes
+    ----------
+    id : int
+    t : float
+        Simulation time of ``p``, s.
+    p : ndarray, shape (3,)
+        Position, m.
+    u : ndarray, shape (3,)
+        Commanded (held) velocity, m/s.
+    A, B : float
+        Cumulative desired angles of its incoming link, rad (0 for the leader).
+    mode : int
+        0 cruise, 1 avoidance.
+    """
+
+    id: int
+    t: float
+    p: np.ndarray
+    u: np.ndarray
+    A: float = 0.0
+    B: float = 0.0
+    mode: int = 0
+
+    def position_at(self, t: float) -> np.ndarray:
+        """Extrapolated position ``p + u (t − t_k)``, m."""
+        return self.p + self.u * (t - self.t)
+
+
+@dataclass
+class Decision:
+    """The outcome of one control tick.
+
+    Attributes
+    ----------
+    u : ndarray, shape (3,)
+        Velocity command to actuate (held or new), m/s.
+    publish : bool
+        Broadcast the robot's state this tick (an event, or avoidance mode).
+    command_changed : bool
+        ``u`` differs from the last command sent: send it to the actuators.
+    avoidance : bool
+        Mode after the mode trigger.
+    event : bool
+        A cruise-mode communication event occurred (includes the switch back to cruise).
+    waiting : bool
+        No state from the parent yet: the robot holds still.
+    delta_e : ndarray, shape (3,)
+        Current link error ``Δe_l``, m.
+    p_des : ndarray, shape (3,)
+        Current desired position ``p_parent + e_l^d``, m.
+    A, B : float
+        Cumulative desired angles of the incoming link after adaptation, rad.
+    repulsion : Repulsion | None
+    """
+
+    u: np.ndarray
+    publish: bool
+    command_changed: bool
+    avoidance: bool
+    event: bool
+    waiting: bool
+    delta_e: np.ndarray
+    p_des: np.ndarray
+    A: float
+    B: float
+    repulsion: Repulsion | None = None
+
+
+@dataclass
+class _Counters:
+    ticks: int = 0
+    events: int = 0
+    avoidance_ticks: int = 0
+    commands: int = 0
+    publishes: int = 0
+    violations: int = 0
+
+
+class RobotController:
+    """Formation controller of one (non-root) robot.
+
+    Parameters
+    ----------
+    robot_id : int
+    parent_id : int
+        The parent of the robot's incoming link.
+    link : LinkSpec
+        Nominal desired incoming link ``(α^{d,0}, β^{d,0}, d)``.
+    children : mapping of int to float
+        Each child's id and its link length ``d`` (for eq. (14) in avoidance mode).
+    radius : float
+        Robot radius, m.
+    control, trigger, apf, pendulum :
+        Parameters of (12)–(14), (10)–(11), (7)–(9) and (15)–(16).
+    obstacles : sequence of Obstacle
+        Static obstacles (the scenario's, tank walls included).
+    tick : float
+        Control period, s.
+    policy : {"event", "continuous", "periodic"}
+    period : float
+        Period of the periodic policy, s.
+    planar : bool
+        Keep elevation adaptation off (a robot swimming at a fixed depth).
+    """
+
+    def __init__(
+        self,
+        robot_id: int,
+        parent_id: int,
+        link: LinkSpec,
+        children: Mapping[int, float],
+        radius: float,
+        control: ControlParams,
+        trigger: TriggerParams,
+        apf: APFParams,
+        pendulum: PendulumParams,
+        obstacles: Sequence[Obstacle],
+        tick: float,
+        policy: Policy = "event",
+        period: float = 0.0,
+        planar: bool = False,
+    ) -> None:
+        self.id = robot_id
+        self.parent_id = parent_id
+        self.link = link
+        self.children = dict(children)
+        self.radius = radius
+        self.control = control
+        self.apf = apf
+        self.obstacles = tuple(obstacles)
+        self.tick = tick
+        self.mode = ModeTrigger(apf.delta)
+        self.comm = CommTrigger(trigger, policy, period)
+        self.adapt = PendulumLink(link.alpha, link.beta, link.d, pendulum, planar=planar)
+        self.u = np.zeros(3)
+        self.u_sent: np.ndarray | None = None
+        self.counters = _Counters()
+        self.last: Decision | None = None
+
+    # -- read-only views ------------------------------------------------------------
+    @property
+    def delta_e_hat(self) -> np.ndarray:
+        """``Δê_l``: link error held since the last event, m."""
+        return self.comm.delta_e_hat
+
+    @property
+    def updates(self) -> int:
+        """Control updates: cruise events + ticks in avoidance mode (SPEC §9)."""
+        return self.counters.events + self.counters.avoidance_ticks
+
+    def link_display(self, p: np.ndarray, parent: NeighbourState, t: float) -> tuple[float, ...]:
+        """Actual ``L_l = (α, β, d)`` relative to the parent's angles (display, SPEC §3)."""
+        A, B, d = link_state(p - parent.position_at(t))
+        return wrap(A - parent.A), B - parent.B, d
+
+    # -- the tick -------------------------------------------------------------------
+    def step(
+        self,
+        t: float,
+        p: np.ndarray,
+        parent: NeighbourState | None,
+        children: Mapping[int, NeighbourState],
+        neighbours: Sequence[tuple[str, np.ndarray, float]] = (),
+    ) -> Decision:
+        """Run one control tick.
+
+        Parameters
+        ----------
+        t : float
+            Simulation time, s.
+        p : ndarray, shape (3,)
+            The robot's position estimate, m.
+        parent : NeighbourState or None
+            Parent's last broadcast (None until one arrived: the robot waits).
+        children : mapping of int to NeighbourState
+            Children's last broadcasts (those received so far).
+        neighbours : sequence of (name, position (3,), radius)
+            Other robots perceived within the sensing radius.
+        """
+        c = self.counters
+        c.ticks += 1
+        if parent is None:
+            self.u = np.zeros(3)
+            return self._finish(Decision(self.u, False, self._changed(), False, False, True,
+                                         _ZERO, p, 0.0, 0.0))
+        # (7)-(9): monitored state and mode
+        rep = repulsion(p, self.radius, self.obstacles, neighbours, self.apf)
+        c.violations += rep.violations
+        avoid, to_cruise = self.mode.update(t, rep.magnitude)
+        # (15)-(16): adapt the desired angles of the incoming link
+        self.adapt.step(self.tick, rep.force, parent.A, parent.B, self.control.omega)
+        A = parent.A + self.adapt.alpha_d
+        B = parent.B + self.adapt.beta_d
+        e_d = desired_edge(A, B, self.link.d)
+        p_parent = parent.position_at(t)
+        e = p - p_parent
+        delta_e = e - e_d                       # Δe_l = e_l − e_l^d   (SPEC §3)
+        v_ff = parent.u if self.control.feedforward else _ZERO
+        event = False
+        if avoid:
+            c.avoidance_ticks += 1
+            de_children = [
+                (ch.position_at(t) - p) - desired_edge(ch.A, ch.B, self.children[cid])
+                for cid, ch in children.items() if cid in self.children
+            ]
+            self.u = avoidance_control(v_ff, delta_e, de_children, rep.force, e, self.control)
+            publish = True
+        elif to_cruise or self.comm.due(t, delta_e, self.mode.t_cruise, self.tick):
+            self.comm.fire(t, delta_e)          # Δê_l := Δe_l at the event
+            c.events += 1
+            event = True
+            self.u = cruise_control(v_ff, self.comm.delta_e_hat, self.control)
+            publish = True
+        else:
+            publish = False                     # hold: nothing sent, control unchanged
+        return self._finish(Decision(self.u, publish, self._changed(), avoid, event, False,
+                                     delta_e, p_parent + e_d, A, B, rep))
+
+    def _changed(self) -> bool:
+        sent = self.u_sent
+        u = self.u
+        return sent is None or (
+            math.fabs(u[0] - sent[0]) > 1e-12 or math.fabs(u[1] - sent[1]) > 1e-12
+            or math.fabs(u[2] - sent[2]) > 1e-12)
+
+    def _finish(self, d: Decision) -> Decision:
+        if d.command_changed:
+            self.u_sent = self.u.copy()
+            self.counters.commands += 1
+        if d.publish:
+            self.counters.publishes += 1
+        self.last = d
+        return d
+
