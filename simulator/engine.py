@@ -160,7 +160,6 @@ class Engine:
         else:
             close = np.zeros((1, 1), dtype=bool)
         u = np.zeros((len(self.ids), 3))
-        trace = self.trace
         modes = np.zeros(len(self.ids) + 1)
         events = np.zeros(len(self.ids) + 1, dtype=bool)
         events[0] = lead.publish
@@ -189,7 +188,6 @@ class Engine:
     def _record(self, t: float, p_leader: np.ndarray, modes: np.ndarray,
                 events: np.ndarray) -> None:
         """True formation error of every robot, ‖Δe_l‖ of its incoming link (SPEC §3)."""
-        sc = self.sc
         truth = {self.leader_id: p_leader}
         angles = {self.leader_id: (0.0, 0.0)}
         err = np.zeros(len(self.ids))
@@ -325,7 +323,8 @@ def run(args: argparse.Namespace) -> int:
         from rich.progress import Progress
 
         with Progress(transient=True) as bar:
-            task = bar.add_task(f"simulating {scenario.name}", total=int(duration * scenario.tick_hz))
+            total = int(duration * scenario.tick_hz)
+            task = bar.add_task(f"simulating {scenario.name}", total=total)
             result = engine.run(duration, lambda k, n: bar.update(task, completed=k))
     if not args.quiet:
         print_summary(result.summary)

@@ -353,7 +353,8 @@ def _obstacle(data: Any, where: str) -> Obstacle:
     elif kind == "box":
         lo, hi = r.vec3("lo"), r.vec3("hi")
         if any(a >= b for a, b in zip(lo, hi)):
-            raise ScenarioError(r.at("hi"), f"expected hi > lo in every axis, got lo={lo} hi={hi}")
+            raise ScenarioError(r.at("hi"), f"expected hi > lo in every axis, got lo={lo} "
+                                f"hi={hi}")
         ob = Box(name, lo, hi)
     elif kind == "plane":
         try:
