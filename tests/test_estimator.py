@@ -1,0 +1,193 @@
+"""Tests of the robot's position Kalman filter (swarm/estimator.py)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from simulator.camera import CameraModel
+from swarm.camera_spec import CameraSpec
+from swarm.estimator import PositionKalman, kf_predict, kf_update, measurement_cov
+
+
+def test_object_and_function_forms_agree_to_1e_12():
+    rng = np.random.default_rng(0)
+    x0 = rng.normal(size=3)
+    A = rng.normal(size=(3, 3))
+    P0 = A @ A.T + 0.1 * np.eye(3)
+    q = 3e-4
+    kf = PositionKalman(x0, P0, q)
+    x, P = x0.copy(), P0.copy()
+    for k in range(200):
+        u, dt = rng.normal(scale=0.3, size=3), float(rng.uniform(0.01, 0.1))
+        kf.predict(u, dt)
+        x, P = kf_predict(x, P, u, dt, q)
+        np.testing.assert_allclose(kf.x_prior, x, rtol=0, atol=1e-12)
+        if k % 2:
+            z = x + rng.normal(scale=0.02, size=3)
+            if k % 4 == 1:
+                R = rng.uniform(0.005, 0.03, size=3)  # std form
+            else:
+                B = rng.normal(scale=0.01, size=(3, 3))
+                R = B @ B.T + 1e-5 * np.eye(3)  # covariance form
+            kf.update(z, R)
+            x, P = kf_update(x, P, z, R)
+            np.testing.assert_allclose(kf.x_post, x, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(kf.x, x, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(kf.P, P, rtol=0, atol=1e-12)
+
+
+def test_predict_is_dead_reckoning_with_growing_uncertainty():
+    kf = PositionKalman([1.0, 2.0, -0.5], P0=1e-4, q=2e-3)
+    kf.predict([0.2, -0.1, 0.05], dt=0.5)
+    np.testing.assert_allclose(kf.x, [1.1, 1.95, -0.475])  # x = x + dt u
+    np.testing.assert_allclose(kf.P, (1e-4 + 2e-3 * 0.5) * np.eye(3))  # P = P + q dt I
+    np.testing.assert_array_equal(kf.x_prior, kf.x)
+    np.testing.assert_array_equal(kf.x_post, [1.0, 2.0, -0.5])  # no update yet
+    assert kf.uncertainty == pytest.approx(np.sqrt(3 * 1.1e-3))
+
+
+def test_update_weighs_prediction_and_fix_by_their_variances():
+    kf = PositionKalman(np.zeros(3), P0=0.01**2, q=0.0)
+    kf.update([0.02, -0.02, 0.04], R=[0.01, 0.01, 0.01])  # equal variances: halfway
+    np.testing.assert_allclose(kf.x, [0.01, -0.01, 0.02])
+    np.testing.assert_allclose(kf.P, 0.5 * 0.01**2 * np.eye(3))
+    np.testing.assert_allclose(kf.y, [0.02, -0.02, 0.04])
+    np.testing.assert_allclose(kf.K, 0.5 * np.eye(3))
+    np.testing.assert_array_equal(kf.x_post, kf.x)
+    kf.update([1.0, 1.0, 1.0], R=np.diag([1e6, 1e6, 1e6]))  # a useless fix: nothing moves
+    np.testing.assert_allclose(kf.x, [0.01, -0.01, 0.02], atol=1e-9)
+
+
+def test_filter_is_consistent_on_its_own_model():
+    """Mean squared error matches trace P when the world is the filter's model."""
+    rng = np.random.default_rng(1)
+    q, dt, sigma = 1e-3, 0.05, 0.02
+    errors, traces = [], []
+    for _ in range(40):
+        p = rng.normal(size=3)
+        kf = PositionKalman(p + rng.normal(scale=0.1, size=3), P0=0.1**2, q=q)
+        for k in range(60):
+            u = rng.normal(scale=0.2, size=3)
+            p = p + dt * u + rng.normal(scale=np.sqrt(q * dt), size=3)
+            kf.predict(u, dt)
+            if k % 2:
+                kf.update(p + rng.normal(scale=sigma, size=3), R=np.full(3, sigma))
+        errors.append(float(np.sum((kf.x - p) ** 2)))
+        traces.append(float(np.trace(kf.P)))
+    assert np.mean(errors) == pytest.approx(np.mean(traces), rel=0.35)
+
+
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda kf: kf.update([0.0, np.nan, 0.0], [0.01] * 3),
+        lambda kf: kf.update([0.0, np.inf, 0.0], [0.01] * 3),
+        lambda kf: kf.update([0.0, 0.0], [0.01] * 3),
+        lambda kf: kf.update([0.0, 0.0, 0.0], [0.01, -0.01, 0.01]),
+        lambda kf: kf.update([0.0, 0.0, 0.0], [[1, 2, 0], [0, 1, 0], [0, 0, 1]]),
+        lambda kf: kf.update([0.0, 0.0, 0.0], -np.eye(3)),
+        lambda kf: kf.update([0.0, 0.0, 0.0], np.ones(4)),
+        lambda kf: kf.predict([0.0, 0.0, np.nan], 0.05),
+        lambda kf: kf.predict([0.0, 0.0, 0.0], -0.05),
+        lambda kf: kf.predict([0.0, 0.0, 0.0], float("nan")),
+        lambda kf: kf.predict([0.0, 0.0, 0.0], True),
+    ],
+)
+def test_bad_inputs_raise_value_error_and_leave_the_state(call):
+    kf = PositionKalman([0.1, 0.2, 0.3], P0=0.01, q=1e-4)
+    x, P = kf.x, kf.P
+    with pytest.raises(ValueError):
+        call(kf)
+    np.testing.assert_array_equal(kf.x, x)
+    np.testing.assert_array_equal(kf.P, P)
+
+
+@pytest.mark.parametrize(
+    ("x0", "P0", "q"),
+    [
+        ([0.0, 0.0], 0.01, 1e-4),
+        ([0.0, np.nan, 0.0], 0.01, 1e-4),
+        ([0.0, 0.0, 0.0], 0.0, 1e-4),
+        ([0.0, 0.0, 0.0], -1.0, 1e-4),
+        ([0.0, 0.0, 0.0], np.diag([1.0, 1.0, 0.0]), 1e-4),
+        ([0.0, 0.0, 0.0], np.ones((2, 2)), 1e-4),
+        ([0.0, 0.0, 0.0], 0.01, -1e-4),
+        ([0.0, 0.0, 0.0], 0.01, float("inf")),
+    ],
+)
+def test_bad_construction_raises_value_error(x0, P0, q):
+    with pytest.raises(ValueError):
+        PositionKalman(x0, P0, q)
+
+
+def test_singular_innovation_is_a_clear_error():
+    kf = PositionKalman(np.zeros(3), P0=1e-4, q=0.0)
+    kf.update([0.01, 0.0, 0.0], R=np.zeros(3))  # a perfect fix: P -> 0
+    with pytest.raises(ValueError, match="singular"):
+        kf.update([0.02, 0.0, 0.0], R=np.zeros(3))
+    with pytest.raises(ValueError, match="singular"):
+        kf_update(np.zeros(3), np.zeros((3, 3)), np.zeros(3), np.zeros(3))
+
+
+def test_measurement_cov_forms():
+    np.testing.assert_allclose(measurement_cov([0.01, 0.02, 0.03]), np.diag([1e-4, 4e-4, 9e-4]))
+    cov = np.array([[2.0, 0.5, 0.0], [0.5, 1.0, 0.0], [0.0, 0.0, 1.0]]) * 1e-4
+    np.testing.assert_array_equal(measurement_cov(cov), cov)
+
+
+# ----------------------------------------------------- with the camera model
+def _track(spec: CameraSpec, q: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Filter one robot's camera fixes; return the (raw, filtered) errors at each fix.
+
+    Truth moves at the commanded velocity plus an unmodelled current, integrated at
+    200 Hz; the filter predicts at 20 Hz with the command and updates at every 10 Hz
+    camera frame with the fix and its reported std.
+    """
+    cam = CameraModel(spec, max_marker_id=3, seed=seed)
+    drift = np.array([0.005, -0.003, 0.001])  # m/s, unknown to the filter
+
+    def command(t: float) -> np.ndarray:  # a 1 m circle at 0.2 m/s, bobbing in depth
+        return np.array([-0.2 * np.sin(0.2 * t), 0.2 * np.cos(0.2 * t), 0.02 * np.cos(0.5 * t)])
+
+    p = np.array([1.0, 0.0, -0.3])
+    kf: PositionKalman | None = None
+    raw, filtered = [], []
+    sim_dt = 0.005  # s; predict every 10 steps (20 Hz), a frame every 20 (10 Hz)
+    for step in range(2000):  # 10 s
+        t = step * sim_dt
+        if step % 10 == 0 and kf is not None:
+            kf.predict(command(t), 0.05)
+        if step % 20 == 0:
+            fix = cam.observe({1: p}).get(1)
+            if fix is not None:
+                if kf is None:
+                    kf = PositionKalman(fix.p, P0=float(np.max(fix.std)) ** 2, q=q)
+                else:
+                    kf.update(fix.p, fix.std)
+                    raw.append(fix.p - p)
+                    filtered.append(kf.x - p)
+        p = p + sim_dt * (command(t) + drift)
+    return np.array(raw), np.array(filtered)
+
+
+def _rms(errors: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.sum(errors**2, axis=1))))
+
+
+def test_kalman_beats_raw_camera_fixes_with_the_default_camera():
+    raw, filtered = _track(CameraSpec(), q=1e-5, seed=3)
+    assert len(raw) > 80  # about 97 of 99 frames give a fix (miss_prob = 0.03)
+    assert _rms(filtered) < 0.7 * _rms(raw)
+    # The 3-D gain comes from depth, whose reported std (depth_std_m) is the true one.
+    assert _rms(filtered[:, 2:]) < 0.5 * _rms(raw[:, 2:])
+
+
+def test_kalman_beats_raw_xy_fixes_when_the_reported_std_is_honest():
+    # The default fix_std_m (1 cm) is ~10x the xy error the default camera achieves
+    # (~1 mm); told the truth, the filter also improves xy.
+    spec = dataclasses.replace(CameraSpec(), fix_std_m=0.001)
+    raw, filtered = _track(spec, q=1e-5, seed=3)
+    assert _rms(filtered[:, :2]) < _rms(raw[:, :2])
