@@ -316,20 +316,34 @@ class CameraModel:
         return tex
 
     def _pool(self, view_center: tuple[float, float]) -> np.ndarray:
-        """Pool-like background for a view centre: tiles, grout lines, caustics (cached)."""
+        """Pool-like background for a view centre: tiles, grout lines, caustics (cached).
+
+        A function of world xy, so it moves with a following view: grey = 118
+        + 14 exp(-(d/8 mm)²) (d: distance to the 0.25 m tile grid) + 8 sin·sin
+        caustics + a lighting gradient. The smooth terms are evaluated every 4 px and
+        interpolated; float32 throughout (about 10 ms for 720 x 576 px).
+        """
         if self._background_key != view_center:
-            u, v = np.meshgrid(np.arange(self.width, dtype=float),
-                               np.arange(self.height, dtype=float))
-            local = _apply(np.linalg.inv(self.H_true), np.stack([u, v], axis=-1))
-            x = local[..., 0] + view_center[0]
-            y = local[..., 1] + view_center[1]
-            tile = 0.25  # m
-            gx = np.abs((x / tile) - np.round(x / tile)) * tile  # distance to a grout line, m
-            gy = np.abs((y / tile) - np.round(y / tile)) * tile
-            grout = np.exp(-((np.minimum(gx, gy) / 0.008) ** 2))
-            caustic = np.sin(2.1 * x + 0.7 * np.sin(1.3 * y)) * np.sin(1.7 * y - 0.5 * x)
-            shade = 0.15 * x - 0.1 * y  # uneven lighting across the tank
-            grey = 118.0 + 14.0 * grout + 8.0 * caustic + 6.0 * shade
+            H_inv = np.linalg.inv(self.H_true).astype(np.float32)
+            u, v = np.meshgrid(np.arange(self.width, dtype=np.float32),
+                               np.arange(self.height, dtype=np.float32))
+            x, y = _world_grid(H_inv, u, v, view_center)
+            tile = np.float32(0.25)  # m
+            # distance to the nearest grout line, in units of the line's half-width (8 mm)
+            d = np.minimum(np.abs(x / tile - np.rint(x / tile)),
+                           np.abs(y / tile - np.rint(y / tile))) * np.float32(0.25 / 0.008)
+            grout = np.exp(-(d * d))
+            step = 4  # px between samples of the smooth terms
+            cu, cv = np.meshgrid(np.arange(0, self.width + step, step, dtype=np.float32),
+                                 np.arange(0, self.height + step, step, dtype=np.float32))
+            xc, yc = _world_grid(H_inv, cu, cv, view_center)
+            caustic = np.sin(2.1 * xc + 0.7 * np.sin(1.3 * yc)) * np.sin(1.7 * yc - 0.5 * xc)
+            smooth = (8.0 * caustic + 6.0 * (0.15 * xc - 0.1 * yc)).astype(np.float32)
+            # coarse sample (j, i) sits at pixel (step j, step i)
+            up = np.array([[1.0 / step, 0.0, 0.0], [0.0, 1.0 / step, 0.0]])
+            smooth = cv2.warpAffine(smooth, up, (self.width, self.height),
+                                    flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP)
+            grey = 118.0 + 14.0 * grout + smooth
             self._background = np.clip(np.rint(grey), 0, 255).astype(np.uint8)
             self._background_key = view_center
         return self._background
@@ -615,6 +629,16 @@ def _diagonal_intersection(quad: np.ndarray) -> np.ndarray:
     if abs(p[2]) < 1e-12:
         return quad.astype(float).mean(axis=0)  # degenerate (parallel diagonals)
     return p[:2] / p[2]
+
+
+def _world_grid(
+    H_inv: np.ndarray, u: np.ndarray, v: np.ndarray, view_center: tuple[float, float]
+) -> tuple[np.ndarray, np.ndarray]:
+    """World ``(x, y)`` (m) of pixel grids `u`, `v` through ``H_inv`` (pixel -> view-local)."""
+    w = H_inv[2, 0] * u + H_inv[2, 1] * v + H_inv[2, 2]
+    x = (H_inv[0, 0] * u + H_inv[0, 1] * v + H_inv[0, 2]) / w + np.float32(view_center[0])
+    y = (H_inv[1, 0] * u + H_inv[1, 1] * v + H_inv[1, 2]) / w + np.float32(view_center[1])
+    return x, y
 
 
 def _xy(value: object, name: str) -> np.ndarray:
