@@ -45,4 +45,5 @@ def register_camera(sub: Subparsers) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--no-noise", action="store_true", help="ideal camera: no noise, blur or misses")
     p.add_argument("--rate", type=positive_float, default=None, help="frames per simulated second")
+    p.add_argument("--duration", type=positive_float, default=None)
     p.set_defaults(func=lazy("simulator.camera_node"))

@@ -23,13 +23,14 @@ import yaml
 
 from swarm.camera_spec import CameraSpec
 from swarm.control import ControlParams
+from swarm.controller import RobotController
 from swarm.errors import ConfigError, GraphError, ScenarioError
 from swarm.graph import FormationGraph, Link, gamma_bound
 from swarm.leader import ReferenceTrajectory
 from swarm.linkage import LinkSpec, desired_positions
 from swarm.pendulum import PendulumParams
 from swarm.potential import APFParams, Box, Obstacle, Plane, Sphere
-from swarm.trigger import TriggerParams
+from swarm.trigger import TriggerParams, parse_policy
 
 __all__ = [
     "LeaderSpec",
@@ -177,6 +178,26 @@ class Scenario:
     def desired_offsets(self) -> Mapping[int, np.ndarray]:
         """Nominal desired positions relative to the leader (SPEC §2)."""
         return desired_positions(self.graph, self.links)
+
+    def controller(self, robot_id: int, trigger: str = "event") -> RobotController:
+        """The formation controller of one robot, as the engine and ``swarm agent`` run it.
+
+        Parameters
+        ----------
+        robot_id : int
+            A real robot of the scenario.
+        trigger : str
+            ``event`` | ``continuous`` | ``periodic:SECONDS``.
+        """
+        spec = self.robot(robot_id)
+        policy, period = parse_policy(trigger)
+        parent = self.graph.parent(robot_id)
+        if parent is None:
+            raise ScenarioError(f"{self.source}: links", f"robot {robot_id} has no parent")
+        return RobotController(
+            robot_id, parent, self.link_of(robot_id), self.child_lengths(robot_id),
+            spec.radius, self.control, self.trigger, self.apf, self.pendulum,
+            self.obstacles, self.tick, policy, period, planar=self.planar)
 
     def obstacle_names(self) -> tuple[str, ...]:
         """Names of every obstacle, tank walls included."""

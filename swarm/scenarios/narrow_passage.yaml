@@ -64,3 +64,4 @@ camera:
   follow: true
   view_m: [6.0, 4.8]
   px_per_m: 100
+  fix_std_m: 0.003

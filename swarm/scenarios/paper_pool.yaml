@@ -69,3 +69,4 @@ camera:
   center: [0.0, 0.0]
   view_m: [4.4, 3.6]
   px_per_m: 120
+  fix_std_m: 0.003

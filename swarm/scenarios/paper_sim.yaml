@@ -69,3 +69,4 @@ camera:
   follow: true
   view_m: [6.0, 4.8]
   px_per_m: 120
+  fix_std_m: 0.003

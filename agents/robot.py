@@ -1,0 +1,189 @@
+"""One robot's process: ``swarm agent SCENARIO --id N``.
+
+The robot runs the same :class:`~swarm.controller.RobotController` as the in-process
+engine. Around it, this shell does the I/O of a real robot:
+
+* localization: the overhead camera's fixes for this robot, each corrected for its
+  latency with the robot's own commanded velocity, fused with the command in a
+  :class:`~swarm.estimator.PositionKalman` (predict every tick, update at every fix);
+* perception: the robots the camera reports within the sensing radius (the paper
+  emulates onboard perception from the global view, section II-B);
+* neighbours: the last state its parent broadcast (and its children's, which law (14)
+  needs in avoidance mode); a late joiner asks the publishers' queryables for them;
+* output: its state **only at an event** (every tick in avoidance mode), an actuation
+  command **only when its control changes**, telemetry at a low rate, and a liveliness
+  token while it lives.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import threading
+from typing import Any
+
+import numpy as np
+import zenoh
+
+from swarm import keys
+from swarm.clock import TickSchedule
+from swarm.controller import NeighbourState
+from swarm.estimator import PositionKalman
+from swarm.linkage import wrap
+from swarm.messages import CameraFix, Command, RobotState, Telemetry
+from swarm.node import Inbox, SeqCounter, resolve_clock, session_config, summary_line
+from swarm.router import handle_stop_signals
+from swarm.scenario import Scenario, load_scenario
+from swarm.transport import open_session
+
+__all__ = ["main", "neighbour_state", "run"]
+
+TELEMETRY_HZ = 5.0  # Hz of simulated time
+
+
+def neighbour_state(msg: RobotState) -> NeighbourState:
+    """The controller's view of a decoded ``RobotState``."""
+    return NeighbourState(msg.id, msg.t, np.array(msg.p), np.array(msg.u), msg.A, msg.B,
+                          msg.mode)
+
+
+def fetch_latest(session: zenoh.Session, key: str, inbox: Inbox, timeout: float = 1.0) -> None:
+    """Ask a publisher's queryable for its latest state (a late joiner's catch-up)."""
+    handler = inbox.handler("state")
+    for reply in session.get(key, timeout=timeout):
+        if reply.ok is not None:
+            handler(reply.ok)
+
+
+def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "default",
+         trigger: str = "event", epoch: float | None = None, speed: float | None = None,
+         duration: float | None = None, stop: threading.Event | None = None) -> dict[str, Any]:
+    """Run robot ``robot_id`` until ``duration`` (simulated s) or ``stop``; return its summary."""
+    stop = stop or threading.Event()
+    ctrl = scenario.controller(robot_id, trigger)
+    spec = scenario.robot(robot_id)
+    radius = {r.id: r.radius for r in scenario.robots}
+    dt = scenario.tick
+    end_t = scenario.duration_s if duration is None else duration
+    inbox = Inbox()
+    seq = SeqCounter()
+    counts = {"state_msgs": 0, "cmd_msgs": 0, "telemetry_msgs": 0, "fixes": 0}
+    last_state: list[bytes] = []
+    triggering: set[str] = set()
+    robot_names = {f"robot{i}" for i in scenario.robot_ids}
+
+    with open_session(conf) as session:
+        subs = [session.declare_subscriber(keys.state_key(ns, ctrl.parent_id),
+                                           inbox.handler("state"))]
+        subs += [session.declare_subscriber(keys.state_key(ns, c), inbox.handler("state"))
+                 for c in ctrl.children]
+        subs.append(session.declare_subscriber(keys.camera_key(ns, robot_id),
+                                               inbox.handler("camera", queue=16)))
+        pub_state = session.declare_publisher(keys.state_key(ns, robot_id))
+        pub_cmd = session.declare_publisher(keys.cmd_key(ns, robot_id))
+        pub_tel = session.declare_publisher(keys.telemetry_key(ns, robot_id))
+
+        def answer(query: zenoh.Query) -> None:
+            if last_state:
+                query.reply(keys.state_key(ns, robot_id), last_state[0])
+
+        queryable = session.declare_queryable(keys.state_key(ns, robot_id), answer)
+        token = session.liveliness().declare_token(keys.alive_key(ns, "robot", robot_id))
+        clock = resolve_clock(session, ns, epoch, speed, stop=stop)
+        for source in (ctrl.parent_id, *ctrl.children):
+            fetch_latest(session, keys.state_key(ns, source), inbox)
+
+        kf: PositionKalman | None = None
+        u_prev = np.zeros(3)
+        loc = scenario.localization
+        sched = TickSchedule(clock, dt, start_tick=max(0, math.ceil(clock.now() / dt)))
+        next_tel = 0.0
+        last_event_t = -1.0
+        while True:
+            t = sched.next(stop)
+            if t is None or t >= end_t:
+                break
+            # -- localization: predict with the held command, update with the fixes
+            fixes = inbox.drain("camera", robot_id)
+            if kf is not None:
+                kf.predict(u_prev, dt)
+            near: tuple = ()
+            for fix in fixes:
+                assert isinstance(fix, CameraFix)
+                counts["fixes"] += 1
+                # latency compensation: move the fix forward with our own command
+                z = np.array(fix.p) + u_prev * max(0.0, t - fix.t)
+                if kf is None:
+                    kf = PositionKalman(z, float(max(fix.std) ** 2 + 1e-6), loc.q)
+                else:
+                    kf.update(z, np.maximum(np.array(fix.std), 1e-4))
+                near = fix.near
+            if not near:
+                latest = inbox.get("camera", robot_id)
+                near = latest.near if isinstance(latest, CameraFix) else ()
+            p_hat = kf.x if kf is not None else None
+            parent_msg = inbox.get("state", ctrl.parent_id)
+            parent = neighbour_state(parent_msg) if isinstance(parent_msg, RobotState) else None
+            children = {}
+            for c in ctrl.children:
+                m = inbox.get("state", c)
+                if isinstance(m, RobotState):
+                    children[c] = neighbour_state(m)
+            neighbours = [(f"robot{i}", np.array((x, y, z)), radius.get(i, spec.radius))
+                          for i, x, y, z in near if i != robot_id]
+            if p_hat is None:
+                d = ctrl.step(t, np.array(spec.initial), None, children, neighbours)
+            else:
+                d = ctrl.step(t, p_hat, parent, children, neighbours)
+            if d.avoidance and d.repulsion is not None:
+                triggering.update(s for s in d.repulsion.sources if s not in robot_names)
+            # -- output: state at events / in avoidance, command when it changes
+            if d.publish and p_hat is not None:
+                payload = RobotState(robot_id, seq(), t, tuple(p_hat), tuple(d.u), d.A, d.B,
+                                     int(d.avoidance), ctrl.counters.events).encode()
+                pub_state.put(payload)
+                last_state[:] = [payload]
+                counts["state_msgs"] += 1
+                last_event_t = t
+            if d.command_changed:
+                pub_cmd.put(Command(robot_id, seq(), t, tuple(d.u)).encode())
+                counts["cmd_msgs"] += 1
+            u_prev = np.array(d.u)
+            if t >= next_tel and p_hat is not None and parent is not None:
+                next_tel = t + 1.0 / TELEMETRY_HZ
+                c = ctrl.counters
+                link = ctrl.link_display(p_hat, parent, t)
+                pub_tel.put(Telemetry(
+                    robot_id, seq(), t, int(d.avoidance), c.ticks, c.events, c.avoidance_ticks,
+                    ctrl.updates, counts["state_msgs"], counts["cmd_msgs"],
+                    float(np.linalg.norm(d.delta_e)), link,
+                    (ctrl.adapt.alpha_d, ctrl.adapt.beta_d, ctrl.link.d), tuple(p_hat),
+                    tuple(d.p_des), kf.uncertainty if kf is not None else 0.0,
+                    inbox.drops.as_dict(), sched.missed, last_event_t).encode())
+                counts["telemetry_msgs"] += 1
+        token.undeclare()
+        queryable.undeclare()
+        for s in subs:
+            s.undeclare()
+    c = ctrl.counters
+    scheduled = int(round(end_t * scenario.tick_hz))
+    return {
+        "ticks": c.ticks, "scheduled_ticks": scheduled, "missed_ticks": sched.missed,
+        "events": c.events, "avoidance_ticks": c.avoidance_ticks, "updates": ctrl.updates,
+        **counts, "dropped": inbox.drops.as_dict(),
+        "obstacles_triggering_avoidance": sorted(triggering),
+        "link_deflection_rad": [wrap(a) for a in ctrl.adapt.deflection],
+    }
+
+
+def run(args: argparse.Namespace) -> int:
+    """``swarm agent SCENARIO --id N``."""
+    scenario = load_scenario(args.scenario)
+    scenario.robot(args.id)  # a clear error for an unknown id, before any I/O
+    stop = threading.Event()
+    with handle_stop_signals(stop):
+        summary = main(session_config(args), scenario, args.id, ns=args.ns,
+                       trigger=args.trigger, epoch=args.epoch, speed=args.speed,
+                       duration=args.duration, stop=stop)
+    print(summary_line("robot", args.id, summary), flush=True)
+    return 0

@@ -1,0 +1,195 @@
+"""The pool-physics process: ``swarm physics SCENARIO``.
+
+It steps the same :class:`~simulator.physics.PoolPhysics` as the in-process engine at a
+fixed rate of simulated time, holding each robot's last actuation command (zero-order
+hold, as the robot's motor controller would), and publishes the ground truth the camera
+renders. It is also the clock master (it answers ``swarm/<ns>/sim/clock``) and the
+referee: it counts contacts and measures each robot's true formation error
+``‖(p_i − p_parent) − e_l^d‖`` with the desired angles the robots broadcast.
+
+A robot whose commands stop for longer than ``watchdog_s`` of simulated time (its
+process died or hangs) is brought to a stop, as a real robot's motor controller would.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import threading
+import time
+from typing import Any
+
+import numpy as np
+import zenoh
+
+from simulator.physics import PoolPhysics
+from swarm import keys
+from swarm.clock import SimClock, TickSchedule
+from swarm.linkage import cumulative_angles, desired_edge
+from swarm.messages import ClockInfo, Command, RobotState, Truth
+from swarm.node import Inbox, SeqCounter, session_config, summary_line
+from swarm.router import handle_stop_signals
+from swarm.scenario import Scenario, load_scenario
+from swarm.transport import open_session
+
+__all__ = ["FormationReferee", "build_physics", "main", "run"]
+
+WATCHDOG_S = 1.0  # s of simulated time without a command before a robot is stopped
+
+
+def build_physics(scenario: Scenario, seed: int = 0) -> PoolPhysics:
+    """The pool of a scenario: its robots, obstacles, tank, thrusters and current."""
+    ph = scenario.physics
+    return PoolPhysics(
+        list(scenario.robot_ids), [r.radius for r in scenario.robots],
+        [r.max_speed for r in scenario.robots], scenario.obstacles, ph.actuator_tau,
+        ph.current_mean, ph.current_std, ph.current_tau, seed)
+
+
+class FormationReferee:
+    """True formation error of every robot from ground truth and broadcast angles.
+
+    The error of robot i is ``‖(p_i − p_parent) − e^d(A_i, B_i, d_i)‖`` (SPEC §3), with
+    the leader's position extrapolated from its broadcast (exact between its events)
+    and ``A_i, B_i`` the desired angles robot i last broadcast (nominal until then).
+    """
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.sc = scenario
+        self.nominal = cumulative_angles(scenario.graph, scenario.links)
+        self.samples: list[tuple[float, np.ndarray]] = []
+
+    def errors(self, truth: dict[int, np.ndarray], states: dict[int, RobotState]) -> np.ndarray:
+        """Errors of the robots (scenario order), m; NaN while the leader is unknown."""
+        sc = self.sc
+        out = np.full(len(sc.robots), math.nan)
+        for k, r in enumerate(sc.robots):
+            parent = sc.graph.parent(r.id)
+            if parent is None:
+                continue
+            pp = truth.get(parent)
+            if pp is None:
+                continue
+            st = states.get(r.id)
+            A, B = (st.A, st.B) if st is not None else self.nominal[r.id]
+            ed = desired_edge(A, B, sc.link_of(r.id).d)
+            out[k] = float(np.linalg.norm(truth[r.id] - pp - ed))
+        return out
+
+    def record(self, t: float, errors: np.ndarray) -> None:
+        """Keep one sample of the errors at time t."""
+        self.samples.append((t, errors))
+
+    def summary(self, duration: float) -> dict[str, dict[str, float]]:
+        """Per robot: final error and RMS error over the last 10 % of the run, m."""
+        out: dict[str, dict[str, float]] = {}
+        if not self.samples:
+            return out
+        ts = np.array([s[0] for s in self.samples])
+        errs = np.array([s[1] for s in self.samples])
+        tail = ts >= 0.9 * duration
+        if not tail.any():
+            tail[-1] = True
+        for k, r in enumerate(self.sc.robots):
+            col = errs[:, k]
+            good = ~np.isnan(col)
+            last = col[good][-1] if good.any() else math.nan
+            tcol = col[tail & good]
+            rms = float(np.sqrt(np.mean(tcol ** 2))) if len(tcol) else math.nan
+            out[str(r.id)] = {"final_error_m": float(last), "rms_error_last10pct_m": rms}
+        return out
+
+
+def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
+         epoch: float | None = None, speed: float | None = None, seed: int = 0,
+         duration: float | None = None, watchdog_s: float = WATCHDOG_S,
+         stop: threading.Event | None = None) -> dict[str, Any]:
+    """Run the pool until ``duration`` (simulated s) or ``stop``; return its summary."""
+    stop = stop or threading.Event()
+    clock = SimClock(epoch if epoch is not None else time.time() + 1.0,
+                     speed if speed is not None else 1.0)
+    physics = build_physics(scenario, seed)
+    state = physics.initial_state(np.array([r.initial for r in scenario.robots]))
+    ids = list(scenario.robot_ids)
+    lid = scenario.leader.id
+    row = {rid: k for k, rid in enumerate(ids)}
+    end_t = scenario.duration_s if duration is None else duration
+    dt = 1.0 / scenario.physics.rate_hz
+    inbox = Inbox()
+    referee = FormationReferee(scenario)
+    seq = SeqCounter()
+    clock_payload = ClockInfo(clock.epoch, clock.speed).encode()
+    stopped_by_watchdog: set[int] = set()
+    watchdog_stops = 0
+    truth_msgs = 0
+    with open_session(conf) as session:
+        subs = [
+            session.declare_subscriber(keys.cmd_key(ns, keys.ANY), inbox.handler("cmd")),
+            session.declare_subscriber(keys.state_key(ns, keys.ANY), inbox.handler("state")),
+        ]
+
+        def answer_clock(query: zenoh.Query) -> None:
+            query.reply(keys.clock_key(ns), clock_payload)
+
+        queryable = session.declare_queryable(keys.clock_key(ns), answer_clock)
+        pub = session.declare_publisher(keys.truth_key(ns))
+        token = session.liveliness().declare_token(keys.alive_key(ns, "physics", 0))
+        sched = TickSchedule(clock, dt, start_tick=max(0, math.ceil(clock.now() / dt)))
+        u = np.zeros((len(ids), 3))
+        while True:
+            t = sched.next(stop)
+            if t is None or t >= end_t:
+                break
+            for rid in ids:
+                cmd = inbox.get("cmd", rid)
+                k = row[rid]
+                if isinstance(cmd, Command):
+                    if t - cmd.t > watchdog_s:
+                        if rid not in stopped_by_watchdog:
+                            stopped_by_watchdog.add(rid)
+                            watchdog_stops += 1
+                        u[k] = 0.0
+                    else:
+                        stopped_by_watchdog.discard(rid)
+                        u[k] = cmd.u
+            physics.step(state, u, dt)
+            pub.put(Truth(seq(), t + dt, ids, [tuple(p) for p in state.p],
+                          [tuple(v) for v in state.v], physics.contacts,
+                          float(min(physics.min_clearance, 1e6))).encode())
+            truth_msgs += 1
+            truth = {rid: state.p[row[rid]] for rid in ids}
+            states: dict[int, RobotState] = {}
+            for rid in [lid, *ids]:
+                m = inbox.get("state", rid)
+                if isinstance(m, RobotState):
+                    states[rid] = m
+            if lid in states:
+                st = states[lid]
+                truth[lid] = np.array(st.p) + np.array(st.u) * (t + dt - st.t)
+            referee.record(t + dt, referee.errors(truth, states))
+        token.undeclare()
+        queryable.undeclare()
+        for s in subs:
+            s.undeclare()
+    return {
+        "collisions": physics.contacts,
+        "min_clearance_m": float(physics.min_clearance),
+        "truth_msgs": truth_msgs,
+        "missed_ticks": sched.missed,
+        "watchdog_stops": watchdog_stops,
+        "dropped": inbox.drops.as_dict(),
+        "robots": referee.summary(end_t),
+        "epoch": clock.epoch,
+        "speed": clock.speed,
+    }
+
+
+def run(args: argparse.Namespace) -> int:
+    """``swarm physics SCENARIO``."""
+    scenario = load_scenario(args.scenario)
+    stop = threading.Event()
+    with handle_stop_signals(stop):
+        summary = main(session_config(args), scenario, ns=args.ns, epoch=args.epoch,
+                       speed=args.speed, seed=args.seed, duration=args.duration, stop=stop)
+    print(summary_line("physics", None, summary), flush=True)
+    return 0

@@ -1,0 +1,358 @@
+"""``swarm launch SCENARIO``: a whole swarm as local processes, supervised.
+
+The launcher starts, each as its own OS process through the ``swarm`` command line
+(never by forking after a Zenoh session is open): a Zenoh router on a free loopback
+port, the pool physics, the camera, the virtual leader, one process per robot, the
+wire monitor (and, on request, the dashboard and a recorder). It hands all of them the
+same clock (``--epoch``, ``--speed``), watches them, reports a process that dies within
+a poll period (0.1 s), and on Ctrl-C, SIGTERM or the end of the run stops every process
+it started, by PID, leaving none behind.
+
+Its summary extends the ``swarm simulate`` JSON with what the wire monitor saw:
+``"wire": {"<class>": {"msgs", "bytes"}}`` and, per robot, ``state_msgs``, ``cmd_msgs``
+(on the wire) and ``reduction = 1 − (state + cmd) / (2 × control ticks)`` (SPEC §9).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+import uuid
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from swarm.errors import SwarmError
+from swarm.node import parse_summary_line
+from swarm.scenario import Scenario, load_scenario
+from swarm.transport import free_tcp_port
+
+__all__ = ["Child", "Supervisor", "launch", "run"]
+
+POLL_S = 0.1          # s between two looks at the children
+STOP_GRACE_S = 5.0    # s a child gets to exit after SIGTERM before SIGKILL
+
+
+@dataclass
+class Child:
+    """A process the launcher started."""
+
+    name: str
+    argv: list[str]
+    proc: subprocess.Popen[bytes]
+    log: Path
+    essential: bool = True          # its death is reported as a failure
+    reported: bool = False
+
+    @property
+    def pid(self) -> int:
+        return self.proc.pid
+
+
+@dataclass
+class Supervisor:
+    """Starts children, watches them, and stops every one of them (by PID)."""
+
+    logdir: Path
+    children: list[Child] = field(default_factory=list)
+    deaths: list[dict[str, Any]] = field(default_factory=list)
+    quiet: bool = False
+
+    def start(self, name: str, args: Sequence[str], *, essential: bool = True,
+              inherit_stdout: bool = False) -> Child:
+        """Start ``python -m swarm ARGS...`` with its output in ``<logdir>/<name>.log``."""
+        argv = [sys.executable, "-m", "swarm", *args]
+        log = self.logdir / f"{name}.log"
+        out = log.open("wb")
+        try:
+            proc = subprocess.Popen(
+                argv, stdin=subprocess.DEVNULL,
+                stdout=None if inherit_stdout else out, stderr=out,
+                start_new_session=True)   # Ctrl-C reaches the launcher, which stops them
+        finally:
+            out.close()
+        child = Child(name, argv, proc, log, essential)
+        self.children.append(child)
+        return child
+
+    def poll(self, expected_end: float | None = None) -> list[Child]:
+        """Children that exited since the last poll; a death is reported at once.
+
+        A child that exits non-zero, or before ``expected_end`` (wall time), died.
+        """
+        ended = []
+        for c in self.children:
+            if c.reported or c.proc.poll() is None:
+                continue
+            c.reported = True
+            ended.append(c)
+            code = c.proc.returncode
+            early = expected_end is not None and time.time() < expected_end - 0.5
+            if code != 0 or (early and c.essential):
+                self.deaths.append({"name": c.name, "pid": c.pid, "code": code,
+                                    "at": time.time()})
+                if not self.quiet:
+                    print(f"launch: {c.name} (pid {c.pid}) died with exit code {code}; "
+                          f"log {c.log}", file=sys.stderr, flush=True)
+        return ended
+
+    def alive(self, names: Sequence[str] | None = None) -> list[Child]:
+        """Children still running (optionally among ``names``)."""
+        return [c for c in self.children if c.proc.poll() is None
+                and (names is None or c.name in names)]
+
+    def stop(self, child: Child, grace: float = STOP_GRACE_S) -> None:
+        """SIGTERM, then SIGKILL after ``grace`` s, of one child (by PID)."""
+        if child.proc.poll() is None:
+            try:
+                child.proc.send_signal(signal.SIGTERM)
+            except ProcessLookupError:
+                pass
+            try:
+                child.proc.wait(grace)
+            except subprocess.TimeoutExpired:
+                child.proc.kill()
+                child.proc.wait(5.0)
+        child.reported = True
+
+    def stop_all(self, grace: float = STOP_GRACE_S) -> None:
+        """Stop every child still running: SIGTERM to all, then SIGKILL the late ones."""
+        for c in self.children:
+            if c.proc.poll() is None:
+                try:
+                    c.proc.send_signal(signal.SIGTERM)
+                except ProcessLookupError:
+                    pass
+        deadline = time.monotonic() + grace
+        for c in self.children:
+            try:
+                c.proc.wait(max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                c.proc.kill()
+                c.proc.wait(5.0)
+            c.reported = True
+
+    def summaries(self) -> dict[str, dict[str, Any]]:
+        """The ``SUMMARY`` line each child printed, by child name."""
+        out: dict[str, dict[str, Any]] = {}
+        for c in self.children:
+            try:
+                lines = c.log.read_text(errors="replace").splitlines()
+            except OSError:
+                continue
+            for line in reversed(lines):
+                data = parse_summary_line(line)
+                if data is not None:
+                    out[c.name] = data
+                    break
+        return out
+
+
+def _wait_for_line(child: Child, needle: str, timeout: float) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if child.proc.poll() is not None:
+            raise SwarmError(f"{child.name} exited with code {child.proc.returncode} while "
+                             f"starting; log {child.log}:\n{child.log.read_text()[-2000:]}")
+        if needle in child.log.read_text(errors="replace"):
+            return
+        time.sleep(0.05)
+    raise SwarmError(f"{child.name} did not print {needle!r} within {timeout:g} s; "
+                     f"log {child.log}")
+
+
+def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
+           speed: float = 1.0, duration: float | None = None, seed: int = 0,
+           ns: str | None = None, listen: str | None = None, camera_noise: bool = True,
+           dashboard: bool = False, record: str | None = None,
+           logdir: Path | None = None, stop: threading.Event | None = None,
+           quiet: bool = False) -> dict[str, Any]:
+    """Run one swarm to the end of its mission (or ``stop``) and return its summary."""
+    stop = stop or threading.Event()
+    duration = scenario.duration_s if duration is None else duration
+    ns = ns or f"run{uuid.uuid4().hex[:8]}"
+    endpoint = listen or f"tcp/127.0.0.1:{free_tcp_port()}"
+    logdir = logdir or Path(tempfile.mkdtemp(prefix=f"swarm-{scenario.name}-"))
+    logdir.mkdir(parents=True, exist_ok=True)
+    sup = Supervisor(logdir, quiet=quiet)
+    wall0 = time.time()
+    try:
+        router = sup.start("router", ["router", "--listen", endpoint])
+        _wait_for_line(router, "router listening", 15.0)
+        common = ["--connect", endpoint, "--ns", ns]
+        wire_json = logdir / "wire.json"
+        wire = sup.start("wire", ["wire", *common, "--quiet", "--json", str(wire_json)],
+                         essential=False)
+        _wait_for_line(wire, "wire listening", 15.0)
+        n = len(scenario.robots)
+        epoch = time.time() + 3.0 + 0.3 * n
+        clock = ["--epoch", repr(epoch), "--speed", repr(speed)]
+        dur = ["--duration", repr(duration)]
+        sup.start("physics", ["physics", scenario_arg, *common, *clock, *dur,
+                              "--seed", str(seed)])
+        sup.start("camera", ["camera", scenario_arg, *common, *clock, *dur, "--seed",
+                             str(seed), *([] if camera_noise else ["--no-noise"])])
+        sup.start("leader", ["leader", scenario_arg, *common, *clock, *dur])
+        for r in scenario.robots:
+            sup.start(f"robot{r.id}", ["agent", scenario_arg, "--id", str(r.id), *common,
+                                       *clock, *dur, "--trigger", trigger])
+        if record:
+            sup.start("record", ["record", record, *common], essential=False)
+        if dashboard:
+            sup.start("dashboard", ["dashboard", *common, "--scenario", scenario_arg],
+                      essential=False, inherit_stdout=True)
+        workers = ["physics", "camera", "leader", *(f"robot{r.id}" for r in scenario.robots)]
+        end_wall = epoch + duration / speed
+        while not stop.is_set():
+            sup.poll(expected_end=end_wall)
+            if not sup.alive(workers):
+                break
+            if time.time() > end_wall + 20.0:
+                if not quiet:
+                    print("launch: processes still running 20 s after the end; stopping "
+                          "them", file=sys.stderr, flush=True)
+                break
+            stop.wait(POLL_S)
+        for c in sup.alive(["record", "wire", "dashboard"]):
+            sup.stop(c)
+    finally:
+        sup.stop_all()
+    wall = time.time() - wall0
+    return build_summary(scenario, trigger, duration, speed, wall, sup, logdir, camera_noise,
+                         interrupted=stop.is_set())
+
+
+def build_summary(scenario: Scenario, trigger: str, duration: float, speed: float,
+                  wall: float, sup: Supervisor, logdir: Path, camera_noise: bool,
+                  interrupted: bool = False) -> dict[str, Any]:
+    """Merge the children's summaries and the wire counts into the run summary."""
+    sums = sup.summaries()
+    physics = sums.get("physics", {})
+    wire: dict[str, Any] = {}
+    wire_file = logdir / "wire.json"
+    if wire_file.is_file():
+        wire = json.loads(wire_file.read_text())
+    wire_robots = wire.get("robots", {})
+    ticks = int(round(duration * scenario.tick_hz))
+    robots: dict[str, Any] = {}
+    triggering: set[str] = set()
+    for r in scenario.robots:
+        own = sums.get(f"robot{r.id}", {})
+        ref = physics.get("robots", {}).get(str(r.id), {})
+        seen = wire_robots.get(str(r.id), {})
+        state_msgs = seen.get("state", {}).get("msgs", 0)
+        cmd_msgs = seen.get("cmd", {}).get("msgs", 0)
+        updates = own.get("updates", 0)
+        triggering.update(own.get("obstacles_triggering_avoidance", []))
+        robots[str(r.id)] = {
+            "ticks": ticks,
+            "events": own.get("events", 0),
+            "avoidance_ticks": own.get("avoidance_ticks", 0),
+            "updates": updates,
+            "update_reduction": 1.0 - updates / ticks if ticks else 0.0,
+            "state_msgs": state_msgs,
+            "cmd_msgs": cmd_msgs,
+            "reduction": 1.0 - (state_msgs + cmd_msgs) / (2.0 * ticks) if ticks else 0.0,
+            "own_state_msgs": own.get("state_msgs", 0),
+            "own_cmd_msgs": own.get("cmd_msgs", 0),
+            "executed_ticks": own.get("ticks", 0),
+            "missed_ticks": own.get("missed_ticks", 0),
+            "dropped": own.get("dropped", {}),
+            "final_error_m": ref.get("final_error_m", float("nan")),
+            "rms_error_last10pct_m": ref.get("rms_error_last10pct_m", float("nan")),
+        }
+    return {
+        "scenario": scenario.name,
+        "trigger": trigger.split(":")[0],
+        "trigger_spec": trigger,
+        "duration_s": duration,
+        "tick_hz": scenario.tick_hz,
+        "wall_s": wall,
+        "speed": speed,
+        "camera_noise": camera_noise,
+        "collisions": physics.get("collisions", -1),
+        "min_clearance_m": physics.get("min_clearance_m", float("nan")),
+        "obstacles_triggering_avoidance": sorted(triggering),
+        "wire": wire.get("wire", {}),
+        "robots": robots,
+        "leader": sums.get("leader", {}),
+        "processes": {c.name: {"pid": c.pid, "exit_code": c.proc.returncode}
+                      for c in sup.children},
+        "deaths": sup.deaths,
+        "interrupted": interrupted,
+        "logdir": str(logdir),
+    }
+
+
+def print_summary(summary: dict[str, Any], other: dict[str, Any] | None = None) -> None:
+    """A table of a launched run; with ``other``, the two side by side."""
+    from rich.console import Console
+    from rich.table import Table
+
+    runs = [summary] if other is None else [other, summary]
+    table = Table(title=f"{summary['scenario']} on Zenoh — {summary['duration_s']:.1f} s at "
+                        f"{summary['tick_hz']:g} Hz, speed {summary['speed']:g}")
+    table.add_column("robot", justify="right")
+    for run_ in runs:
+        tag = run_["trigger_spec"]
+        for col in ("state msgs", "cmd msgs", "wire reduction", "rms err (m)"):
+            table.add_column(f"{tag}\n{col}", justify="right")
+    for rid in summary["robots"]:
+        row = [rid]
+        for run_ in runs:
+            r = run_["robots"][rid]
+            row += [str(r["state_msgs"]), str(r["cmd_msgs"]), f"{100 * r['reduction']:.1f} %",
+                    f"{r['rms_error_last10pct_m']:.3f}"]
+        table.add_row(*row)
+    console = Console()
+    console.print(table)
+    for run_ in runs:
+        w = run_["wire"]
+        console.print(f"[{run_['trigger_spec']}] collisions {run_['collisions']}, min clearance "
+                      f"{run_['min_clearance_m']:.3f} m, wire " + ", ".join(
+                          f"{k} {v['msgs']} msgs/{v['bytes']} B" for k, v in w.items()
+                          if v.get("msgs")))
+        for d in run_["deaths"]:
+            console.print(f"[red]{d['name']} (pid {d['pid']}) died with code {d['code']}[/red]")
+
+
+def run(args: argparse.Namespace) -> int:
+    """``swarm launch SCENARIO [...]``."""
+    scenario = load_scenario(args.scenario)
+    if args.duration is not None and args.duration > scenario.duration_s + 60:
+        raise SwarmError(f"--duration {args.duration:g} s is far beyond the mission "
+                         f"({scenario.duration_s:.1f} s)")
+    stop = threading.Event()
+    from swarm.router import handle_stop_signals
+
+    dashboard = not args.headless
+    common = dict(speed=args.speed, duration=args.duration, seed=args.seed,
+                  listen=args.listen, camera_noise=not args.no_camera_noise, stop=stop,
+                  record=args.record)
+    with handle_stop_signals(stop):
+        baseline = None
+        if args.compare:
+            baseline = launch(args.scenario, scenario, trigger="continuous", ns=args.ns,
+                              dashboard=False, **common)
+        summary = launch(args.scenario, scenario, trigger=args.trigger, ns=args.ns,
+                         dashboard=dashboard, **common)
+    if baseline is not None:
+        summary["baseline"] = baseline
+    print_summary(summary, baseline)
+    if args.summary_json:
+        Path(args.summary_json).write_text(json.dumps(summary, indent=2) + "\n")
+    if stop.is_set():
+        return 130
+    return 1 if summary["deaths"] else 0
+
+
+if os.name != "posix":  # pragma: no cover
+    raise SwarmError("swarm launch needs a POSIX system (process groups, signals)")

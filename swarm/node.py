@@ -1,0 +1,194 @@
+"""Building blocks of the swarm's processes (robot, leader, physics, camera, tools).
+
+Each process is a small ``main(...)`` doing its Zenoh work in a ``with`` session, in the
+style of the zenoh-python examples. What they share lives here:
+
+* :class:`Inbox` — subscriber callbacks that only decode, validate and store (Zenoh
+  runs every callback of a session on one FIFO: keep them tiny, ZENOH-NOTES); a bad
+  message is counted and dropped, never raised;
+* :class:`SeqCounter` — per-publisher sequence numbers that keep increasing across a
+  restart of the process (they start from the wall clock in µs), so receivers' stale
+  filters accept a restarted publisher;
+* :func:`resolve_clock` — the shared clock from ``--epoch/--speed`` or from physics;
+* :func:`session_config` — the client config from ``--config/--connect``;
+* :func:`summary_line` / :func:`parse_summary_line` — the one stable JSON line a
+  process prints when it ends, which the launcher collects.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import threading
+import time
+from collections import deque
+from collections.abc import Callable, Hashable
+from typing import Any
+
+import zenoh
+
+from swarm import keys
+from swarm.clock import SimClock
+from swarm.errors import ConfigError
+from swarm.messages import (
+    DROP_STALE,
+    ClockInfo,
+    DropCounter,
+    Message,
+    SeqGuard,
+    decode,
+    decode_or_drop,
+)
+from swarm.transport import load_config
+
+__all__ = [
+    "SUMMARY_PREFIX",
+    "Inbox",
+    "SeqCounter",
+    "parse_summary_line",
+    "resolve_clock",
+    "session_config",
+    "summary_line",
+]
+
+SUMMARY_PREFIX = "SUMMARY "
+"""Prefix of the JSON line each process prints to stdout when it ends."""
+
+
+class SeqCounter:
+    """Increasing sequence numbers for one publisher, continuing across restarts."""
+
+    def __init__(self) -> None:
+        self._next = time.time_ns() // 1000
+
+    def __call__(self) -> int:
+        value = self._next
+        self._next += 1
+        return value
+
+
+class Inbox:
+    """Latest validated message per (kind, id), filled by Zenoh subscriber callbacks.
+
+    Parameters
+    ----------
+    drops : DropCounter
+        Where invalid and stale messages are counted.
+    """
+
+    def __init__(self, drops: DropCounter | None = None) -> None:
+        self.drops = drops if drops is not None else DropCounter()
+        self.guard = SeqGuard()
+        self.latest: dict[Hashable, Message] = {}
+        self.queues: dict[Hashable, deque[Message]] = {}
+        self.received = 0
+        self._lock = threading.Lock()
+
+    def handler(self, kind: str, *, queue: int = 0,
+                on_message: Callable[[Message], None] | None = None
+                ) -> Callable[[zenoh.Sample], None]:
+        """A subscriber callback for messages of ``kind``.
+
+        Parameters
+        ----------
+        kind : str
+            Expected message kind; anything else is dropped as invalid.
+        queue : int
+            If > 0, also keep the last ``queue`` messages per source (for estimators
+            that must see every fix); otherwise only the latest.
+        on_message : callable, optional
+            Called with each accepted message (keep it tiny).
+        """
+
+        def callback(sample: zenoh.Sample) -> None:
+            msg = decode_or_drop(sample.payload, kind, self.drops)
+            if msg is None:
+                return
+            source = (kind, getattr(msg, "id", None))
+            if not self.guard.accept(source, msg.seq):  # type: ignore[attr-defined]
+                self.drops.count(kind, DROP_STALE)
+                return
+            with self._lock:
+                self.latest[source] = msg
+                self.received += 1
+                if queue:
+                    q = self.queues.get(source)
+                    if q is None:
+                        q = self.queues[source] = deque(maxlen=queue)
+                    q.append(msg)
+            if on_message is not None:
+                on_message(msg)
+
+        return callback
+
+    def get(self, kind: str, source_id: int | None = None) -> Message | None:
+        """The latest accepted message of ``kind`` from ``source_id`` (None if none)."""
+        return self.latest.get((kind, source_id))
+
+    def drain(self, kind: str, source_id: int | None = None) -> list[Message]:
+        """Take every queued message of ``kind`` from ``source_id``, oldest first."""
+        with self._lock:
+            q = self.queues.get((kind, source_id))
+            if not q:
+                return []
+            out = list(q)
+            q.clear()
+        return out
+
+    def forget(self, kind: str, source_id: int | None) -> None:
+        """Forget a source (it left): its last message and its sequence number."""
+        with self._lock:
+            self.latest.pop((kind, source_id), None)
+            self.queues.pop((kind, source_id), None)
+        self.guard.reset((kind, source_id))
+
+
+def session_config(args: argparse.Namespace) -> zenoh.Config:
+    """The client Zenoh config of a process from its ``--config`` and ``--connect``."""
+    return load_config(getattr(args, "config", None), role="client",
+                       connect=getattr(args, "connect", []) or [])
+
+
+def resolve_clock(session: zenoh.Session, ns: str, epoch: float | None,
+                  speed: float | None, timeout: float = 30.0,
+                  stop: threading.Event | None = None) -> SimClock:
+    """The shared clock: from ``--epoch``/``--speed`` if given, else from physics.
+
+    Raises
+    ------
+    ConfigError
+        If no clock was given and physics did not answer within ``timeout`` s.
+    """
+    if epoch is not None:
+        return SimClock(epoch, speed if speed is not None else 1.0)
+    deadline = time.monotonic() + timeout
+    key = keys.clock_key(ns)
+    while time.monotonic() < deadline and not (stop is not None and stop.is_set()):
+        for reply in session.get(key, timeout=1.0):
+            if reply.ok is None:
+                continue
+            try:
+                info = decode(reply.ok.payload, "clock")
+            except Exception:
+                continue
+            assert isinstance(info, ClockInfo)
+            return SimClock(info.epoch, speed if speed is not None else info.speed)
+        time.sleep(0.2)
+    raise ConfigError(f"no clock: give --epoch, or start the physics process of namespace "
+                      f"{ns!r} (nothing answered on {key} within {timeout:g} s)")
+
+
+def summary_line(role: str, ident: int | str | None, data: dict[str, Any]) -> str:
+    """The final stdout line of a process: ``SUMMARY {"role":..,"id":..,...}``."""
+    return SUMMARY_PREFIX + json.dumps({"role": role, "id": ident, **data}, sort_keys=True)
+
+
+def parse_summary_line(line: str) -> dict[str, Any] | None:
+    """Inverse of :func:`summary_line`; None for any other line."""
+    if not line.startswith(SUMMARY_PREFIX):
+        return None
+    try:
+        data = json.loads(line[len(SUMMARY_PREFIX):])
+    except json.JSONDecodeError:
+        return None
+    return data if isinstance(data, dict) else None
