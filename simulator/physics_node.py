@@ -7,8 +7,12 @@ renders. It is also the clock master (it answers ``swarm/<ns>/sim/clock``) and t
 referee: it counts contacts and measures each robot's true formation error
 ``‖(p_i − p_parent) − e_l^d‖`` with the desired angles the robots broadcast.
 
-A robot whose commands stop for longer than ``watchdog_s`` of simulated time (its
-process died or hangs) is brought to a stop, as a real robot's motor controller would.
+Watchdog: a robot whose process died or hangs is brought to a stop after
+``watchdog_s`` of simulated time, as a real robot's motor controller would. Commands
+are legitimately sparse under event-triggered control (seconds apart in cruise mode),
+so their age says nothing; the robot's liveliness token does: it disappears at once
+when the process dies and after the Zenoh lease (``transport/link/tx/lease``) when it
+hangs.
 """
 
 from __future__ import annotations
@@ -34,7 +38,7 @@ from swarm.transport import open_session
 
 __all__ = ["FormationReferee", "build_physics", "main", "run"]
 
-WATCHDOG_S = 1.0  # s of simulated time without a command before a robot is stopped
+WATCHDOG_S = 0.2  # s of simulated time after a robot's liveliness loss before it is stopped
 
 
 def build_physics(scenario: Scenario, seed: int = 0) -> PoolPhysics:
@@ -119,7 +123,8 @@ def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
     referee = FormationReferee(scenario)
     seq = SeqCounter()
     clock_payload = ClockInfo(clock.epoch, clock.speed).encode()
-    stopped_by_watchdog: set[int] = set()
+    lost: dict[int, float] = {}         # robot id -> wall time its token disappeared
+    stopped: set[int] = set()
     watchdog_stops = 0
     truth_msgs = 0
     with open_session(conf) as session:
@@ -131,6 +136,17 @@ def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
         def answer_clock(query: zenoh.Query) -> None:
             query.reply(keys.clock_key(ns), clock_payload)
 
+        def on_token(sample: zenoh.Sample) -> None:
+            info = keys.parse(str(sample.key_expr))
+            if info.robot_id is None:
+                return
+            if sample.kind == zenoh.SampleKind.DELETE:
+                lost.setdefault(info.robot_id, time.time())
+            else:
+                lost.pop(info.robot_id, None)
+
+        subs.append(session.liveliness().declare_subscriber(
+            keys.alive_key(ns, "robot", keys.ANY), on_token, history=True))
         queryable = session.declare_queryable(keys.clock_key(ns), answer_clock)
         pub = session.declare_publisher(keys.truth_key(ns))
         token = session.liveliness().declare_token(keys.alive_key(ns, "physics", 0))
@@ -140,18 +156,20 @@ def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
             t = sched.next(stop)
             if t is None or t >= end_t:
                 break
+            now = time.time()
             for rid in ids:
-                cmd = inbox.get("cmd", rid)
                 k = row[rid]
+                since = lost.get(rid)
+                if since is not None and (now - since) * clock.speed >= watchdog_s:
+                    if rid not in stopped:
+                        stopped.add(rid)
+                        watchdog_stops += 1
+                    u[k] = 0.0          # watchdog: the robot's process is gone
+                    continue
+                stopped.discard(rid)
+                cmd = inbox.get("cmd", rid)
                 if isinstance(cmd, Command):
-                    if t - cmd.t > watchdog_s:
-                        if rid not in stopped_by_watchdog:
-                            stopped_by_watchdog.add(rid)
-                            watchdog_stops += 1
-                        u[k] = 0.0
-                    else:
-                        stopped_by_watchdog.discard(rid)
-                        u[k] = cmd.u
+                    u[k] = cmd.u        # zero-order hold of the last command
             physics.step(state, u, dt)
             pub.put(Truth(seq(), t + dt, ids, [tuple(p) for p in state.p],
                           [tuple(v) for v in state.v], physics.contacts,

@@ -65,3 +65,4 @@ camera:
   view_m: [6.0, 4.8]
   px_per_m: 100
   fix_std_m: 0.003
+  depth_std_m: 0.005

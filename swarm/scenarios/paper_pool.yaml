@@ -62,7 +62,7 @@ localization:
   std_m: 0.01
   depth_std_m: 0.01
   rate_hz: 10
-  q: 0.002
+  q: 0.0002
 camera:
   rate_hz: 10
   follow: false
@@ -70,3 +70,4 @@ camera:
   view_m: [4.4, 3.6]
   px_per_m: 120
   fix_std_m: 0.003
+  depth_std_m: 0.005

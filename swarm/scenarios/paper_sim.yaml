@@ -63,10 +63,11 @@ localization:
   std_m: 0.005
   depth_std_m: 0.005
   rate_hz: 20
-  q: 0.002
+  q: 0.0002
 camera:
   rate_hz: 20
   follow: true
   view_m: [6.0, 4.8]
   px_per_m: 120
   fix_std_m: 0.003
+  depth_std_m: 0.005
