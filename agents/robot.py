@@ -20,6 +20,8 @@ from __future__ import annotations
 import argparse
 import math
 import threading
+import time
+from collections import deque
 from typing import Any
 
 import numpy as np
@@ -36,9 +38,26 @@ from swarm.router import handle_stop_signals
 from swarm.scenario import Scenario, load_scenario
 from swarm.transport import open_session
 
-__all__ = ["main", "neighbour_state", "run"]
+__all__ = ["LatencyStats", "main", "neighbour_state", "run"]
 
 TELEMETRY_HZ = 5.0  # Hz of simulated time
+
+
+class LatencyStats:
+    """A bounded sample of latencies (s) with p50 / p99 / max in milliseconds."""
+
+    def __init__(self, maxlen: int = 20000) -> None:
+        self.samples: deque[float] = deque(maxlen=maxlen)
+
+    def add(self, seconds: float) -> None:
+        self.samples.append(seconds)
+
+    def summary(self) -> dict[str, float]:
+        if not self.samples:
+            return {"n": 0}
+        a = np.sort(np.fromiter(self.samples, float)) * 1e3
+        return {"n": len(a), "p50_ms": float(np.percentile(a, 50)),
+                "p99_ms": float(np.percentile(a, 99)), "max_ms": float(a[-1])}
 
 
 def neighbour_state(msg: RobotState) -> NeighbourState:
@@ -72,9 +91,19 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
     triggering: set[str] = set()
     robot_names = {f"robot{i}" for i in scenario.robot_ids}
 
+    # Latencies, measured against the shared clock: a parent's state from its publish
+    # tick to our reception, and a camera frame (truth instant) to our command.
+    state_latency = LatencyStats()
+    frame_latency = LatencyStats()
+    clock_ref: list = []
+
+    def on_parent_state(msg: Any) -> None:
+        if clock_ref:
+            state_latency.add(time.time() - clock_ref[0].wall_of(msg.t))
+
     with open_session(conf) as session:
         subs = [session.declare_subscriber(keys.state_key(ns, ctrl.parent_id),
-                                           inbox.handler("state"))]
+                                           inbox.handler("state", on_message=on_parent_state))]
         subs += [session.declare_subscriber(keys.state_key(ns, c), inbox.handler("state"))
                  for c in ctrl.children]
         subs.append(session.declare_subscriber(keys.camera_key(ns, robot_id),
@@ -90,6 +119,7 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
         queryable = session.declare_queryable(keys.state_key(ns, robot_id), answer)
         token = session.liveliness().declare_token(keys.alive_key(ns, "robot", robot_id))
         clock = resolve_clock(session, ns, epoch, speed, stop=stop)
+        clock_ref.append(clock)
         for source in (ctrl.parent_id, *ctrl.children):
             fetch_latest(session, keys.state_key(ns, source), inbox)
 
@@ -108,6 +138,7 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
             if kf is not None:
                 kf.predict(u_prev, dt)
             near: tuple = ()
+            frame_t = None
             for fix in fixes:
                 assert isinstance(fix, CameraFix)
                 counts["fixes"] += 1
@@ -118,6 +149,7 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
                 else:
                     kf.update(z, np.maximum(np.array(fix.std), 1e-4))
                 near = fix.near
+                frame_t = fix.t
             if not near:
                 latest = inbox.get("camera", robot_id)
                 near = latest.near if isinstance(latest, CameraFix) else ()
@@ -148,6 +180,8 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
             if d.command_changed:
                 pub_cmd.put(Command(robot_id, seq(), t, tuple(d.u)).encode())
                 counts["cmd_msgs"] += 1
+                if frame_t is not None:
+                    frame_latency.add(time.time() - clock.wall_of(frame_t))
             u_prev = np.array(d.u)
             if t >= next_tel and p_hat is not None and parent is not None:
                 next_tel = t + 1.0 / TELEMETRY_HZ
@@ -173,6 +207,8 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
         **counts, "dropped": inbox.drops.as_dict(),
         "obstacles_triggering_avoidance": sorted(triggering),
         "link_deflection_rad": [wrap(a) for a in ctrl.adapt.deflection],
+        "latency": {"parent_state": state_latency.summary(),
+                    "camera_frame_to_command": frame_latency.summary()},
     }
 
 

@@ -51,6 +51,8 @@ class Child:
     log: Path
     essential: bool = True          # its death is reported as a failure
     reported: bool = False
+    started: float = field(default_factory=time.time)
+    usage: dict[str, float] = field(default_factory=dict)
 
     @property
     def pid(self) -> int:
@@ -81,7 +83,18 @@ class Supervisor:
             out.close()
         child = Child(name, argv, proc, log, essential)
         self.children.append(child)
+        if not self.quiet:
+            print(f"launch: started {name} (pid {proc.pid})", file=sys.stderr, flush=True)
         return child
+
+    def sample_usage(self) -> None:
+        """Read each live child's CPU time and memory from /proc (Linux)."""
+        for c in self.children:
+            if c.proc.poll() is None:
+                usage = proc_usage(c.pid)
+                if usage:
+                    usage["wall_s"] = time.time() - c.started
+                    c.usage = usage
 
     def poll(self, expected_end: float | None = None) -> list[Child]:
         """Children that exited since the last poll; a death is reported at once.
@@ -156,6 +169,29 @@ class Supervisor:
         return out
 
 
+_CLK_TCK = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
+
+
+def proc_usage(pid: int) -> dict[str, float]:
+    """CPU seconds (user + system) and resident memory (MiB, current and peak) of a PID.
+
+    Reads ``/proc/<pid>/stat`` and ``/proc/<pid>/status``; empty where /proc is absent.
+    """
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+        status = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return {}
+    fields_ = stat.rsplit(")", 1)[1].split()
+    cpu = (int(fields_[11]) + int(fields_[12])) / _CLK_TCK
+    mem = {}
+    for line in status.splitlines():
+        key, _, value = line.partition(":")
+        if key in ("VmRSS", "VmHWM"):
+            mem[key] = int(value.split()[0]) / 1024.0
+    return {"cpu_s": cpu, "rss_mb": mem.get("VmRSS", 0.0), "peak_rss_mb": mem.get("VmHWM", 0.0)}
+
+
 def _wait_for_line(child: Child, needle: str, timeout: float) -> None:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
@@ -211,8 +247,12 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
                       essential=False, inherit_stdout=True)
         workers = ["physics", "camera", "leader", *(f"robot{r.id}" for r in scenario.robots)]
         end_wall = epoch + duration / speed
+        next_sample = 0.0
         while not stop.is_set():
             sup.poll(expected_end=end_wall)
+            if time.monotonic() >= next_sample:
+                sup.sample_usage()
+                next_sample = time.monotonic() + 1.0
             if not sup.alive(workers):
                 break
             if time.time() > end_wall + 20.0:
@@ -284,7 +324,7 @@ def build_summary(scenario: Scenario, trigger: str, duration: float, speed: floa
         "wire": wire.get("wire", {}),
         "robots": robots,
         "leader": sums.get("leader", {}),
-        "processes": {c.name: {"pid": c.pid, "exit_code": c.proc.returncode}
+        "processes": {c.name: {"pid": c.pid, "exit_code": c.proc.returncode, **c.usage}
                       for c in sup.children},
         "deaths": sup.deaths,
         "interrupted": interrupted,
