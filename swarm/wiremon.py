@@ -1,0 +1,370 @@
+"""``swarm wire``: count what goes on the wire, per key class and per robot.
+
+Like ``ros2 topic hz`` / ``bw``, but for a whole namespace: a client session
+subscribes to ``swarm/<ns>/**`` and counts messages and payload bytes per class
+(``state``, ``cmd``, ``telemetry``, ``camera``, ``truth``, ``other``; see
+:mod:`swarm.keys`) and per robot. It only listens, so it does not change the traffic
+it measures (the router forwards each sample once more, to it).
+
+Bytes are payload bytes (``len(sample.payload)``). The Zenoh framing adds about 11
+bytes per message of a declared publisher, plus IPv4/TCP headers per segment
+(ZENOH-NOTES); no per-transport counters exist in this build of Zenoh.
+
+Output contract of :func:`run` (for launchers and tests): once subscribed, one line on
+stderr, flushed::
+
+    wire listening on swarm/<ns>/**
+
+then, at the end (``--duration`` elapsed, SIGINT or SIGTERM), the summary table on
+stdout and, with ``--json FILE``::
+
+    {"duration_s": float,
+     "wire": {"<class>": {"msgs": int, "bytes": int}},
+     "robots": {"<id>": {"<class>": {"msgs": int, "bytes": int}}}}
+
+``wire`` always has the data classes (``state cmd telemetry camera truth``), zeros
+included, plus any other class seen; ``robots`` has, for each robot seen, the classes
+seen for it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import json
+import os
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterable
+from pathlib import Path
+from typing import Any
+
+import zenoh
+
+from swarm import keys
+from swarm.transport import handle_stop_signals, load_config, open_session
+
+__all__ = [
+    "DATA_CLASSES",
+    "READY_PREFIX",
+    "WireCounter",
+    "listen",
+    "render_table",
+    "run",
+    "write_json",
+]
+
+DATA_CLASSES: tuple[str, ...] = ("state", "cmd", "telemetry", "camera", "truth")
+"""Classes always present in :meth:`WireCounter.summary` ``["wire"]``."""
+
+READY_PREFIX = "wire listening on "
+"""Start of the stderr line :func:`run` prints once subscribed."""
+
+_CACHE_MAX = 8192  # distinct keys remembered by WireCounter's classification cache
+
+
+class WireCounter:
+    """Message and byte counts per class and per robot, with sliding-window rates.
+
+    Pure bookkeeping (no Zenoh): feed it ``(key, nbytes)`` with :meth:`observe`. Not
+    thread-safe: call it from one thread (:func:`listen` queues samples from the
+    Zenoh callback and counts them in its own loop).
+
+    Parameters
+    ----------
+    window : float
+        Width (s) of the sliding window of :meth:`rates`.
+    bucket : float
+        Resolution (s) of that window.
+    clock : callable
+        Monotonic clock in seconds (injected by tests).
+    """
+
+    def __init__(
+        self,
+        *,
+        window: float = 2.0,
+        bucket: float = 0.1,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        if not (window > 0 and bucket > 0 and bucket <= window):
+            raise ValueError(f"expected 0 < bucket <= window, got bucket={bucket}, window={window}")
+        self.window = window
+        self.bucket = bucket
+        self._clock = clock
+        self.start = clock()
+        self._totals: dict[str, list[int]] = {}
+        self._robots: dict[int, dict[str, list[int]]] = {}
+        self._buckets: collections.deque[tuple[int, dict[str, list[int]]]] = collections.deque()
+        self._cache: dict[str, tuple[str, int | None]] = {}
+
+    def restart(self) -> None:
+        """Zero every count and restart the clock of :meth:`summary`."""
+        self.start = self._clock()
+        self._totals.clear()
+        self._robots.clear()
+        self._buckets.clear()
+
+    def _classify(self, key: str) -> tuple[str, int | None]:
+        hit = self._cache.get(key)
+        if hit is None:
+            info = keys.parse(key)
+            hit = (info.klass, info.robot_id if info.klass != "alive" else None)
+            if len(self._cache) >= _CACHE_MAX:
+                self._cache.clear()
+            self._cache[key] = hit
+        return hit
+
+    def observe(self, key: str, nbytes: int, now: float | None = None) -> None:
+        """Count one message of ``nbytes`` payload bytes on ``key``."""
+        klass, robot = self._classify(key)
+        tot = self._totals.get(klass)
+        if tot is None:
+            tot = self._totals[klass] = [0, 0]
+        tot[0] += 1
+        tot[1] += nbytes
+        if robot is not None:
+            per = self._robots.setdefault(robot, {})
+            cnt = per.get(klass)
+            if cnt is None:
+                cnt = per[klass] = [0, 0]
+            cnt[0] += 1
+            cnt[1] += nbytes
+        idx = int((self._clock() if now is None else now) // self.bucket)
+        if not self._buckets or self._buckets[-1][0] != idx:
+            self._buckets.append((idx, {}))
+            self._prune(idx)
+        slot = self._buckets[-1][1]
+        cnt = slot.get(klass)
+        if cnt is None:
+            cnt = slot[klass] = [0, 0]
+        cnt[0] += 1
+        cnt[1] += nbytes
+
+    def observe_many(self, items: Iterable[tuple[str, int]], now: float | None = None) -> None:
+        """:meth:`observe` each ``(key, nbytes)``, all at time ``now``."""
+        t = self._clock() if now is None else now
+        for key, nbytes in items:
+            self.observe(key, nbytes, t)
+
+    def _prune(self, idx: int) -> None:
+        oldest = idx - int(round(self.window / self.bucket)) + 1
+        while self._buckets and self._buckets[0][0] < oldest:
+            self._buckets.popleft()
+
+    def totals(self) -> dict[str, dict[str, int]]:
+        """``{class: {"msgs": n, "bytes": n}}`` since the start, for the classes seen."""
+        return {k: {"msgs": v[0], "bytes": v[1]} for k, v in self._totals.items()}
+
+    def robots(self) -> dict[int, dict[str, dict[str, int]]]:
+        """``{robot_id: {class: {"msgs": n, "bytes": n}}}`` since the start."""
+        return {
+            rid: {k: {"msgs": v[0], "bytes": v[1]} for k, v in per.items()}
+            for rid, per in sorted(self._robots.items())
+        }
+
+    def rates(self, now: float | None = None) -> dict[str, dict[str, float]]:
+        """``{class: {"msgs_per_s": r, "bytes_per_s": r}}`` over the last ``window`` s.
+
+        At the start, the rates are over the time elapsed (at least one bucket), not
+        the whole window, so that they are not underestimated.
+        """
+        t = self._clock() if now is None else now
+        idx = int(t // self.bucket)
+        self._prune(idx)
+        span = max(self.bucket, min(self.window, t - self.start))
+        sums: dict[str, list[int]] = {}
+        for _i, slot in self._buckets:
+            for klass, (m, b) in slot.items():
+                acc = sums.setdefault(klass, [0, 0])
+                acc[0] += m
+                acc[1] += b
+        return {k: {"msgs_per_s": m / span, "bytes_per_s": b / span}
+                for k, (m, b) in sums.items()}
+
+    def summary(self, now: float | None = None) -> dict[str, Any]:
+        """The JSON summary: ``{"duration_s", "wire", "robots"}`` (module docstring)."""
+        t = self._clock() if now is None else now
+        wire = {k: {"msgs": 0, "bytes": 0} for k in DATA_CLASSES}
+        wire.update(self.totals())
+        ordered = {k: wire[k] for k in keys.CLASSES if k in wire}
+        return {
+            "duration_s": max(0.0, t - self.start),
+            "wire": ordered,
+            "robots": {str(rid): per for rid, per in self.robots().items()},
+        }
+
+
+def listen(
+    config: zenoh.Config,
+    ns: str,
+    duration: float | None,
+    on_update: Callable[[WireCounter], None] | None = None,
+    *,
+    stop_event: threading.Event | None = None,
+    on_ready: Callable[[str], None] | None = None,
+    update_interval: float = 0.5,
+) -> dict[str, Any]:
+    """Count the traffic of namespace ``ns`` for ``duration`` seconds.
+
+    Parameters
+    ----------
+    config : zenoh.Config
+        A client config (``load_config(..., role="client")``).
+    ns : str
+        Namespace; subscribes to ``swarm/<ns>/**``.
+    duration : float or None
+        Seconds to listen, counted from the subscription; None until ``stop_event``.
+    on_update : callable, optional
+        Called with the counter every ``update_interval`` seconds (live display).
+    stop_event : threading.Event, optional
+        Set it to stop early.
+    on_ready : callable, optional
+        Called with the subscribed key expression once the subscriber is declared.
+    update_interval : float
+        Seconds between ``on_update`` calls.
+
+    Returns
+    -------
+    dict
+        :meth:`WireCounter.summary`.
+
+    Raises
+    ------
+    ConfigError
+        Invalid namespace, or no router.
+    ValueError
+        If neither ``duration`` nor ``stop_event`` is given.
+    """
+    if duration is None and stop_event is None:
+        raise ValueError("listen: give a duration or a stop_event")
+    key_expr = keys.all_keys(ns)
+    stop = stop_event if stop_event is not None else threading.Event()
+    counter = WireCounter()
+    pending: collections.deque[tuple[str, int]] = collections.deque()
+    append = pending.append
+
+    def on_sample(sample: zenoh.Sample) -> None:
+        # Runs on Zenoh's callback thread, which every subscriber of the session
+        # shares: only queue (ZENOH-NOTES, slow callbacks).
+        append((str(sample.key_expr), len(sample.payload)))
+
+    def drain() -> None:
+        now = time.monotonic()
+        popleft = pending.popleft
+        while pending:
+            key, nbytes = popleft()
+            counter.observe(key, nbytes, now)
+
+    with open_session(config) as session:
+        subscriber = session.declare_subscriber(key_expr, on_sample)
+        try:
+            counter.restart()
+            if on_ready is not None:
+                on_ready(key_expr)
+            deadline = None if duration is None else counter.start + duration
+            next_update = counter.start + update_interval
+            while not stop.is_set():
+                now = time.monotonic()
+                if deadline is not None and now >= deadline:
+                    break
+                wake = next_update if deadline is None else min(next_update, deadline)
+                stop.wait(max(0.0, min(0.05, wake - now)))
+                drain()
+                if on_update is not None and time.monotonic() >= next_update:
+                    on_update(counter)
+                    next_update += update_interval
+        finally:
+            subscriber.undeclare()
+    drain()
+    return counter.summary()
+
+
+def _fmt_bytes(n: float) -> str:
+    for unit in ("B", "kB", "MB", "GB"):
+        if abs(n) < 1000 or unit == "GB":
+            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
+        n /= 1000
+    return f"{n:.1f} GB"  # unreachable
+
+
+def render_table(
+    summary: dict[str, Any], rates: dict[str, dict[str, float]] | None = None
+) -> Any:
+    """A ``rich`` renderable of a summary (and, live, of the current rates)."""
+    from rich.console import Group
+    from rich.table import Table
+
+    title = f"swarm wire: {summary['duration_s']:.1f} s"
+    by_class = Table(title=title, title_justify="left")
+    by_class.add_column("class")
+    by_class.add_column("msgs", justify="right")
+    by_class.add_column("bytes", justify="right")
+    by_class.add_column("msgs/s", justify="right")
+    by_class.add_column("bytes/s", justify="right")
+    duration = summary["duration_s"] or 1.0
+    for klass, cnt in summary["wire"].items():
+        if rates is not None:
+            r = rates.get(klass, {"msgs_per_s": 0.0, "bytes_per_s": 0.0})
+            mps, bps = r["msgs_per_s"], r["bytes_per_s"]
+        else:  # final summary: means over the whole run
+            mps, bps = cnt["msgs"] / duration, cnt["bytes"] / duration
+        by_class.add_row(klass, str(cnt["msgs"]), _fmt_bytes(cnt["bytes"]),
+                         f"{mps:.1f}", _fmt_bytes(bps) + "/s")
+    robots = summary["robots"]
+    if not robots:
+        return by_class
+    classes = [k for k in keys.CLASSES if any(k in per for per in robots.values())]
+    by_robot = Table(title="per robot (msgs)", title_justify="left")
+    by_robot.add_column("robot", justify="right")
+    for klass in classes:
+        by_robot.add_column(klass, justify="right")
+    by_robot.add_column("bytes", justify="right")
+    for rid, per in sorted(robots.items(), key=lambda kv: int(kv[0])):
+        total = sum(c["bytes"] for c in per.values())
+        by_robot.add_row(rid, *(str(per.get(k, {}).get("msgs", 0)) for k in classes),
+                         _fmt_bytes(total))
+    return Group(by_class, by_robot)
+
+
+def write_json(path: str | Path, summary: dict[str, Any]) -> None:
+    """Write a summary as JSON, atomically (a reader never sees a partial file)."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(summary, indent=2) + "\n")
+    os.replace(tmp, path)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Handler of ``swarm wire [--config F] [--connect E]... [--ns NS] [--duration S]
+    [--json FILE] [--quiet]``."""
+    from rich.console import Console
+
+    keys.validate_ns(args.ns)
+    config = load_config(args.config, role="client", connect=args.connect)
+    stop = threading.Event()
+    console = Console()
+
+    def ready(key_expr: str) -> None:
+        print(READY_PREFIX + key_expr, file=sys.stderr, flush=True)
+
+    with handle_stop_signals(stop):
+        if args.quiet:
+            summary = listen(config, args.ns, args.duration, stop_event=stop, on_ready=ready)
+        else:
+            from rich.live import Live
+
+            empty = WireCounter().summary()
+            with Live(render_table(empty, {}), console=console, auto_refresh=False,
+                      transient=True) as live:
+
+                def update(counter: WireCounter) -> None:
+                    live.update(render_table(counter.summary(), counter.rates()), refresh=True)
+
+                summary = listen(config, args.ns, args.duration, update, stop_event=stop,
+                                 on_ready=ready)
+    console.print(render_table(summary))
+    if args.json:
+        write_json(args.json, summary)
+    return 0
