@@ -1,0 +1,201 @@
+"""Shared test fixtures.
+
+Processes
+---------
+``procs``
+    A :class:`ProcessGroup`: ``procs.swarm("router", "--listen", ep)`` starts
+    ``python -m swarm ...`` (``procs.start(argv)`` any command) with its stdout and
+    stderr collected line by line; every process it started is terminated, then
+    killed, by PID at teardown.
+``free_port``
+    A free TCP port on 127.0.0.1.
+``zenoh_router``
+    A ``swarm router`` subprocess on a free loopback port, already answering:
+    ``zenoh_router.endpoint`` (``tcp/127.0.0.1:<port>``), ``zenoh_router.proc``.
+
+Every wait is bounded (:data:`PROCESS_TIMEOUT`): a test that starts processes fails,
+it never hangs.
+"""
+
+from __future__ import annotations
+
+import os
+import queue
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+
+import pytest
+
+from swarm.transport import free_tcp_port, wait_for_router
+
+PROCESS_TIMEOUT = 20.0  # s, default bound of every wait on a child process
+
+
+class ManagedProcess:
+    """A child process whose output lines are collected by two reader threads.
+
+    Attributes
+    ----------
+    popen : subprocess.Popen
+    argv : list of str
+    stdout_lines, stderr_lines : list of str
+        Lines read so far, without their newline.
+    """
+
+    def __init__(self, argv: Sequence[str], env: dict[str, str] | None = None) -> None:
+        self.argv = list(argv)
+        self.popen = subprocess.Popen(
+            self.argv, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE, text=True, bufsize=1, env=env,
+        )
+        self.stdout_lines: list[str] = []
+        self.stderr_lines: list[str] = []
+        self._events: queue.Queue[tuple[str, str]] = queue.Queue()
+        self._threads = [
+            threading.Thread(target=self._read, args=(self.popen.stdout, "stdout",
+                                                      self.stdout_lines), daemon=True),
+            threading.Thread(target=self._read, args=(self.popen.stderr, "stderr",
+                                                      self.stderr_lines), daemon=True),
+        ]
+        for t in self._threads:
+            t.start()
+
+    def _read(self, stream, name: str, sink: list[str]) -> None:
+        for line in stream:
+            line = line.rstrip("\n")
+            sink.append(line)
+            self._events.put((name, line))
+        self._events.put((name, None))  # EOF
+
+    @property
+    def pid(self) -> int:
+        return self.popen.pid
+
+    def wait_line(self, prefix: str, *, stream: str = "stdout",
+                  timeout: float = PROCESS_TIMEOUT) -> str:
+        """Return the first line of ``stream`` starting with ``prefix`` (already seen or
+        to come); fail the test after ``timeout`` s or if the stream ends first."""
+        sink = self.stdout_lines if stream == "stdout" else self.stderr_lines
+        for line in list(sink):
+            if line.startswith(prefix):
+                return line
+        deadline = time.monotonic() + timeout
+        while True:
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                pytest.fail(f"no {stream} line starting with {prefix!r} within {timeout} s "
+                            f"from {self.argv}:\n{self.output()}")
+            try:
+                name, line = self._events.get(timeout=remaining)
+            except queue.Empty:
+                continue
+            if name != stream:
+                continue
+            if line is None:
+                self.popen.wait(timeout=PROCESS_TIMEOUT)
+                pytest.fail(f"{self.argv} closed its {stream} (exit {self.popen.returncode}) "
+                            f"before a line starting with {prefix!r}:\n{self.output()}")
+            if line.startswith(prefix):
+                return line
+
+    def wait(self, timeout: float = PROCESS_TIMEOUT) -> int:
+        """Wait for the exit (fail the test after ``timeout`` s); return the status and
+        let the readers collect the remaining output."""
+        try:
+            rc = self.popen.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            pytest.fail(f"{self.argv} still running after {timeout} s:\n{self.output()}")
+        for t in self._threads:
+            t.join(timeout=5.0)
+        return rc
+
+    def signal(self, sig: int = signal.SIGTERM) -> None:
+        """Send ``sig`` to this process (by PID) if it still runs."""
+        if self.popen.poll() is None:
+            self.popen.send_signal(sig)
+
+    def stop(self, timeout: float = 5.0) -> int | None:
+        """SIGTERM, then SIGKILL after ``timeout`` s; return the exit status."""
+        if self.popen.poll() is None:
+            self.popen.terminate()
+            try:
+                self.popen.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                self.popen.kill()
+                self.popen.wait(timeout=timeout)
+        for t in self._threads:
+            t.join(timeout=1.0)
+        return self.popen.returncode
+
+    def output(self) -> str:
+        """Everything collected so far, for failure messages."""
+        return ("--- stdout ---\n" + "\n".join(self.stdout_lines)
+                + "\n--- stderr ---\n" + "\n".join(self.stderr_lines))
+
+
+class ProcessGroup:
+    """Starts processes for one test and stops every one of them at teardown."""
+
+    def __init__(self) -> None:
+        self.processes: list[ManagedProcess] = []
+
+    def start(self, argv: Sequence[str], env: dict[str, str] | None = None) -> ManagedProcess:
+        """Start ``argv`` (unbuffered Python output) and track it."""
+        full_env = dict(os.environ if env is None else env)
+        full_env.setdefault("PYTHONUNBUFFERED", "1")
+        proc = ManagedProcess(argv, env=full_env)
+        self.processes.append(proc)
+        return proc
+
+    def swarm(self, *args: str, env: dict[str, str] | None = None) -> ManagedProcess:
+        """Start ``python -m swarm <args>`` with this interpreter."""
+        return self.start([sys.executable, "-m", "swarm", *args], env=env)
+
+    def stop_all(self) -> None:
+        for proc in reversed(self.processes):
+            proc.stop()
+
+
+@dataclass(frozen=True)
+class RouterProcess:
+    """A running ``swarm router`` subprocess."""
+
+    endpoint: str
+    proc: ManagedProcess
+
+
+@pytest.fixture
+def procs() -> Iterator[ProcessGroup]:
+    """Start child processes; all are stopped (TERM, then KILL, by PID) at teardown."""
+    group = ProcessGroup()
+    try:
+        yield group
+    finally:
+        group.stop_all()
+
+
+@pytest.fixture
+def free_port() -> int:
+    """A TCP port of 127.0.0.1 that was free when the test started."""
+    return free_tcp_port()
+
+
+def start_router(procs: ProcessGroup, port: int | None = None) -> RouterProcess:
+    """Start ``swarm router`` on ``tcp/127.0.0.1:<port>`` and wait until it answers."""
+    endpoint = f"tcp/127.0.0.1:{port or free_tcp_port()}"
+    proc = procs.swarm("router", "--listen", endpoint)
+    line = proc.wait_line("router listening on ")
+    assert endpoint in line, line
+    wait_for_router(endpoint, timeout=PROCESS_TIMEOUT)
+    return RouterProcess(endpoint, proc)
+
+
+@pytest.fixture
+def zenoh_router(procs: ProcessGroup, free_port: int) -> RouterProcess:
+    """A ``swarm router`` subprocess on a free loopback port, ready for clients."""
+    return start_router(procs, free_port)
