@@ -1,0 +1,147 @@
+"""Pendulum adaptation of the desired link angles, eqs. (15)–(16) as read by SPEC §8."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from swarm.errors import ConfigError
+from swarm.linkage import wrap
+from swarm.pendulum import PendulumLink, PendulumParams, pendulum_rates
+
+DT = 0.01
+OMEGA = 0.5
+# Parent's cumulative angles and the nominal increments of the link.
+A_P, B_P = 0.4, 0.1
+ALPHA0, BETA0, D = 1.2, 0.3, 0.8
+
+
+def tangents(A: float, B: float) -> tuple[np.ndarray, np.ndarray]:
+    """t̂ = ∂ê/∂A normalized, ẑ = ∂ê/∂B, written out independently of swarm.linkage."""
+    return (np.array([-math.sin(A), math.cos(A), 0.0]),
+            np.array([-math.sin(B) * math.cos(A), -math.sin(B) * math.sin(A), math.cos(B)]))
+
+
+def _link(planar: bool = False, **kw: float) -> PendulumLink:
+    return PendulumLink(ALPHA0, BETA0, D, PendulumParams(**kw), planar=planar)
+
+
+def test_rates_formula() -> None:
+    p = PendulumParams(m=2.0, k_g=0.4)
+    A, B = 0.7, -0.2
+    t_hat, z_hat = tangents(A, B)
+    force = 0.3 * t_hat - 0.2 * z_hat + 0.5 * np.array([math.cos(B) * math.cos(A),
+                                                         math.cos(B) * math.sin(A), math.sin(B)])
+    ra, rb = pendulum_rates(force, A, B, 1.5, 0.1, -0.05, 0.25, p)
+    g = (1 - 0.25) / (2.0 * 1.5)
+    assert ra == pytest.approx(g * 0.3 - 0.4 * 0.1)
+    assert rb == pytest.approx(g * -0.2 - 0.4 * -0.05)
+
+
+def test_restoring_term_wraps() -> None:
+    # A deflection of 2π − 0.1 is a deflection of −0.1: the restoring rate is +k_g · 0.1.
+    p = PendulumParams(k_g=0.5)
+    ra, _ = pendulum_rates(np.zeros(3), 0.0, 0.0, 1.0, 2 * math.pi - 0.1, 0.0, 0.5, p)
+    assert ra == pytest.approx(0.5 * 0.1)
+    assert wrap(2 * math.pi - 0.1) == pytest.approx(-0.1)
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_alpha_deflection_follows_tangential_force(sign: float) -> None:
+    link = _link()
+    t_hat, _ = tangents(A_P + ALPHA0, B_P + BETA0)
+    force = sign * 0.4 * t_hat
+    link.step(DT, force, A_P, B_P, OMEGA)
+    da, db = link.deflection
+    assert da == pytest.approx(sign * (1 - OMEGA) * 0.4 / (1.0 * D) * DT, rel=1e-9)
+    assert db == pytest.approx(0.0, abs=1e-15)
+    for _ in range(49):
+        link.step(DT, force, A_P, B_P, OMEGA)
+    assert sign * link.deflection[0] > 40 * abs(da)  # keeps growing the same way
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_beta_deflection_follows_out_of_plane_force(sign: float) -> None:
+    link = _link()
+    _, z_hat = tangents(A_P + ALPHA0, B_P + BETA0)
+    link.step(DT, sign * 0.4 * z_hat, A_P, B_P, OMEGA)
+    da, db = link.deflection
+    assert db == pytest.approx(sign * (1 - OMEGA) * 0.4 / D * DT, rel=1e-9)
+    assert da == pytest.approx(0.0, abs=1e-15)
+
+
+def test_radial_force_does_not_swing_the_link() -> None:
+    link = _link()
+    A, B = A_P + ALPHA0, B_P + BETA0
+    radial = 0.5 * np.array([math.cos(B) * math.cos(A), math.cos(B) * math.sin(A), math.sin(B)])
+    link.step(DT, radial, A_P, B_P, OMEGA)
+    assert link.deflection == pytest.approx((0.0, 0.0), abs=1e-15)
+
+
+def test_deflection_bounded() -> None:
+    link = _link(max_deflection=0.3)
+    for _ in range(2000):
+        A = A_P + link.alpha_d
+        B = B_P + link.beta_d
+        t_hat, z_hat = tangents(A, B)
+        link.step(DT, 5.0 * (t_hat + z_hat), A_P, B_P, OMEGA)
+        da, db = link.deflection
+        assert abs(da) <= 0.3 + 1e-12 and abs(db) <= 0.3 + 1e-12
+    assert link.deflection == pytest.approx((0.3, 0.3), abs=1e-9)
+
+
+def test_returns_to_nominal_once_force_is_gone() -> None:
+    k_g = 0.5
+    link = _link(k_g=k_g)
+    for _ in range(100):
+        t_hat, z_hat = tangents(A_P + link.alpha_d, B_P + link.beta_d)
+        link.step(DT, 0.6 * t_hat - 0.3 * z_hat, A_P, B_P, OMEGA)
+    da0, db0 = link.deflection
+    assert da0 > 0.05 and db0 < -0.02
+    # 2 s without force: the overdamped return is (1 − k_g dt)^n ≈ e^{−k_g t}
+    n = 200
+    for _ in range(n):
+        link.step(DT, np.zeros(3), A_P, B_P, OMEGA)
+    da, db = link.deflection
+    decay = (1 - k_g * DT) ** n
+    assert da == pytest.approx(da0 * decay, rel=1e-6)
+    assert db == pytest.approx(db0 * decay, rel=1e-6)
+    assert decay == pytest.approx(math.exp(-k_g * n * DT), rel=0.01)
+    # and it gets back to the nominal angles
+    for _ in range(6000):
+        link.step(DT, np.zeros(3), A_P, B_P, OMEGA)
+    assert link.alpha_d == pytest.approx(ALPHA0, abs=1e-6)
+    assert link.beta_d == pytest.approx(BETA0, abs=1e-6)
+
+
+def test_planar_keeps_beta() -> None:
+    link = _link(planar=True)
+    for _ in range(200):
+        t_hat, z_hat = tangents(A_P + link.alpha_d, B_P + link.beta_d)
+        link.step(DT, 0.5 * t_hat + 0.5 * z_hat, A_P, B_P, OMEGA)
+        assert link.beta_d == BETA0
+    assert link.deflection[0] > 0.0
+
+
+def test_disabled_never_moves() -> None:
+    link = _link(enabled=False)
+    t_hat, z_hat = tangents(A_P + ALPHA0, B_P + BETA0)
+    for _ in range(100):
+        link.step(DT, t_hat + z_hat, A_P, B_P, OMEGA)
+    assert (link.alpha_d, link.beta_d) == (ALPHA0, BETA0)
+
+
+def test_omega_one_means_no_adaptation_from_force() -> None:
+    link = _link()
+    t_hat, _ = tangents(A_P + ALPHA0, B_P + BETA0)
+    link.step(DT, t_hat, A_P, B_P, 1.0)
+    assert link.deflection == pytest.approx((0.0, 0.0), abs=1e-15)
+
+
+@pytest.mark.parametrize("kwargs", [{"m": 0.0}, {"k_g": 0.0}, {"k_g": -1.0},
+                                    {"max_deflection": 0.0}, {"max_deflection": 4.0}])
+def test_params_validated(kwargs: dict[str, float]) -> None:
+    with pytest.raises(ConfigError):
+        PendulumParams(**kwargs)

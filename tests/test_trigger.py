@@ -1,0 +1,200 @@
+"""Dual event trigger: mode trigger (8)–(9) and communication trigger (10)–(11), SPEC §5–6."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from swarm.errors import ConfigError
+from swarm.trigger import CommTrigger, ModeTrigger, TriggerParams, comm_threshold, parse_policy
+
+DT = 0.01
+
+
+# -- mode trigger ----------------------------------------------------------------------
+def test_mode_trigger_is_strict() -> None:
+    m = ModeTrigger(0.1)
+    assert m.update(0.0, 0.1) == (False, False)       # ‖F‖ == δ: cruise
+    assert not m.avoidance
+    assert m.update(0.01, math.nextafter(0.1, 1.0)) == (True, False)
+    assert m.avoidance and m.switches == 1
+
+
+def test_mode_trigger_delta_zero() -> None:
+    m = ModeTrigger(0.0)
+    for k in range(5):
+        assert m.update(k * DT, 0.0) == (False, False)   # F = 0 with δ = 0: cruise
+    assert m.switches == 0
+    assert m.update(0.05, 1e-12)[0] is True
+
+
+def test_mode_trigger_records_switch_back_to_cruise() -> None:
+    m = ModeTrigger(0.1)
+    assert m.t_cruise == 0.0
+    assert m.update(1.0, 0.5) == (True, False)
+    assert m.update(1.5, 0.3) == (True, False)         # staying in avoidance: no new switch
+    assert m.switches == 1
+    assert m.t_cruise == 0.0
+    assert m.update(2.5, 0.05) == (False, True)        # back to cruise: recorded
+    assert m.t_cruise == 2.5
+    assert m.update(2.6, 0.0) == (False, False)        # staying in cruise: not re-recorded
+    assert m.t_cruise == 2.5
+    m.update(3.0, 0.2)
+    m.update(4.25, 0.0)
+    assert (m.switches, m.t_cruise) == (2, 4.25)
+
+
+def test_mode_trigger_rejects_negative_delta() -> None:
+    with pytest.raises(ConfigError):
+        ModeTrigger(-0.1)
+
+
+# -- communication trigger ----------------------------------------------------------------
+def test_threshold_formula() -> None:
+    p = TriggerParams(sigma=1.0, gamma=0.2, c0=0.02)
+    assert comm_threshold(5.0, 2.0, p) == pytest.approx(0.02 + math.exp(-0.6))
+    assert comm_threshold(2.0, 2.0, p) == pytest.approx(1.02)
+
+
+def _fired(sigma: float = 1.0, gamma: float = 0.2, c0: float = 0.0, **kw: float) -> CommTrigger:
+    """A trigger that had its first event at t = 0 with Δê = 0."""
+    trig = CommTrigger(TriggerParams(sigma=sigma, gamma=gamma, c0=c0, **kw))
+    assert trig.due(0.0, np.zeros(3), 0.0, DT)
+    trig.fire(0.0, np.zeros(3))
+    return trig
+
+
+def test_first_tick_always_fires() -> None:
+    for policy, period in (("event", 0.0), ("continuous", 0.0), ("periodic", 0.5)):
+        trig = CommTrigger(TriggerParams(sigma=1.0, gamma=0.2), policy, period)  # type: ignore[arg-type]
+        assert trig.t_event == -math.inf and trig.events == 0
+        assert trig.due(0.0, np.zeros(3), 0.0, DT)      # ε = 0, still an event
+
+
+def test_event_fires_exactly_at_threshold() -> None:
+    t, t_s = 3.0, 1.0
+    thr = 0.05 + 1.0 * math.exp(-0.2 * (t - t_s))       # c0 + σ e^{−γ(t−t_s)} = 0.72032
+    trig = _fired(c0=0.05)
+    u = np.array([2.0, -1.0, 2.0]) / 3.0                 # a unit vector
+    assert not trig.due(t, thr * (1 - 1e-9) * u, t_s, DT)
+    assert trig.due(t, thr * (1 + 1e-9) * u, t_s, DT)
+
+
+def test_event_fires_on_equality() -> None:
+    # At t = t_s with c0 = 0 the threshold is σ exactly; ‖ε‖ = σ fires ("≥").
+    trig = _fired(sigma=0.5)
+    assert trig.due(2.0, np.array([0.0, 0.3, 0.4]), 2.0, DT)   # ‖ε‖ = 0.5
+
+
+def test_epsilon_is_held_minus_current() -> None:
+    trig = _fired(sigma=0.1, gamma=0.5)
+    held = np.array([0.3, -0.2, 0.1])
+    trig.fire(1.0, held)
+    np.testing.assert_array_equal(trig.delta_e_hat, held)
+    assert trig.t_event == 1.0 and trig.events == 2
+    # the current error equal to the held one: ε = 0, no event however late
+    assert not trig.due(50.0, held.copy(), 0.0, DT)
+    # a change of 0.09 < σ = 0.1 at t = t_s: no event; 0.11: event
+    assert not trig.due(1.0, held + np.array([0.09, 0.0, 0.0]), 1.0, DT)
+    assert trig.due(1.0, held + np.array([0.0, 0.0, -0.11]), 1.0, DT)
+    # fire stores a copy
+    src = np.array([1.0, 1.0, 1.0])
+    trig.fire(2.0, src)
+    src[0] = 9.0
+    assert trig.delta_e_hat[0] == 1.0
+
+
+def test_continuous_fires_every_tick() -> None:
+    trig = CommTrigger(TriggerParams(sigma=1.0, gamma=0.2), "continuous")
+    for k in range(200):
+        t = k * DT
+        assert trig.due(t, np.zeros(3), 0.0, DT)
+        trig.fire(t, np.zeros(3))
+    assert trig.events == 200
+
+
+@pytest.mark.parametrize("period", [0.05, 0.1, 0.37, 1.0])
+def test_periodic_fires_every_period(period: float) -> None:
+    trig = CommTrigger(TriggerParams(sigma=1.0, gamma=0.2), "periodic", period)
+    times = []
+    n = 1000                                           # 10 s at 100 Hz
+    for k in range(n):
+        t = k * DT
+        if trig.due(t, np.full(3, 100.0), 0.0, DT):     # a huge ε changes nothing
+            trig.fire(t, np.full(3, 100.0))
+            times.append(t)
+    gaps = np.diff(times)
+    # sampled at the tick: each gap is the period rounded to a tick
+    assert np.all(np.abs(gaps - period) <= DT / 2 + 1e-9), gaps
+    assert abs(len(times) - n * DT / period) <= 1.0
+
+
+def test_min_interval_respected() -> None:
+    trig = _fired(sigma=0.01, min_interval=0.5)
+    big = np.array([5.0, 0.0, 0.0])
+    assert not trig.due(0.49, big, 0.0, DT)
+    assert trig.due(0.5, big, 0.0, DT)
+    trig.fire(0.5, big)
+    assert not trig.due(0.6, np.zeros(3), 0.0, DT)
+    assert trig.due(1.0, np.zeros(3), 0.0, DT)
+
+
+def test_reset_on_cruise_uses_t_s() -> None:
+    # t = 10, t_s = 9, γ = 0.2: threshold e^{−0.2} = 0.819 with t_s, e^{−2} = 0.135 with 0.
+    eps = np.array([0.5, 0.0, 0.0])
+    with_ts = _fired(reset_on_cruise=True)
+    paper = _fired(reset_on_cruise=False)
+    assert not with_ts.due(10.0, eps, 9.0, DT)
+    assert paper.due(10.0, eps, 9.0, DT)
+    # below the paper's threshold both stay silent
+    small = np.array([0.0, 0.1, 0.0])
+    assert not with_ts.due(10.0, small, 9.0, DT)
+    assert not paper.due(10.0, small, 9.0, DT)
+
+
+def test_floor_c0_keeps_noise_from_firing() -> None:
+    trig = _fired(c0=0.02)
+    # at t = 100 the exponential is ~2e-9: only c0 remains
+    assert not trig.due(100.0, np.array([0.019, 0.0, 0.0]), 0.0, DT)
+    assert trig.due(100.0, np.array([0.021, 0.0, 0.0]), 0.0, DT)
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [{"sigma": 0.0}, {"sigma": -1.0}, {"gamma": 0.0}, {"gamma": -0.1}, {"c0": -0.01},
+     {"min_interval": -1.0}],
+)
+def test_trigger_params_validated(kwargs: dict[str, float]) -> None:
+    base = {"sigma": 1.0, "gamma": 0.2}
+    base.update(kwargs)
+    with pytest.raises(ConfigError):
+        TriggerParams(**base)
+
+
+def test_periodic_needs_a_period() -> None:
+    with pytest.raises(ConfigError):
+        CommTrigger(TriggerParams(sigma=1.0, gamma=0.2), "periodic", 0.0)
+
+
+# -- parse_policy -------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    ("spec", "expected"),
+    [("event", ("event", 0.0)), ("continuous", ("continuous", 0.0)),
+     ("periodic:0.5", ("periodic", 0.5)), ("periodic:2", ("periodic", 2.0))],
+)
+def test_parse_policy(spec: str, expected: tuple[str, float]) -> None:
+    assert parse_policy(spec) == expected
+
+
+@pytest.mark.parametrize(
+    "spec",
+    ["bogus", "", "Event", "periodic", "periodic:", "periodic:0", "periodic:-1",
+     "periodic:abc", "periodic:nan", "periodic:inf", "continuous:1"],
+)
+def test_parse_policy_errors(spec: str) -> None:
+    with pytest.raises(ConfigError) as info:
+        parse_policy(spec)
+    assert "trigger" in str(info.value)
+    assert repr(spec) in str(info.value)
