@@ -1,0 +1,158 @@
+"""The distributed runtime on a real Zenoh router on loopback (issue 3).
+
+Every test launches real processes (``swarm launch``: router, physics, camera, leader,
+one process per robot, wire monitor), on a free port and a fresh namespace, with a
+bounded time, and checks afterwards that none of them is left behind.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.zenoh
+
+LAUNCH_TIMEOUT = 240.0  # s, a hard bound on any launched run here
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    # A zombie is dead for our purpose.
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+def _launch(tmp_path: Path, *args: str, timeout: float = LAUNCH_TIMEOUT) -> dict:
+    out = tmp_path / "summary.json"
+    argv = [sys.executable, "-m", "swarm", "launch", *args, "--headless",
+            "--summary-json", str(out)]
+    proc = subprocess.run(argv, capture_output=True, text=True, timeout=timeout)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    summary = json.loads(out.read_text())
+    for name, info in summary["processes"].items():
+        assert not _alive(info["pid"]), f"{name} (pid {info['pid']}) left behind"
+    return summary
+
+
+def test_pool_swarm_runs_one_process_per_robot_and_converges(tmp_path: Path) -> None:
+    s = _launch(tmp_path, "paper_pool", "--duration", "20", "--speed", "1.5")
+    procs = s["processes"]
+    robot_pids = {procs[f"robot{r}"]["pid"] for r in s["robots"]}
+    assert len(robot_pids) == len(s["robots"]) == 2
+    assert os.getpid() not in robot_pids
+    assert s["collisions"] == 0
+    assert s["deaths"] == []
+    for rid, r in s["robots"].items():
+        # The listener's counts agree with the robot's own counters within 1 %.
+        for kind in ("state", "cmd"):
+            seen, own = r[f"{kind}_msgs"], r[f"own_{kind}_msgs"]
+            assert own > 0, (rid, kind)
+            assert abs(seen - own) <= 0.01 * own + 1, (rid, kind, seen, own)
+        assert r["reduction"] > 0.5, (rid, r)
+        assert r["final_error_m"] < 0.1, (rid, r)
+    assert s["wire"]["camera"]["msgs"] > 0
+    assert s["wire"]["truth"]["msgs"] > 0
+
+
+def test_continuous_trigger_sends_state_every_tick(tmp_path: Path) -> None:
+    s = _launch(tmp_path, "paper_pool", "--duration", "12", "--trigger", "continuous")
+    for rid, r in s["robots"].items():
+        # Against the control ticks the robot ran; a loaded machine may make a process
+        # skip ticks it is late for, which the summary reports separately.
+        ran = r["executed_ticks"]
+        assert abs(r["state_msgs"] - ran) <= 0.02 * ran, (rid, r)
+        assert r["missed_ticks"] <= 0.1 * r["ticks"], (rid, r)
+        assert r["reduction"] < 0.15
+
+
+@pytest.mark.slow
+def test_paper_sim_wire_reduction_with_camera_noise(tmp_path: Path) -> None:
+    """The issue's acceptance run: paper_sim, real time, camera noise on."""
+    s = _launch(tmp_path, "paper_sim")
+    assert s["camera_noise"] is True
+    assert s["collisions"] == 0
+    assert set(s["obstacles_triggering_avoidance"]) == {"sphere_a", "sphere_b"}
+    for rid, r in s["robots"].items():
+        assert r["reduction"] >= 0.95, (rid, r)
+        assert r["rms_error_last10pct_m"] < 0.1, (rid, r)
+
+
+def test_launcher_reports_a_killed_robot_within_a_second(tmp_path: Path) -> None:
+    argv = [sys.executable, "-m", "swarm", "launch", "paper_pool", "--headless",
+            "--duration", "25", "--summary-json", str(tmp_path / "s.json")]
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    pids: dict[str, int] = {}
+    try:
+        deadline = time.monotonic() + 60
+        assert proc.stderr is not None
+        while "robot1" not in pids or "physics" not in pids:
+            assert time.monotonic() < deadline, "launcher did not start the robots"
+            line = proc.stderr.readline()
+            m = re.match(r"launch: started (\S+) \(pid (\d+)\)", line)
+            if m:
+                pids[m.group(1)] = int(m.group(2))
+        time.sleep(6.0)  # let the swarm start
+        os.kill(pids["robot1"], signal.SIGKILL)
+        killed = time.monotonic()
+        while True:
+            line = proc.stderr.readline()
+            assert line, "launcher ended without reporting the death"
+            if "robot1" in line and "died" in line:
+                break
+        assert time.monotonic() - killed < 1.0
+        proc.wait(timeout=90)
+        summary = json.loads((tmp_path / "s.json").read_text())
+        assert [d["name"] for d in summary["deaths"]] == ["robot1"]
+        assert summary["watchdog_stops"] == 1  # physics stopped the orphaned robot
+        assert proc.returncode == 1
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGTERM)
+            proc.wait(timeout=30)
+        for name, pid in pids.items():
+            if _alive(pid):
+                os.kill(pid, signal.SIGKILL)
+                pytest.fail(f"{name} (pid {pid}) left behind")
+
+
+def test_sigterm_to_launcher_stops_every_child(tmp_path: Path) -> None:
+    argv = [sys.executable, "-m", "swarm", "launch", "paper_pool", "--headless",
+            "--duration", "60"]
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    pids: dict[str, int] = {}
+    try:
+        assert proc.stderr is not None
+        deadline = time.monotonic() + 60
+        while "robot2" not in pids:
+            assert time.monotonic() < deadline
+            m = re.match(r"launch: started (\S+) \(pid (\d+)\)", proc.stderr.readline())
+            if m:
+                pids[m.group(1)] = int(m.group(2))
+        time.sleep(3.0)
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=30)
+        time.sleep(0.2)
+        left = [n for n, p in pids.items() if _alive(p)]
+        assert left == [], f"left behind: {left}"
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(10)
+        for pid in pids.values():
+            if _alive(pid):
+                os.kill(pid, signal.SIGKILL)
