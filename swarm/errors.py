@@ -30,7 +30,7 @@ class ScenarioError(ConfigError):
     Parameters
     ----------
     where : str
-        The file and the dotted field path, e.g. ``paper_sim.yaml: links[2].parent``.
+        The file and the dotted field path, e.g. ``paper_sim.yaml.links[2].parent``.
     problem : str
         What is wrong, with what was expected and what was found.
     """

@@ -86,7 +86,8 @@ class FormationGraph:
         roots = [i for i in ids if i not in parent]
         if len(roots) != 1:
             if not roots:
-                raise GraphError("every robot has a parent: the links contain a cycle")
+                raise GraphError(f"every robot has a parent: robot {ids[0]} is on a cycle "
+                                 f"(the links contain a cycle and no root)")
             raise GraphError(f"expected exactly one root (the virtual leader), found {roots}: "
                              f"robots {roots[1:]} have no parent")
         root = roots[0]

@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -191,12 +191,13 @@ class Scenario:
         """
         spec = self.robot(robot_id)
         policy, period = parse_policy(trigger)
+        control = replace(self.control, max_speed=spec.max_speed)   # its own limit
         parent = self.graph.parent(robot_id)
         if parent is None:
             raise ScenarioError(f"{self.source}: links", f"robot {robot_id} has no parent")
         return RobotController(
             robot_id, parent, self.link_of(robot_id), self.child_lengths(robot_id),
-            spec.radius, self.control, self.trigger, self.apf, self.pendulum,
+            spec.radius, control, self.trigger, self.apf, self.pendulum,
             self.obstacles, self.tick, policy, period, planar=self.planar)
 
     def obstacle_names(self) -> tuple[str, ...]:
@@ -246,7 +247,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     return parse_scenario(data, source=where)
 
 
-_PI_RE = re.compile(r"^\s*([+-]?\d*\.?\d*)\s*\*?\s*pi\s*(?:/\s*(\d+\.?\d*))?\s*$")
+_PI_RE = re.compile(r"^\s*([+-]?(?:\d+\.?\d*|\.\d+)?)\s*\*?\s*pi\s*(?:/\s*(\d+\.?\d*))?\s*$")
 _DEG_RE = re.compile(r"^\s*([+-]?\d+\.?\d*)\s*deg\s*$")
 
 
@@ -338,7 +339,10 @@ def _as_angle(value: Any, where: str) -> float:
         if m:
             coef = m.group(1)
             c = 1.0 if coef in ("", "+") else -1.0 if coef == "-" else float(coef)
-            return c * math.pi / (float(m.group(2)) if m.group(2) else 1.0)
+            den = float(m.group(2)) if m.group(2) else 1.0
+            if den == 0.0:
+                raise ScenarioError(where, f"expected a non-zero denominator, got {value!r}")
+            return c * math.pi / den
         m = _DEG_RE.match(value)
         if m:
             return math.radians(float(m.group(1)))
@@ -433,6 +437,8 @@ def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
                             "its trajectory")
     lr = top.sub("leader")
     leader_id = lr.integer("id")
+    if not 0 <= leader_id <= 65535:
+        raise ScenarioError(lr.at("id"), f"expected an id in 0..65535, got {leader_id}")
     if leader_id in ids:
         raise ScenarioError(lr.at("id"), f"the leader's id {leader_id} is also a robot's")
     if not lr.has("waypoints"):

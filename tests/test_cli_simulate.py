@@ -110,9 +110,6 @@ def test_bogus_trigger() -> None:
     assert proc.stdout == ""
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: an angle 'pi/0' in a scenario file raises "
-                   "ZeroDivisionError in swarm.scenario._as_angle; swarm simulate prints a "
-                   "traceback instead of a one-line error")
 def test_degenerate_angle_in_file_is_a_clean_error(tmp_path: Path) -> None:
     src = Path(scenario_mod.__file__).resolve().parent / "scenarios" / "paper_sim.yaml"
     bad = tmp_path / "div0.yaml"

@@ -162,9 +162,6 @@ def test_two_roots_names_both() -> None:
     assert _names(3, msg) and _names(4, msg), msg
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: a cycle through every robot (no root at all) is "
-                   "rejected with 'every robot has a parent: the links contain a cycle', which "
-                   "names no robot (SPEC §1: the error names the offending robot)")
 def test_rejects_pure_cycle_naming_a_robot() -> None:
     with pytest.raises(GraphError) as info:
         FormationGraph([1, 2, 3], [Link(1, 2), Link(2, 3), Link(3, 1)])

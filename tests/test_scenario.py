@@ -238,17 +238,7 @@ def test_robot_on_tank_boundary_accepted() -> None:
     assert parse_scenario(data, "ok.yaml").tank is not None
 
 
-@pytest.mark.parametrize("angle", [
-    pytest.param("pi/0", marks=pytest.mark.xfail(
-        strict=True, reason="BUG: _as_angle divides by zero: 'pi/0' raises ZeroDivisionError "
-        "instead of ScenarioError (the CLI then prints a traceback)")),
-    pytest.param(".pi", marks=pytest.mark.xfail(
-        strict=True, reason="BUG: _PI_RE lets the coefficient be '.', float('.') raises "
-        "ValueError instead of ScenarioError (the CLI then prints a traceback)")),
-    pytest.param("-.pi", marks=pytest.mark.xfail(
-        strict=True, reason="BUG: _PI_RE lets the coefficient be '-.', float('-.') raises "
-        "ValueError instead of ScenarioError")),
-])
+@pytest.mark.parametrize("angle", ["pi/0", ".pi", "-.pi"])
 def test_degenerate_angle_strings_are_scenario_errors(angle: str) -> None:
     data = raw("paper_sim")
     data["links"][0]["alpha"] = angle
@@ -268,9 +258,6 @@ def test_robot_id_out_of_range() -> None:
     assert "bad.yaml.robots" in str(info.value) and "70000" in str(info.value)
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: robot ids are checked against 0..65535 (the wire's "
-                   "MAX_ID) but the leader's id is not: a leader id of 70000 or -1 is accepted, "
-                   "and the leader's RobotState would then fail message validation")
 @pytest.mark.parametrize("leader_id", [70000, -1])
 def test_leader_id_out_of_range(leader_id: int) -> None:
     data = raw("paper_sim")
