@@ -272,8 +272,11 @@ def listen(
                 wake = next_update if deadline is None else min(next_update, deadline)
                 stop.wait(max(0.0, min(0.05, wake - now)))
                 drain()
-                if on_update is not None and time.monotonic() >= next_update:
-                    on_update(counter)
+                if time.monotonic() >= next_update:
+                    # Advance even without a display: a deadline in the past would make
+                    # the wait above return at once and the loop spin.
+                    if on_update is not None:
+                        on_update(counter)
                     next_update += update_interval
         finally:
             subscriber.undeclare()
