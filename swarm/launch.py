@@ -35,10 +35,41 @@ from swarm.node import parse_summary_line
 from swarm.scenario import Scenario, load_scenario
 from swarm.transport import free_tcp_port
 
-__all__ = ["Child", "Supervisor", "launch", "run"]
+__all__ = ["Child", "RestartPolicy", "Supervisor", "launch", "proc_usage", "run"]
 
 POLL_S = 0.1          # s between two looks at the children
 STOP_GRACE_S = 5.0    # s a child gets to exit after SIGTERM before SIGKILL
+RESTARTABLE = ("router", "camera", "leader", "robot")   # stateless, or state re-derivable
+
+
+@dataclass(frozen=True)
+class RestartPolicy:
+    """What the supervisor does when a child dies before the end of the run.
+
+    Attributes
+    ----------
+    mode : {"never", "on-failure"}
+    max_restarts : int
+        Per child.
+    backoff_s : float
+        Wall seconds before the first restart; doubles at each further one.
+    """
+
+    mode: str = "on-failure"
+    max_restarts: int = 3
+    backoff_s: float = 0.5
+
+    def __post_init__(self) -> None:
+        if self.mode not in ("never", "on-failure"):
+            raise SwarmError(f"--restart: expected never or on-failure, got {self.mode!r}")
+        if self.max_restarts < 0:
+            raise SwarmError(f"--max-restarts: expected >= 0, got {self.max_restarts}")
+        if not self.backoff_s >= 0:
+            raise SwarmError(f"--restart-backoff: expected >= 0, got {self.backoff_s}")
+
+    def applies(self, name: str) -> bool:
+        """Whether a child of this name may be restarted (physics holds the pool's state)."""
+        return self.mode == "on-failure" and name.startswith(RESTARTABLE)
 
 
 @dataclass
@@ -53,6 +84,9 @@ class Child:
     reported: bool = False
     started: float = field(default_factory=time.time)
     usage: dict[str, float] = field(default_factory=dict)
+    restarts: int = 0
+    restart_at: float | None = None       # wall time of a pending restart
+    pids: list[int] = field(default_factory=list)
 
     @property
     def pid(self) -> int:
@@ -67,21 +101,27 @@ class Supervisor:
     children: list[Child] = field(default_factory=list)
     deaths: list[dict[str, Any]] = field(default_factory=list)
     quiet: bool = False
+    policy: RestartPolicy = field(default_factory=lambda: RestartPolicy("never"))
+    restarted: list[dict[str, Any]] = field(default_factory=list)
+
+    def _spawn(self, argv: list[str], log: Path, inherit_stdout: bool,
+               append: bool = False) -> subprocess.Popen[bytes]:
+        out = log.open("ab" if append else "wb")
+        try:
+            return subprocess.Popen(
+                argv, stdin=subprocess.DEVNULL,
+                stdout=None if inherit_stdout else out, stderr=out,
+                start_new_session=True)   # Ctrl-C reaches the launcher, which stops them
+        finally:
+            out.close()
 
     def start(self, name: str, args: Sequence[str], *, essential: bool = True,
               inherit_stdout: bool = False) -> Child:
         """Start ``python -m swarm ARGS...`` with its output in ``<logdir>/<name>.log``."""
         argv = [sys.executable, "-m", "swarm", *args]
         log = self.logdir / f"{name}.log"
-        out = log.open("wb")
-        try:
-            proc = subprocess.Popen(
-                argv, stdin=subprocess.DEVNULL,
-                stdout=None if inherit_stdout else out, stderr=out,
-                start_new_session=True)   # Ctrl-C reaches the launcher, which stops them
-        finally:
-            out.close()
-        child = Child(name, argv, proc, log, essential)
+        proc = self._spawn(argv, log, inherit_stdout)
+        child = Child(name, argv, proc, log, essential, pids=[proc.pid])
         self.children.append(child)
         if not self.quiet:
             print(f"launch: started {name} (pid {proc.pid})", file=sys.stderr, flush=True)
@@ -115,7 +155,26 @@ class Supervisor:
                 if not self.quiet:
                     print(f"launch: {c.name} (pid {c.pid}) died with exit code {code}; "
                           f"log {c.log}", file=sys.stderr, flush=True)
+                if early and self.policy.applies(c.name) and (
+                        c.restarts < self.policy.max_restarts):
+                    c.restart_at = time.time() + self.policy.backoff_s * 2 ** c.restarts
+        for c in self.children:
+            if c.restart_at is not None and time.time() >= c.restart_at:
+                c.restart_at = None
+                c.restarts += 1
+                c.proc = self._spawn(c.argv, c.log, False, append=True)
+                c.pids.append(c.proc.pid)
+                c.reported = False
+                c.started = time.time()
+                self.restarted.append({"name": c.name, "pid": c.proc.pid, "at": time.time()})
+                if not self.quiet:
+                    print(f"launch: restarted {c.name} (pid {c.proc.pid}, restart "
+                          f"{c.restarts})", file=sys.stderr, flush=True)
         return ended
+
+    def pending_restarts(self) -> bool:
+        """Whether a dead child is waiting for its restart."""
+        return any(c.restart_at is not None for c in self.children)
 
     def alive(self, names: Sequence[str] | None = None) -> list[Child]:
         """Children still running (optionally among ``names``)."""
@@ -210,7 +269,7 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
            ns: str | None = None, listen: str | None = None, camera_noise: bool = True,
            dashboard: bool = False, record: str | None = None,
            logdir: Path | None = None, stop: threading.Event | None = None,
-           quiet: bool = False) -> dict[str, Any]:
+           quiet: bool = False, restart: RestartPolicy | None = None) -> dict[str, Any]:
     """Run one swarm to the end of its mission (or ``stop``) and return its summary."""
     stop = stop or threading.Event()
     duration = scenario.duration_s if duration is None else duration
@@ -218,7 +277,7 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
     endpoint = listen or f"tcp/127.0.0.1:{free_tcp_port()}"
     logdir = logdir or Path(tempfile.mkdtemp(prefix=f"swarm-{scenario.name}-"))
     logdir.mkdir(parents=True, exist_ok=True)
-    sup = Supervisor(logdir, quiet=quiet)
+    sup = Supervisor(logdir, quiet=quiet, policy=restart or RestartPolicy())
     wall0 = time.time()
     try:
         router = sup.start("router", ["router", "--listen", endpoint])
@@ -253,7 +312,7 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
             if time.monotonic() >= next_sample:
                 sup.sample_usage()
                 next_sample = time.monotonic() + 1.0
-            if not sup.alive(workers):
+            if not sup.alive(workers) and not sup.pending_restarts():
                 break
             if time.time() > end_wall + 20.0:
                 if not quiet:
@@ -325,9 +384,11 @@ def build_summary(scenario: Scenario, trigger: str, duration: float, speed: floa
         "wire": wire.get("wire", {}),
         "robots": robots,
         "leader": sums.get("leader", {}),
-        "processes": {c.name: {"pid": c.pid, "exit_code": c.proc.returncode, **c.usage}
+        "processes": {c.name: {"pid": c.pid, "pids": c.pids, "exit_code": c.proc.returncode,
+                               "restarts": c.restarts, **c.usage}
                       for c in sup.children},
         "deaths": sup.deaths,
+        "restarts": sup.restarted,
         "interrupted": interrupted,
         "logdir": str(logdir),
     }
@@ -375,9 +436,10 @@ def run(args: argparse.Namespace) -> int:
     from swarm.router import handle_stop_signals
 
     dashboard = not args.headless
+    policy = RestartPolicy(args.restart, args.max_restarts, args.restart_backoff)
     common = dict(speed=args.speed, duration=args.duration, seed=args.seed,
                   listen=args.listen, camera_noise=not args.no_camera_noise, stop=stop,
-                  record=args.record)
+                  record=args.record, restart=policy)
     with handle_stop_signals(stop):
         baseline = None
         if args.compare:
@@ -392,7 +454,10 @@ def run(args: argparse.Namespace) -> int:
         Path(args.summary_json).write_text(json.dumps(summary, indent=2) + "\n")
     if stop.is_set():
         return 130
-    return 1 if summary["deaths"] else 0
+    # A death is a failure unless the supervisor brought that process back.
+    recovered = {r["name"] for r in summary["restarts"]}
+    unrecovered = [d for d in summary["deaths"] if d["name"] not in recovered]
+    return 1 if unrecovered else 0
 
 
 if os.name != "posix":  # pragma: no cover

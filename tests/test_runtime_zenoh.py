@@ -119,7 +119,11 @@ def test_launcher_reports_a_killed_robot_within_a_second(tmp_path: Path) -> None
         summary = json.loads((tmp_path / "s.json").read_text())
         assert [d["name"] for d in summary["deaths"]] == ["robot1"]
         assert summary["watchdog_stops"] == 1  # physics stopped the orphaned robot
-        assert proc.returncode == 1
+        # The supervisor brought it back (default policy on-failure), so the run passes.
+        assert [r["name"] for r in summary["restarts"]] == ["robot1"]
+        assert len(summary["processes"]["robot1"]["pids"]) == 2
+        pids["robot1-restarted"] = summary["processes"]["robot1"]["pids"][1]
+        assert proc.returncode == 0
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGTERM)
