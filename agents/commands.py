@@ -2,7 +2,15 @@
 
 from __future__ import annotations
 
-from swarm.commands import Subparsers, add_clock_args, add_zenoh_args, lazy, trigger_spec
+from swarm.commands import (
+    Subparsers,
+    add_clock_args,
+    add_zenoh_args,
+    lazy,
+    non_negative_float,
+    probability,
+    trigger_spec,
+)
 
 
 def register_agent(sub: Subparsers) -> None:
@@ -13,6 +21,11 @@ def register_agent(sub: Subparsers) -> None:
     add_clock_args(p)
     p.add_argument("--trigger", type=trigger_spec, default="event")
     p.add_argument("--duration", type=float, default=None)
+    p.add_argument("--keepalive", type=non_negative_float, default=0.0, metavar="S",
+                   help="re-publish the last state after S simulated s of silence (0 = off)")
+    p.add_argument("--drop-state", type=probability, default=0.0, metavar="P",
+                   help="fault injection: drop incoming state messages with probability P")
+    p.add_argument("--seed", type=int, default=0, help="seed of the fault injection")
     p.set_defaults(func=lazy("agents.robot"))
 
 

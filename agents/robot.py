@@ -31,6 +31,7 @@ from swarm import keys
 from swarm.clock import TickSchedule
 from swarm.controller import NeighbourState
 from swarm.estimator import PositionKalman
+from swarm.faults import LossInjector
 from swarm.linkage import wrap
 from swarm.messages import CameraFix, Command, RobotState, Telemetry
 from swarm.node import Inbox, SeqCounter, resolve_clock, session_config, summary_line
@@ -76,17 +77,32 @@ def fetch_latest(session: zenoh.Session, key: str, inbox: Inbox, timeout: float 
 
 def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "default",
          trigger: str = "event", epoch: float | None = None, speed: float | None = None,
-         duration: float | None = None, stop: threading.Event | None = None) -> dict[str, Any]:
-    """Run robot ``robot_id`` until ``duration`` (simulated s) or ``stop``; return its summary."""
+         duration: float | None = None, stop: threading.Event | None = None,
+         keepalive_s: float = 0.0, loss: LossInjector | None = None) -> dict[str, Any]:
+    """Run robot ``robot_id`` until ``duration`` (simulated s) or ``stop``; return its summary.
+
+    Parameters
+    ----------
+    keepalive_s : float
+        If > 0, re-publish the last broadcast state whenever the robot has been silent
+        for this long (simulated s), so a child that lost an event recovers it. Off by
+        default: on a reliable link the robot publishes only at its events. The
+        keep-alives are state messages on the wire and count in its budget.
+    loss : LossInjector, optional
+        Receive-side fault injection on the incoming samples.
+    """
     stop = stop or threading.Event()
     ctrl = scenario.controller(robot_id, trigger)
     spec = scenario.robot(robot_id)
     radius = {r.id: r.radius for r in scenario.robots}
     dt = scenario.tick
     end_t = scenario.duration_s if duration is None else duration
-    inbox = Inbox()
-    seq = SeqCounter()
-    counts = {"state_msgs": 0, "cmd_msgs": 0, "telemetry_msgs": 0, "fixes": 0}
+    inbox = Inbox(loss=loss)
+    # One contiguous sequence per key, so a receiver can tell a lost sample from a gap.
+    state_seq, cmd_seq, tel_seq = SeqCounter(), SeqCounter(), SeqCounter()
+    counts = {"state_msgs": 0, "cmd_msgs": 0, "telemetry_msgs": 0, "fixes": 0,
+              "keepalive_msgs": 0}
+    last_event: list[tuple] = []      # the fields of the last state broadcast at an event
     last_state: list[bytes] = []
     triggering: set[str] = set()
     robot_names = {f"robot{i}" for i in scenario.robot_ids}
@@ -97,9 +113,12 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
     frame_latency = LatencyStats()
     clock_ref: list = []
 
+    last_parent_t: list[float] = []
+
     def on_parent_state(msg: Any) -> None:
-        if clock_ref:
+        if clock_ref and (not last_parent_t or msg.t != last_parent_t[0]):  # not a keep-alive
             state_latency.add(time.time() - clock_ref[0].wall_of(msg.t))
+        last_parent_t[:] = [msg.t]
 
     with open_session(conf) as session:
         subs = [session.declare_subscriber(keys.state_key(ns, ctrl.parent_id),
@@ -128,7 +147,7 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
         loc = scenario.localization
         sched = TickSchedule(clock, dt, start_tick=max(0, math.ceil(clock.now() / dt)))
         next_tel = 0.0
-        last_event_t = -1.0
+        last_event_t = last_sent_t = -1.0
         while True:
             t = sched.next(stop)
             if t is None or t >= end_t:
@@ -171,14 +190,22 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
                 triggering.update(s for s in d.repulsion.sources if s not in robot_names)
             # -- output: state at events / in avoidance, command when it changes
             if d.publish and p_hat is not None:
-                payload = RobotState(robot_id, seq(), t, tuple(p_hat), tuple(d.u), d.A, d.B,
-                                     int(d.avoidance), ctrl.counters.events).encode()
+                fields = (t, tuple(p_hat), tuple(d.u), d.A, d.B, int(d.avoidance),
+                          ctrl.counters.events)
+                payload = RobotState(robot_id, state_seq(), *fields).encode()
                 pub_state.put(payload)
                 last_state[:] = [payload]
+                last_event[:] = [fields]
                 counts["state_msgs"] += 1
-                last_event_t = t
+                last_event_t = last_sent_t = t
+            elif keepalive_s > 0 and last_event and t - last_sent_t >= keepalive_s:
+                # keep-alive: the same state again (same t, p, u), a new sequence number
+                pub_state.put(RobotState(robot_id, state_seq(), *last_event[0]).encode())
+                counts["state_msgs"] += 1
+                counts["keepalive_msgs"] += 1
+                last_sent_t = t
             if d.command_changed:
-                pub_cmd.put(Command(robot_id, seq(), t, tuple(d.u)).encode())
+                pub_cmd.put(Command(robot_id, cmd_seq(), t, tuple(d.u)).encode())
                 counts["cmd_msgs"] += 1
                 if frame_t is not None:
                     frame_latency.add(time.time() - clock.wall_of(frame_t))
@@ -188,7 +215,7 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
                 c = ctrl.counters
                 link = ctrl.link_display(p_hat, parent, t)
                 pub_tel.put(Telemetry(
-                    robot_id, seq(), t, int(d.avoidance), c.ticks, c.events, c.avoidance_ticks,
+                    robot_id, tel_seq(), t, int(d.avoidance), c.ticks, c.events, c.avoidance_ticks,
                     ctrl.updates, counts["state_msgs"], counts["cmd_msgs"],
                     float(np.linalg.norm(d.delta_e)), link,
                     (ctrl.adapt.alpha_d, ctrl.adapt.beta_d, ctrl.link.d), tuple(p_hat),
@@ -205,6 +232,7 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
         "ticks": c.ticks, "scheduled_ticks": scheduled, "missed_ticks": sched.missed,
         "events": c.events, "avoidance_ticks": c.avoidance_ticks, "updates": ctrl.updates,
         **counts, "dropped": inbox.drops.as_dict(),
+        "injected_loss": loss.dropped if loss is not None else 0,
         "obstacles_triggering_avoidance": sorted(triggering),
         "link_deflection_rad": [wrap(a) for a in ctrl.adapt.deflection],
         "latency": {"parent_state": state_latency.summary(),
@@ -218,8 +246,11 @@ def run(args: argparse.Namespace) -> int:
     scenario.robot(args.id)  # a clear error for an unknown id, before any I/O
     stop = threading.Event()
     with handle_stop_signals(stop):
+        loss = (LossInjector(args.drop_state, {"state"}, seed=args.seed * 1000 + args.id)
+                if args.drop_state > 0 else None)
         summary = main(session_config(args), scenario, args.id, ns=args.ns,
                        trigger=args.trigger, epoch=args.epoch, speed=args.speed,
-                       duration=args.duration, stop=stop)
+                       duration=args.duration, stop=stop, keepalive_s=args.keepalive,
+                       loss=loss)
     print(summary_line("robot", args.id, summary), flush=True)
     return 0

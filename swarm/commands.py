@@ -16,7 +16,9 @@ __all__ = [
     "add_clock_args",
     "add_zenoh_args",
     "lazy",
+    "non_negative_float",
     "positive_float",
+    "probability",
     "register_compose",
     "register_launch",
     "register_record",
@@ -46,6 +48,21 @@ def positive_float(text: str) -> float:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
     if not (value > 0 and value != float("inf")):
         raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
+    return value
+
+
+def non_negative_float(text: str) -> float:
+    """argparse type: a finite number >= 0."""
+    if text.strip() in ("0", "0.0"):
+        return 0.0
+    return positive_float(text)
+
+
+def probability(text: str) -> float:
+    """argparse type: a probability in [0, 1)."""
+    value = non_negative_float(text)
+    if value >= 1.0:
+        raise argparse.ArgumentTypeError(f"expected a probability in [0, 1), got {text!r}")
     return value
 
 
@@ -122,6 +139,10 @@ def register_launch(sub: Subparsers) -> None:
     p.add_argument("--max-restarts", type=int, default=3, help="per process (default 3)")
     p.add_argument("--restart-backoff", type=float, default=0.5,
                    help="s before the first restart, doubling after (default 0.5)")
+    p.add_argument("--keepalive", type=non_negative_float, default=0.0, metavar="S",
+                   help="robots re-publish their last state after S s of silence (0 = off)")
+    p.add_argument("--drop-state", type=probability, default=0.0, metavar="P",
+                   help="fault injection: robots drop incoming states with probability P")
     p.set_defaults(func=lazy("swarm.launch"))
 
 

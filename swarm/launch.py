@@ -269,7 +269,8 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
            ns: str | None = None, listen: str | None = None, camera_noise: bool = True,
            dashboard: bool = False, record: str | None = None,
            logdir: Path | None = None, stop: threading.Event | None = None,
-           quiet: bool = False, restart: RestartPolicy | None = None) -> dict[str, Any]:
+           quiet: bool = False, restart: RestartPolicy | None = None,
+           keepalive: float = 0.0, drop_state: float = 0.0) -> dict[str, Any]:
     """Run one swarm to the end of its mission (or ``stop``) and return its summary."""
     stop = stop or threading.Event()
     duration = scenario.duration_s if duration is None else duration
@@ -297,8 +298,10 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
                              str(seed), *([] if camera_noise else ["--no-noise"])])
         sup.start("leader", ["leader", scenario_arg, *common, *clock, *dur])
         for r in scenario.robots:
+            faults = ["--keepalive", repr(keepalive), "--drop-state", repr(drop_state),
+                      "--seed", str(seed)]
             sup.start(f"robot{r.id}", ["agent", scenario_arg, "--id", str(r.id), *common,
-                                       *clock, *dur, "--trigger", trigger])
+                                       *clock, *dur, "--trigger", trigger, *faults])
         if record:
             sup.start("record", ["record", record, *common], essential=False)
         if dashboard:
@@ -361,6 +364,8 @@ def build_summary(scenario: Scenario, trigger: str, duration: float, speed: floa
             "cmd_msgs": cmd_msgs,
             "reduction": 1.0 - (state_msgs + cmd_msgs) / (2.0 * ticks) if ticks else 0.0,
             "own_state_msgs": own.get("state_msgs", 0),
+            "keepalive_msgs": own.get("keepalive_msgs", 0),
+            "injected_loss": own.get("injected_loss", 0),
             "own_cmd_msgs": own.get("cmd_msgs", 0),
             "executed_ticks": own.get("ticks", 0),
             "missed_ticks": own.get("missed_ticks", 0),
@@ -439,7 +444,8 @@ def run(args: argparse.Namespace) -> int:
     policy = RestartPolicy(args.restart, args.max_restarts, args.restart_backoff)
     common = dict(speed=args.speed, duration=args.duration, seed=args.seed,
                   listen=args.listen, camera_noise=not args.no_camera_noise, stop=stop,
-                  record=args.record, restart=policy)
+                  record=args.record, restart=policy, keepalive=args.keepalive,
+                  drop_state=args.drop_state)
     with handle_stop_signals(stop):
         baseline = None
         if args.compare:

@@ -30,6 +30,7 @@ import zenoh
 from swarm import keys
 from swarm.clock import SimClock
 from swarm.errors import ConfigError
+from swarm.faults import LossInjector
 from swarm.messages import (
     DROP_STALE,
     ClockInfo,
@@ -74,10 +75,14 @@ class Inbox:
     ----------
     drops : DropCounter
         Where invalid and stale messages are counted.
+    loss : LossInjector, optional
+        Fault injection: drops samples at random before they are decoded.
     """
 
-    def __init__(self, drops: DropCounter | None = None) -> None:
+    def __init__(self, drops: DropCounter | None = None,
+                 loss: LossInjector | None = None) -> None:
         self.drops = drops if drops is not None else DropCounter()
+        self.loss = loss
         self.guard = SeqGuard()
         self.latest: dict[Hashable, Message] = {}
         self.queues: dict[Hashable, deque[Message]] = {}
@@ -101,6 +106,8 @@ class Inbox:
         """
 
         def callback(sample: zenoh.Sample) -> None:
+            if self.loss is not None and self.loss.drop(kind):
+                return                  # injected loss (fault injection), counted there
             msg = decode_or_drop(sample.payload, kind, self.drops)
             if msg is None:
                 return
