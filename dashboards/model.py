@@ -1,0 +1,592 @@
+"""The live dashboard's state: pure bookkeeping, no I/O, no clock of its own.
+
+:class:`DashboardModel` is fed the decoded, validated messages of one namespace (the
+process shell, :mod:`dashboards.live`, runs every sample through a
+:class:`swarm.node.Inbox` first, so bad messages never reach it) together with a clock
+value ``now`` (monotonic seconds, injected: tests pass plain numbers). From them it
+keeps what :mod:`dashboards.render` draws:
+
+* per robot (:class:`RobotView`): mode, events, updates, the reduction so far
+  ``1 − updates / ticks``, link error, the actual link ``(α, β, d)`` and the deflection
+  of the desired link from the scenario's nominal one, the time since the last event,
+  the Kalman uncertainty, the messages the robot dropped, and a bounded trail;
+* the wire panel: messages/s and bytes/s per key class over a sliding window, totals,
+  and the cumulative savings against continuous control,
+  ``1 − (state + cmd) / (2 · ticks · robots)``;
+* alerts: a process whose liveliness token disappeared, new contacts
+  (``Truth.contacts`` increasing), a process falling behind its tick rate
+  (``Telemetry.missed_ticks`` increasing).
+
+Times: ``now`` is the caller's monotonic clock (rates, alert ages); ``t`` is the
+swarm's simulation time, taken from the messages themselves (``Truth.t`` every physics
+step), so the dashboard needs no ``--epoch``.
+
+Not thread-safe: one thread feeds it and renders it (:mod:`dashboards.live` does both in
+its UI loop).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+
+from swarm.linkage import wrap
+from swarm.messages import CameraFix, RobotState, Telemetry, Truth
+from swarm.scenario import Scenario
+
+__all__ = [
+    "ALERT_TTL_S",
+    "DATA_CLASSES",
+    "RATE_WINDOW_S",
+    "TRAIL_DT_S",
+    "TRAIL_LEN",
+    "Alert",
+    "DashboardModel",
+    "RateWindow",
+    "RobotView",
+]
+
+DATA_CLASSES: tuple[str, ...] = ("state", "cmd", "telemetry", "camera", "truth")
+"""Key classes the wire panel always lists (zeros included), in display order."""
+
+RATE_WINDOW_S = 2.0   # s (of ``now``), width of the sliding window of the rates
+RATE_BUCKET_S = 0.1   # s, its resolution
+TRAIL_LEN = 240       # points kept per robot trail
+TRAIL_DT_S = 0.25     # s of simulation time between two trail points
+ALERT_TTL_S = 15.0    # s (of ``now``) an event alert stays on the alerts line
+ALERT_LOG_LEN = 100   # alerts kept in the log
+_BOUNDS_MARGIN_M = 0.3  # m around what was seen, when there is no tank
+_BOUNDS_MIN_SPAN_M = 1.0  # m, smallest side of the map
+
+
+# ---------------------------------------------------------------------------
+# sliding-window rates
+# ---------------------------------------------------------------------------
+
+class RateWindow:
+    """Messages and bytes per class over the last ``window`` s, in ``bucket`` s slots.
+
+    Parameters
+    ----------
+    window, bucket : float
+        Width and resolution (s) of the window, ``0 < bucket <= window``.
+    """
+
+    def __init__(self, window: float = RATE_WINDOW_S, bucket: float = RATE_BUCKET_S) -> None:
+        if not (0 < bucket <= window):
+            raise ValueError(f"expected 0 < bucket <= window, got bucket={bucket}, "
+                             f"window={window}")
+        self.window = window
+        self.bucket = bucket
+        self.start: float | None = None
+        self._slots: deque[tuple[int, dict[str, list[int]]]] = deque()
+
+    def add(self, klass: str, nbytes: int, now: float) -> None:
+        """Count one message of ``nbytes`` bytes of class ``klass`` at ``now``."""
+        if self.start is None:
+            self.start = now
+        idx = int(now // self.bucket)
+        if not self._slots or self._slots[-1][0] != idx:
+            self._slots.append((idx, {}))
+            self._prune(idx)
+        slot = self._slots[-1][1]
+        cnt = slot.get(klass)
+        if cnt is None:
+            cnt = slot[klass] = [0, 0]
+        cnt[0] += 1
+        cnt[1] += nbytes
+
+    def _prune(self, idx: int) -> None:
+        oldest = idx - int(round(self.window / self.bucket)) + 1
+        while self._slots and self._slots[0][0] < oldest:
+            self._slots.popleft()
+
+    def rates(self, now: float) -> dict[str, tuple[float, float]]:
+        """``{class: (msgs/s, bytes/s)}`` over the window ending at ``now``.
+
+        Until a whole window has passed since the first message, the rates are over the
+        time elapsed (at least one bucket), so that they are not underestimated.
+        """
+        if self.start is None:
+            return {}
+        self._prune(int(now // self.bucket))
+        span = max(self.bucket, min(self.window, now - self.start))
+        sums: dict[str, list[int]] = {}
+        for _idx, slot in self._slots:
+            for klass, (m, b) in slot.items():
+                acc = sums.setdefault(klass, [0, 0])
+                acc[0] += m
+                acc[1] += b
+        return {k: (m / span, b / span) for k, (m, b) in sums.items()}
+
+
+# ---------------------------------------------------------------------------
+# per-robot view
+# ---------------------------------------------------------------------------
+
+Vec3 = tuple[float, float, float]
+
+
+@dataclass
+class RobotView:
+    """What the dashboard knows of one robot (or of the virtual leader).
+
+    Attributes mirror the last :class:`~swarm.messages.Telemetry` (None until one
+    came), the last :class:`~swarm.messages.RobotState`, the last ground truth and
+    camera fix, and the robot's liveliness.
+    """
+
+    id: int
+    role: str = "robot"                   # "robot" or "leader"
+    nominal: tuple[float, float, float] | None = None   # scenario link (α, β, d)
+    mode: int | None = None               # 0 cruise, 1 avoidance
+    events: int | None = None
+    updates: int | None = None
+    ticks: int | None = None
+    avoidance_ticks: int | None = None
+    missed_ticks: int | None = None
+    state_msgs: int | None = None         # as the robot counts them (telemetry)
+    cmd_msgs: int | None = None
+    err: float | None = None              # m
+    link: Vec3 | None = None              # actual (α rad, β rad, d m)
+    link_d: Vec3 | None = None            # desired after the pendulum adaptation
+    p_hat: Vec3 | None = None             # m, Kalman estimate
+    p_des: Vec3 | None = None             # m, desired position
+    kf_std: float | None = None           # m
+    dropped: int = 0                      # messages the robot's own Inbox dropped
+    dropped_detail: Mapping[str, int] = field(default_factory=dict)
+    last_event_t: float | None = None     # s (simulation)
+    telemetry_t: float | None = None
+    state: RobotState | None = None
+    truth_p: Vec3 | None = None
+    truth_t: float | None = None
+    fix_p: Vec3 | None = None
+    fix_t: float | None = None
+    fixes: int = 0
+    alive: bool | None = None             # liveliness token present (None: never seen)
+    trail: deque[tuple[float, float]] = field(default_factory=lambda: deque(maxlen=TRAIL_LEN))
+    _trail_t: float = -math.inf
+
+    @property
+    def reduction(self) -> float | None:
+        """``1 − updates / ticks`` so far (None before the first telemetry)."""
+        if self.updates is None or not self.ticks:
+            return None
+        return 1.0 - self.updates / self.ticks
+
+    @property
+    def deflection(self) -> tuple[float, float] | None:
+        """``(α_d − α_nom, β_d − β_nom)``, rad: how far the pendulum swung the link.
+
+        None without a nominal link (no scenario) or before the first telemetry.
+        """
+        if self.nominal is None or self.link_d is None:
+            return None
+        return (wrap(self.link_d[0] - self.nominal[0]), wrap(self.link_d[1] - self.nominal[1]))
+
+    def position(self, t: float | None = None) -> Vec3 | None:
+        """Best known position (m): truth, else the camera fix, else the estimate, else
+        the broadcast state (extrapolated to ``t`` for the leader)."""
+        if self.truth_p is not None:
+            return self.truth_p
+        if self.fix_p is not None:
+            return self.fix_p
+        if self.p_hat is not None:
+            return self.p_hat
+        st = self.state
+        if st is None:
+            return None
+        if t is None or self.role != "leader":
+            return st.p
+        dt = max(0.0, t - st.t)
+        return (st.p[0] + st.u[0] * dt, st.p[1] + st.u[1] * dt, st.p[2] + st.u[2] * dt)
+
+    def since_event(self, t: float | None) -> float | None:
+        """Simulation seconds since the robot's last communication event."""
+        if t is None or self.last_event_t is None or self.last_event_t < 0:
+            return None
+        return max(0.0, t - self.last_event_t)
+
+
+@dataclass(frozen=True)
+class Alert:
+    """One alert: when (``now`` and simulation ``t``), how bad, what."""
+
+    now: float
+    t: float | None
+    level: str        # "error" | "warn" | "info"
+    text: str
+
+
+# ---------------------------------------------------------------------------
+# the model
+# ---------------------------------------------------------------------------
+
+class DashboardModel:
+    """State of the live dashboard of one swarm.
+
+    Parameters
+    ----------
+    scenario : Scenario or None
+        Gives the robots (rows from the start), the leader's id, the nominal links
+        (deflection), the tank and obstacles (map) and the tick rate (savings). Without
+        one, the dashboard learns robots, leader and bounds from what it sees, and the
+        tick rate from telemetry.
+    ns : str, optional
+        Namespace, for the header.
+    window : float
+        Width (s) of the sliding window of the wire rates.
+
+    Notes
+    -----
+    Every ``on_*`` method takes the caller's clock value ``now`` (monotonic s); when it
+    is omitted the last value given (to any method, or :meth:`advance`) is used.
+    """
+
+    def __init__(self, scenario: Scenario | None = None, *, ns: str | None = None,
+                 window: float = RATE_WINDOW_S) -> None:
+        self.scenario = scenario
+        self.ns = ns
+        self.now = 0.0
+        self.t: float | None = None           # latest simulation time seen
+        self.t_first: float | None = None     # first simulation time seen
+        self.robots: dict[int, RobotView] = {}
+        self.leader_id: int | None = scenario.leader.id if scenario is not None else None
+        self.processes: dict[tuple[str, str], bool] = {}   # (role, id) -> alive
+        self.window = RateWindow(window)
+        self.totals: dict[str, list[int]] = {}             # class -> [msgs, bytes]
+        self.control_msgs = 0                 # state + cmd of the real robots, on the wire
+        self.robot_wire: dict[int, dict[str, int]] = {}    # robot id -> class -> msgs
+        self.contacts: int | None = None
+        self.min_clearance: float | None = None
+        self.truths = 0
+        self.drops: dict[str, int] = {}       # the dashboard's own Inbox: "<class>.<reason>"
+        self.alert_log: deque[Alert] = deque(maxlen=ALERT_LOG_LEN)
+        self._tick_hz_seen: float | None = None
+        self._seen_lo: list[float] | None = None
+        self._seen_hi: list[float] | None = None
+        if scenario is not None:
+            for r in scenario.robots:
+                link = scenario.link_of(r.id)
+                self.robots[r.id] = RobotView(r.id, nominal=(link.alpha, link.beta, link.d))
+            self.robots[scenario.leader.id] = RobotView(scenario.leader.id, role="leader")
+
+    # -- clock ------------------------------------------------------------------------
+    def advance(self, now: float) -> None:
+        """Set the caller's clock value (before rendering)."""
+        self.now = now
+
+    def _at(self, now: float | None) -> float:
+        if now is not None:
+            self.now = now
+        return self.now
+
+    def _sim(self, t: float) -> None:
+        if self.t_first is None:
+            self.t_first = t
+        if self.t is None or t > self.t:
+            self.t = t
+
+    def _view(self, robot_id: int) -> RobotView:
+        v = self.robots.get(robot_id)
+        if v is None:
+            role = "leader" if robot_id == self.leader_id else "robot"
+            v = self.robots[robot_id] = RobotView(robot_id, role=role)
+        return v
+
+    def _alert(self, level: str, text: str) -> None:
+        self.alert_log.append(Alert(self.now, self.t, level, text))
+
+    def _see(self, p: Iterable[float]) -> None:
+        x, y = list(p)[:2]
+        if self._seen_lo is None or self._seen_hi is None:
+            self._seen_lo, self._seen_hi = [x, y], [x, y]
+            return
+        lo, hi = self._seen_lo, self._seen_hi
+        lo[0], lo[1] = min(lo[0], x), min(lo[1], y)
+        hi[0], hi[1] = max(hi[0], x), max(hi[1], y)
+
+    # -- inputs -----------------------------------------------------------------------
+    def on_state(self, msg: RobotState, now: float | None = None) -> None:
+        """A robot's (or the leader's) broadcast state: mode, events, last event."""
+        self._at(now)
+        self._sim(msg.t)
+        v = self._view(msg.id)
+        v.state = msg
+        v.events = max(v.events or 0, msg.events)
+        if v.role == "leader" or v.mode is None or (v.telemetry_t or -math.inf) <= msg.t:
+            v.mode = msg.mode
+        if v.last_event_t is None or msg.t > v.last_event_t:
+            v.last_event_t = msg.t
+        if v.truth_p is None:
+            self._see(msg.p)
+
+    def on_telemetry(self, msg: Telemetry, now: float | None = None) -> None:
+        """A robot's diagnostics; alerts when its missed ticks increase."""
+        self._at(now)
+        self._sim(msg.t)
+        v = self._view(msg.id)
+        if v.missed_ticks is not None and msg.missed_ticks > v.missed_ticks:
+            self._alert("warn", f"robot {msg.id} behind its tick rate: "
+                                f"+{msg.missed_ticks - v.missed_ticks} missed ticks "
+                                f"({msg.missed_ticks} in all)")
+        v.telemetry_t = msg.t
+        if v.state is None or v.state.t <= msg.t:
+            v.mode = msg.mode
+        v.events = msg.events
+        v.updates = msg.updates
+        v.ticks = msg.ticks
+        v.avoidance_ticks = msg.avoidance_ticks
+        v.missed_ticks = msg.missed_ticks
+        v.state_msgs = msg.state_msgs
+        v.cmd_msgs = msg.cmd_msgs
+        v.err = msg.err
+        v.link = msg.link
+        v.link_d = msg.link_d
+        v.p_hat = msg.p_hat
+        v.p_des = msg.p_des
+        v.kf_std = msg.kf_std
+        v.dropped_detail = dict(msg.dropped)
+        v.dropped = sum(msg.dropped.values())
+        if msg.last_event_t >= 0 and (v.last_event_t is None or msg.last_event_t > v.last_event_t):
+            v.last_event_t = msg.last_event_t
+        if msg.t > 1.0:
+            # ticks executed + skipped since t = 0 (the schedule starts at tick 0)
+            self._tick_hz_seen = (msg.ticks + msg.missed_ticks) / msg.t
+        self._see(msg.p_des)
+
+    def on_truth(self, msg: Truth, now: float | None = None) -> None:
+        """Physics' ground truth: positions, trails, contacts (alert when they grow)."""
+        self._at(now)
+        self._sim(msg.t)
+        self.truths += 1
+        if self.contacts is not None and msg.contacts > self.contacts:
+            n = msg.contacts - self.contacts
+            self._alert("error", f"{n} new contact{'s' if n > 1 else ''} "
+                                 f"({msg.contacts} in all) at t={msg.t:.1f} s")
+        self.contacts = msg.contacts
+        self.min_clearance = msg.min_clearance
+        for rid, p in zip(msg.ids, msg.p):
+            v = self._view(rid)
+            v.truth_p = p
+            v.truth_t = msg.t
+            if msg.t - v._trail_t >= TRAIL_DT_S:
+                v.trail.append((p[0], p[1]))
+                v._trail_t = msg.t
+            self._see(p)
+
+    def on_camera(self, msg: CameraFix, now: float | None = None) -> None:
+        """The camera's fix of one robot (position when there is no truth)."""
+        self._at(now)
+        self._sim(msg.t)
+        v = self._view(msg.id)
+        v.fix_p = msg.p
+        v.fix_t = msg.t
+        v.fixes += 1
+        if v.truth_p is None:
+            if msg.t - v._trail_t >= TRAIL_DT_S:
+                v.trail.append((msg.p[0], msg.p[1]))
+                v._trail_t = msg.t
+            self._see(msg.p)
+
+    def on_alive(self, role: str, ident: int | str, alive: bool,
+                 now: float | None = None) -> None:
+        """A liveliness token appeared (``alive``) or disappeared, for ``role/ident``."""
+        self._at(now)
+        key = (role, str(ident))
+        before = self.processes.get(key)
+        self.processes[key] = alive
+        rid = _as_id(ident)
+        if rid is not None and role in ("robot", "leader"):
+            v = self._view(rid)
+            if role == "leader":
+                v.role = "leader"
+                self.leader_id = rid
+            v.alive = alive
+        name = f"{role} {ident}"
+        if not alive and before is not False:
+            self._alert("error", f"{name} lost (liveliness token gone)")
+        elif alive and before is False:
+            self._alert("info", f"{name} is back")
+
+    def on_bytes(self, klass: str, n: int, now: float | None = None, *,
+                 robot_id: int | None = None) -> None:
+        """One message of class ``klass`` and ``n`` payload bytes seen on the wire.
+
+        ``robot_id`` (from the key) lets the savings leave out the leader's states:
+        continuous control is counted per real robot.
+        """
+        now = self._at(now)
+        self.window.add(klass, n, now)
+        tot = self.totals.get(klass)
+        if tot is None:
+            tot = self.totals[klass] = [0, 0]
+        tot[0] += 1
+        tot[1] += n
+        if robot_id is not None:
+            per = self.robot_wire.setdefault(robot_id, {})
+            per[klass] = per.get(klass, 0) + 1
+        if klass in ("state", "cmd") and (robot_id is None or robot_id != self.leader_id):
+            self.control_msgs += 1
+
+    def on_drops(self, counts: Mapping[str, int]) -> None:
+        """The dashboard's own :class:`~swarm.messages.DropCounter` (``as_dict()``)."""
+        self.drops = dict(counts)
+
+    # -- queries ----------------------------------------------------------------------
+    def robot_rows(self) -> list[RobotView]:
+        """Real robots by id, then the leader."""
+        real = sorted((v for v in self.robots.values() if v.role != "leader"),
+                      key=lambda v: v.id)
+        lead = [v for v in self.robots.values() if v.role == "leader"]
+        return real + lead
+
+    @property
+    def real_robots(self) -> list[RobotView]:
+        """The robots, the leader excluded."""
+        return [v for v in self.robot_rows() if v.role != "leader"]
+
+    @property
+    def tick_hz(self) -> float | None:
+        """Control tick rate: the scenario's, else estimated from telemetry."""
+        if self.scenario is not None:
+            return self.scenario.tick_hz
+        return self._tick_hz_seen
+
+    def rates(self, now: float | None = None) -> dict[str, tuple[float, float]]:
+        """``{class: (msgs/s, bytes/s)}`` over the sliding window, data classes always."""
+        r = self.window.rates(self.now if now is None else now)
+        out = {k: r.get(k, (0.0, 0.0)) for k in DATA_CLASSES}
+        out.update({k: v for k, v in r.items() if k not in out})
+        for k in self.totals:
+            out.setdefault(k, (0.0, 0.0))
+        return out
+
+    def total(self, klass: str) -> tuple[int, int]:
+        """``(msgs, bytes)`` of a class since the dashboard started."""
+        m, b = self.totals.get(klass, (0, 0))
+        return m, b
+
+    @property
+    def ticks_seen(self) -> float | None:
+        """Control ticks in the simulation time the dashboard has watched."""
+        hz = self.tick_hz
+        if hz is None or self.t is None or self.t_first is None:
+            return None
+        return (self.t - self.t_first) * hz
+
+    def savings(self) -> tuple[float, int, float] | None:
+        """Savings against continuous control, since the dashboard started.
+
+        Continuous control sends a state and a command per robot per tick, so
+
+            savings = 1 − (state + cmd) / (2 · ticks · robots)
+
+        with ``state + cmd`` counted on the wire (the leader's states left out) and
+        ``ticks`` the scenario's tick rate times the simulation time watched.
+
+        Returns
+        -------
+        (savings, sent, continuous) or None
+            None while nothing can be said (no tick rate, no robot, no time yet).
+        """
+        ticks = self.ticks_seen
+        n = len(self.real_robots)
+        if ticks is None or ticks <= 0 or n == 0:
+            return None
+        continuous = 2.0 * ticks * n
+        return 1.0 - self.control_msgs / continuous, self.control_msgs, continuous
+
+    def alerts(self, now: float | None = None) -> list[Alert]:
+        """What the alerts line shows: lost processes, then recent events, newest first."""
+        now = self.now if now is None else now
+        out = [Alert(now, self.t, "error", f"{role} {ident} lost")
+               for (role, ident), ok in sorted(self.processes.items()) if not ok]
+        lost_names = {a.text.removesuffix(" lost") for a in out}
+        for a in reversed(self.alert_log):
+            if now - a.now > ALERT_TTL_S:
+                break
+            if any(a.text.startswith(n + " lost") for n in lost_names):
+                continue     # already shown as a standing alert
+            out.append(a)
+        return out
+
+    def alive_count(self) -> tuple[int, int]:
+        """``(alive, known)`` processes (liveliness tokens)."""
+        return sum(self.processes.values()), len(self.processes)
+
+    def desired(self, v: RobotView) -> Vec3 | None:
+        """Desired position of a robot: its telemetry's, else nominal offset + leader."""
+        if v.p_des is not None:
+            return v.p_des
+        sc = self.scenario
+        if sc is None or self.leader_id is None or v.role == "leader":
+            return None
+        lead = self.robots.get(self.leader_id)
+        lp = lead.position(self.t) if lead is not None else None
+        if lp is None:
+            return None
+        off = sc.desired_offsets().get(v.id)
+        if off is None:
+            return None
+        return (lp[0] + float(off[0]), lp[1] + float(off[1]), lp[2] + float(off[2]))
+
+    def bounds(self) -> tuple[tuple[float, float], tuple[float, float], bool]:
+        """Map bounds ``((x0, y0), (x1, y1), is_tank)``, m.
+
+        The scenario's tank when it has one; else everything known (the scenario's
+        initial positions, waypoints and obstacles, and every position seen), with a
+        margin. Bounds only grow, so the map does not jump.
+        """
+        sc = self.scenario
+        if sc is not None and sc.tank is not None:
+            lo, hi = sc.tank
+            return (lo[0], lo[1]), (hi[0], hi[1]), True
+        xs: list[float] = []
+        ys: list[float] = []
+        if sc is not None:
+            for r in sc.robots:
+                xs.append(r.initial[0])
+                ys.append(r.initial[1])
+            for w in sc.leader.waypoints:
+                xs.append(w[0])
+                ys.append(w[1])
+            for ob in sc.obstacles:
+                center = getattr(ob, "center", None)
+                radius = getattr(ob, "radius", None)
+                if center is not None and radius is not None:
+                    xs += [center[0] - radius, center[0] + radius]
+                    ys += [center[1] - radius, center[1] + radius]
+                lo_b, hi_b = getattr(ob, "lo", None), getattr(ob, "hi", None)
+                if lo_b is not None and hi_b is not None:
+                    xs += [lo_b[0], hi_b[0]]
+                    ys += [lo_b[1], hi_b[1]]
+        if self._seen_lo is not None and self._seen_hi is not None:
+            xs += [self._seen_lo[0], self._seen_hi[0]]
+            ys += [self._seen_lo[1], self._seen_hi[1]]
+        if not xs:
+            h = _BOUNDS_MIN_SPAN_M
+            return (-h, -h), (h, h), False
+        m = _BOUNDS_MARGIN_M
+        x0, x1 = min(xs) - m, max(xs) + m
+        y0, y1 = min(ys) - m, max(ys) + m
+        x0, x1 = _min_span(x0, x1)
+        y0, y1 = _min_span(y0, y1)
+        return (x0, y0), (x1, y1), False
+
+
+def _min_span(a: float, b: float) -> tuple[float, float]:
+    if b - a >= _BOUNDS_MIN_SPAN_M:
+        return a, b
+    c = 0.5 * (a + b)
+    return c - 0.5 * _BOUNDS_MIN_SPAN_M, c + 0.5 * _BOUNDS_MIN_SPAN_M
+
+
+def _as_id(ident: int | str) -> int | None:
+    if isinstance(ident, int) and not isinstance(ident, bool):
+        return ident
+    if isinstance(ident, str) and ident.isascii() and ident.isdigit() and len(ident) <= 5:
+        return int(ident)
+    return None
