@@ -71,7 +71,11 @@ def trigger_spec(text: str) -> str:
     if text in ("event", "continuous"):
         return text
     if text.startswith("periodic:"):
-        positive_float(text.split(":", 1)[1])
+        try:
+            positive_float(text.split(":", 1)[1])
+        except argparse.ArgumentTypeError:
+            raise argparse.ArgumentTypeError(
+                f"expected periodic:SECONDS with SECONDS a number > 0, got {text!r}") from None
         return text
     raise argparse.ArgumentTypeError(
         f"expected event, continuous or periodic:SECONDS, got {text!r}"
