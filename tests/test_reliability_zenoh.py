@@ -1,0 +1,75 @@
+"""Faults in a running swarm: a lost router, lossy state messages (issue 6)."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+pytestmark = [pytest.mark.zenoh, pytest.mark.slow]
+
+
+def _start(tmp_path: Path, *extra: str) -> tuple[subprocess.Popen[str], dict[str, int], Path]:
+    out = tmp_path / "s.json"
+    argv = [sys.executable, "-m", "swarm", "launch", "paper_pool", "--headless",
+            "--summary-json", str(out), *extra]
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    pids: dict[str, int] = {}
+    assert proc.stderr is not None
+    deadline = time.monotonic() + 60
+    while "robot2" not in pids:
+        assert time.monotonic() < deadline, "launcher did not start the robots"
+        m = re.match(r"launch: started (\S+) \(pid (\d+)\)", proc.stderr.readline())
+        if m:
+            pids[m.group(1)] = int(m.group(2))
+    return proc, pids, out
+
+
+def _finish(proc: subprocess.Popen[str], out: Path) -> dict:
+    try:
+        proc.wait(timeout=150)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGTERM)
+            proc.wait(timeout=30)
+    return json.loads(out.read_text())
+
+
+def test_router_killed_and_restarted_swarm_reconverges(tmp_path: Path) -> None:
+    proc, pids, out = _start(tmp_path)
+    time.sleep(10.0)
+    os.kill(pids["router"], signal.SIGKILL)
+    s = _finish(proc, out)
+    assert [d["name"] for d in s["deaths"]] == ["router"]
+    assert [r["name"] for r in s["restarts"]] == ["router"]
+    # No other process needed a restart: each ran with one PID from start to end.
+    for name, info in s["processes"].items():
+        if name != "router":
+            assert info["restarts"] == 0 and len(info["pids"]) == 1, name
+    assert s["collisions"] == 0
+    for rid, r in s["robots"].items():
+        assert r["final_error_m"] < 0.1, (rid, r)
+    assert proc.returncode == 0
+
+
+@pytest.mark.parametrize("loss", [0.1, 0.3])
+def test_lossy_state_messages_still_converge(tmp_path: Path, loss: float) -> None:
+    proc, _pids, out = _start(tmp_path, "--drop-state", str(loss), "--keepalive", "1.0")
+    s = _finish(proc, out)
+    assert s["collisions"] == 0
+    assert s["deaths"] == []
+    injected = sum(r["injected_loss"] for r in s["robots"].values())
+    assert injected > 0
+    for rid, r in s["robots"].items():
+        assert r["final_error_m"] < 0.1, (rid, r)
+        assert r["keepalive_msgs"] > 0
+        # the recovery traffic is on the wire and counted in the robot's budget
+        assert r["state_msgs"] >= r["keepalive_msgs"]
