@@ -154,7 +154,10 @@ def register_record(sub: Subparsers) -> None:
     p = sub.add_parser("record", help="record every sample under a namespace to a file")
     p.add_argument("file")
     add_zenoh_args(p)
-    p.add_argument("--duration", type=positive_float, default=None)
+    p.add_argument("--duration", type=positive_float, default=None,
+                   help="seconds from the subscription (default: until Ctrl-C or SIGTERM)")
+    p.add_argument("--scenario", default=None, metavar="NAME",
+                   help="scenario name or YAML path, stored in the header (for swarm report)")
     p.set_defaults(func=lazy("swarm.bag", "run_record"))
 
 

@@ -1,0 +1,155 @@
+"""``swarm record`` and ``swarm replay`` on a real Zenoh router (loopback, free port).
+
+A synthetic recording is replayed into namespace ``a`` while ``swarm record`` records
+it; that recording is replayed into namespace ``b`` while recording again. Nothing may
+be lost or changed on the way: same samples, in the same order, per key.
+"""
+
+from __future__ import annotations
+
+import random
+import signal
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import pytest
+
+from swarm import keys
+from swarm.bag import BagWriter, read_bag, rewrite_ns
+from swarm.messages import CameraFix, RobotState, Telemetry, Truth
+from swarm.node import parse_summary_line
+
+pytestmark = pytest.mark.zenoh
+
+SPAN_S = 1.2  # s of synthetic traffic
+
+
+def _synthetic(path: Path) -> Path:
+    """~370 samples over SPAN_S s: every message class, plus raw bytes on another key."""
+    rng = random.Random(7)
+    ns = "src"
+    with BagWriter(path, ns=ns, scenario="paper_pool", start_time=1.0e9) as bag:
+        seq = 0
+        for k in range(120):
+            t = k * SPAN_S / 120
+            seq += 1
+            bag.write(t, keys.truth_key(ns), Truth(seq, t, (1, 2), ((t, 0.0, 0.0), (0.0, t, 0.0)),
+                                                   ((1.0, 0, 0), (0, 1.0, 0)), 0, 0.5).encode())
+            for rid in (1, 2):
+                seq += 1
+                bag.write(t, keys.camera_key(ns, rid),
+                          CameraFix(rid, seq, t, (t, rid, 0.0), (0.01, 0.01, 0.01),
+                                    ((3 - rid, 0.0, 1.0, 0.0),), ("virtual_sphere",)).encode())
+            if k % 10 == 0:
+                for rid in (1, 2):
+                    seq += 1
+                    bag.write(t, keys.state_key(ns, rid),
+                              RobotState(rid, seq, t, (t, 0, 0), (0, 0, 0), 0.1, 0.0, k % 2,
+                                         k).encode())
+            if k % 24 == 0:
+                seq += 1
+                bag.write(t, keys.telemetry_key(ns, 1),
+                          Telemetry(1, seq, t, 0, k, 1, 0, 1, 1, 1, 0.01, (3.8, 0, 0.8),
+                                    (3.8, 0, 0.8), (t, 0, 0), (t, 0, 0), 0.01).encode())
+            if k % 15 == 0:
+                bag.write(t, f"swarm/{ns}/debug/blob", rng.randbytes(rng.randint(1, 3000)))
+    return path
+
+
+def _by_key(records, old_ns: str, new_ns: str) -> dict[str, list[bytes]]:
+    out: dict[str, list[bytes]] = defaultdict(list)
+    for r in records:
+        out[rewrite_ns(r.key, old_ns, new_ns)].append(r.payload)
+    return dict(out)
+
+
+def _summary(proc) -> dict:
+    for line in reversed(proc.stdout_lines):
+        data = parse_summary_line(line)
+        if data is not None:
+            return data
+    pytest.fail(f"no SUMMARY line from {proc.argv}:\n{proc.output()}")
+
+
+def _record_replay(procs, endpoint: str, source: Path, out: Path, ns: str,
+                   speed: float) -> tuple[dict, dict]:
+    """Record ``ns`` to ``out`` while ``source`` is replayed into it; both summaries."""
+    common = ["--connect", endpoint, "--ns", ns]
+    recorder = procs.swarm("record", str(out), *common, "--scenario", "paper_pool")
+    player = None
+    try:
+        recorder.wait_line("record listening on swarm/" + ns + "/**", stream="stderr")
+        player = procs.swarm("replay", str(source), *common, "--speed", repr(speed))
+        assert player.wait(timeout=30.0) == 0, player.output()
+        time.sleep(0.3)                       # the last samples reach the recorder
+        recorder.signal(signal.SIGTERM)
+        assert recorder.wait(timeout=15.0) == 0, recorder.output()
+        return _summary(recorder), _summary(player)
+    finally:
+        for proc in (player, recorder):
+            if proc is not None:
+                proc.stop()                   # by PID: SIGTERM, then SIGKILL
+
+
+def test_record_replay_round_trip(procs, zenoh_router, tmp_path: Path) -> None:
+    t0 = time.monotonic()
+    source = _synthetic(tmp_path / "synthetic.bag")
+    src_header, src = read_bag(source)
+    first, second = tmp_path / "a.bag", tmp_path / "b.bag"
+
+    rec_a, play_a = _record_replay(procs, zenoh_router.endpoint, source, first, "a", 2.0)
+    header_a, got_a = read_bag(first)
+    rec_b, play_b = _record_replay(procs, zenoh_router.endpoint, first, second, "b", 4.0)
+    header_b, got_b = read_bag(second)
+
+    # Nothing lost, added or reordered per key, payloads byte for byte.
+    expected = _by_key(src, "src", "a")
+    assert _by_key(got_a, "a", "a") == expected
+    assert _by_key(got_b, "b", "a") == expected
+    assert play_a["samples"] == play_b["samples"] == rec_a["samples"] == rec_b["samples"] \
+        == len(src)
+    assert rec_a["classes"] == rec_b["classes"]
+    assert sum(c["bytes"] for c in rec_b["classes"].values()) == sum(len(r.payload) for r in src)
+    assert rec_a["classes"]["other"]["msgs"] == 8
+    # Headers: the recorder's namespace, source and the scenario given on its command line.
+    assert header_a["ns"] == "a" and header_b["ns"] == "b"
+    assert header_a["source"] == header_b["source"] == "zenoh"
+    assert header_b["scenario"] == "paper_pool" and "paper_pool" in header_b["scenario_source"]
+    # Relative timing kept, scaled by --speed (1.2 s -> 0.6 s -> 0.3 s).
+    span_a = got_a[-1].t_rel - got_a[0].t_rel
+    span_b = got_b[-1].t_rel - got_b[0].t_rel
+    assert span_a == pytest.approx(SPAN_S / 2, abs=0.15)
+    assert span_b == pytest.approx(SPAN_S / 8, abs=0.15)
+    assert src_header["ns"] == "src"
+    assert time.monotonic() - t0 < 40.0
+
+
+def test_replay_stops_on_sigterm_and_record_on_duration(procs, zenoh_router,
+                                                        tmp_path: Path) -> None:
+    long = tmp_path / "long.bag"
+    with BagWriter(long, ns="src") as bag:
+        for k in range(60):
+            bag.write(k * 1.0, keys.truth_key("src"), b"x" * 10)   # one sample a second
+    common = ["--connect", zenoh_router.endpoint, "--ns", "c"]
+    recorder = procs.swarm("record", str(tmp_path / "c.bag"), *common, "--duration", "1.5")
+    player = procs.swarm("replay", str(long), *common)
+    try:
+        player.wait_line("replay publishing", stream="stderr")
+        recorder.wait_line("record listening on", stream="stderr")
+        time.sleep(0.3)
+        started = time.monotonic()
+        player.signal(signal.SIGTERM)
+        assert player.wait(timeout=10.0) == 0, player.output()
+        assert time.monotonic() - started < 3.0
+        summary = _summary(player)
+        assert summary["complete"] is False and 1 <= summary["samples"] < 60
+        assert recorder.wait(timeout=10.0) == 0, recorder.output()   # --duration ends it
+        rec = _summary(recorder)
+        assert rec["ns"] == "c" and rec["duration_s"] == pytest.approx(1.5, abs=0.3)
+        header, records = read_bag(tmp_path / "c.bag")
+        assert header["scenario"] == "" and header["scenario_source"] is None
+        assert len(records) == rec["samples"]
+    finally:
+        player.stop()
+        recorder.stop()
