@@ -333,7 +333,7 @@ def run(args: argparse.Namespace) -> int:
     if args.trace and result.trace is not None:
         np.savez_compressed(args.trace, **result.trace.arrays())
     if args.record and result.trace is not None:
-        from swarm.bag import write_engine_trace
+        from simulator.recording import write_engine_bag
 
-        write_engine_trace(args.record, scenario, result)
+        write_engine_bag(args.record, scenario, result.trace)
     return 0
