@@ -24,4 +24,8 @@ def register_report(sub: Subparsers) -> None:
     p = sub.add_parser("report", help="write the paper's figures (Fig. 10-13) for a recording")
     p.add_argument("file", nargs="+", help="recording; a second one adds the comparison")
     p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--scenario", default=None, metavar="NAME",
+                   help="scenario name or YAML path (default: from the recording's header)")
+    p.add_argument("--video", action="store_true",
+                   help="also write DIR/camera.mp4, the camera's view re-rendered from truth")
     p.set_defaults(func=lazy("dashboards.report"))
