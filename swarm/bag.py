@@ -69,6 +69,8 @@ __all__ = [
     "Record",
     "class_counts",
     "read_bag",
+    "record",
+    "replay",
     "rewrite_ns",
     "run_record",
     "run_replay",
