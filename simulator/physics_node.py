@@ -30,7 +30,7 @@ from simulator.physics import PoolPhysics
 from swarm import keys
 from swarm.clock import SimClock, TickSchedule
 from swarm.linkage import cumulative_angles, desired_edge
-from swarm.messages import ClockInfo, Command, RobotState, Truth
+from swarm.messages import POS_MAX, ClockInfo, Command, RobotState, Truth
 from swarm.node import Inbox, SeqCounter, session_config, summary_line
 from swarm.router import handle_stop_signals
 from swarm.scenario import Scenario, load_scenario
@@ -173,7 +173,7 @@ def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
             physics.step(state, u, dt)
             pub.put(Truth(seq(), t + dt, ids, [tuple(p) for p in state.p],
                           [tuple(v) for v in state.v], physics.contacts,
-                          float(min(physics.min_clearance, 1e6))).encode())
+                          float(min(physics.min_clearance, POS_MAX))).encode())
             truth_msgs += 1
             truth = {rid: state.p[row[rid]] for rid in ids}
             states: dict[int, RobotState] = {}

@@ -303,7 +303,9 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
             sup.start(f"robot{r.id}", ["agent", scenario_arg, "--id", str(r.id), *common,
                                        *clock, *dur, "--trigger", trigger, *faults])
         if record:
-            sup.start("record", ["record", record, *common], essential=False)
+            rec = sup.start("record", ["record", record, *common, "--scenario", scenario_arg],
+                            essential=False)
+            _wait_for_line(rec, "record listening", 15.0)
         if dashboard:
             sup.start("dashboard", ["dashboard", *common, "--scenario", scenario_arg],
                       essential=False, inherit_stdout=True)

@@ -541,7 +541,8 @@ class Telemetry(_Message):
         0 cruise, 1 avoidance.
     ticks, events, avoidance_ticks, updates, state_msgs, cmd_msgs : int
         Counters since start: control ticks, communication events, ticks spent in
-        avoidance, parent-state updates received, states and commands sent.
+        avoidance, control updates (events + avoidance ticks, SPEC §9), states and
+        commands sent.
     err : float
         Link error (m), >= 0.
     link : tuple of 3 float
