@@ -345,9 +345,9 @@ def wire_panel(model: DashboardModel, width: int, height: int) -> list[Text]:
     """The wire panel, ``width`` × ``height``: per key class msgs/s and bytes/s over the
     sliding window and totals; savings against continuous control; drops here."""
     inner = width - 4
-    cols = [("class", 9, "left"), ("msgs/s", 7, "right"), ("B/s", 6, "right"),
+    cols = [("class", 9, "left"), ("msgs/s", 6, "right"), ("B/s", 6, "right"),
             ("msgs", 6, "right")]
-    if inner >= 38:
+    if inner >= 37:
         cols.append(("bytes", 6, "right"))
     body: list[Text] = [Text(" ".join(_cell(h, w, j) for h, w, j in cols),
                              style="bold underline")]
@@ -364,7 +364,7 @@ def wire_panel(model: DashboardModel, width: int, height: int) -> list[Text]:
         saving, sent, continuous = s
         t.append(f"{100 * saving:.1f} %", style="bold green" if saving > 0 else "bold red")
         body.append(t)
-        body.append(Text(f" state+cmd {sent} / continuous {continuous:.0f}", style="grey62"))
+        body.append(Text(f" state+cmd {sent} / {continuous:.0f} msgs", style="grey62"))
     drops = sum(model.drops.values())
     d = Text("dropped here ")
     d.append(str(drops), style="bold red" if drops else "bold")
@@ -373,8 +373,8 @@ def wire_panel(model: DashboardModel, width: int, height: int) -> list[Text]:
     body.append(d)
     if model.robot_wire and height - 2 > len(body) + 2:
         # what each robot (and the leader) put on the wire, as far as room allows
-        pcols = [("robot", 9, "left"), ("state", 7, "right"), ("cmd", 6, "right"),
-                 ("tel", 6, "right"), ("cam", 6, "right")][: 5 if inner >= 38 else 4]
+        pcols = [("robot", 8, "left"), ("state", 6, "right"), ("cmd", 6, "right"),
+                 ("tel", 6, "right"), ("cam", 6, "right")][: 5 if inner >= 36 else 4]
         body.append(Text(""))
         body.append(Text(" ".join(_cell(h, w, j) for h, w, j in pcols),
                          style="bold underline"))
