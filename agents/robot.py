@@ -145,7 +145,9 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
         kf: PositionKalman | None = None
         u_prev = np.zeros(3)
         loc = scenario.localization
-        sched = TickSchedule(clock, dt, start_tick=max(0, math.ceil(clock.now() / dt)))
+        first_tick = max(0, math.ceil(clock.now() / dt))
+        sched = TickSchedule(clock, dt, start_tick=first_tick)
+        sched.missed = first_tick       # a late start misses the ticks before it
         next_tel = 0.0
         last_event_t = last_sent_t = -1.0
         while True:

@@ -43,7 +43,7 @@ def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
     d_sen = scenario.apf.d_sen
     end_t = scenario.duration_s if duration is None else duration
     inbox = Inbox()
-    seq = SeqCounter()
+    seqs = {rid: SeqCounter() for rid in scenario.robot_ids}   # one per key
     published = 0
     frames = 0
     with open_session(conf) as session:
@@ -68,7 +68,7 @@ def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
                 near = [(j, *map(float, p)) for j, p in within(rid, fixes, d_sen).items()]
                 seen = [o.name for o in scenario.obstacles
                         if o.distance(fix.p, 0.0)[0] < d_sen]
-                pubs[rid].put(CameraFix(rid, seq(), truth.t, tuple(fix.p), tuple(fix.std),
+                pubs[rid].put(CameraFix(rid, seqs[rid](), truth.t, tuple(fix.p), tuple(fix.std),
                                         near, seen).encode())
                 published += 1
         token.undeclare()

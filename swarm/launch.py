@@ -278,6 +278,7 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
     endpoint = listen or f"tcp/127.0.0.1:{free_tcp_port()}"
     logdir = logdir or Path(tempfile.mkdtemp(prefix=f"swarm-{scenario.name}-"))
     logdir.mkdir(parents=True, exist_ok=True)
+    epoch = time.time()
     sup = Supervisor(logdir, quiet=quiet, policy=restart or RestartPolicy())
     wall0 = time.time()
     try:
@@ -289,7 +290,7 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
                          essential=False)
         _wait_for_line(wire, "wire listening", 15.0)
         n = len(scenario.robots)
-        epoch = time.time() + 3.0 + 0.3 * n
+        epoch = time.time() + 4.0 + 0.3 * n       # start-up grace (imports, sessions)
         clock = ["--epoch", repr(epoch), "--speed", repr(speed)]
         dur = ["--duration", repr(duration)]
         sup.start("physics", ["physics", scenario_arg, *common, *clock, *dur,
@@ -330,6 +331,8 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
     finally:
         sup.stop_all()
     wall = time.time() - wall0
+    if stop.is_set():   # interrupted: count only the simulated time that went by
+        duration = max(0.0, min(duration, (time.time() - epoch) * speed))
     return build_summary(scenario, trigger, duration, speed, wall, sup, logdir, camera_noise,
                          interrupted=stop.is_set())
 
