@@ -8,6 +8,11 @@ ancestors broadcast this tick and its descendants' from before, as on a fast net
 
 It is a product feature (fast runs, parameter sweeps, benchmarks), used by
 ``swarm simulate``.
+
+Speed: the per-tick work is plain-float arithmetic on 3-vectors (numpy's per-call cost
+dominates at this size); what robots perceive of each other within ``d_sen`` comes from
+all other robots for a small swarm and from a cell grid (:func:`simulator.physics.close_pairs`)
+for a large one, so a tick costs O(N), not O(N²).
 """
 
 from __future__ import annotations
@@ -23,11 +28,11 @@ from typing import Any
 
 import numpy as np
 
-from simulator.physics import PoolPhysics
+from simulator.physics import VECTORIZE_FROM, PoolPhysics, close_pairs
 from swarm.controller import NeighbourState, RobotController
 from swarm.estimator import PositionKalman
 from swarm.leader import LeaderController
-from swarm.linkage import desired_edge, link_state, wrap
+from swarm.linkage import desired_edge_xyz, link_state, wrap
 from swarm.scenario import Scenario, load_scenario
 from swarm.trigger import parse_policy
 
@@ -109,7 +114,11 @@ class Engine:
             ph.current_tau, seed)
         self.state = self.physics.initial_state(np.array([r.initial for r in scenario.robots]))
         self._row = {rid: k for k, rid in enumerate(self.ids)}
-        self._radius = {r.id: r.radius for r in scenario.robots}
+        self._names = [f"robot{i}" for i in self.ids]
+        self._radii = [r.radius for r in scenario.robots]
+        # Parents first: (id, row, controller, row of the parent or -1 for the leader).
+        self._plan = [(rid, self._row[rid], self.ctrl[rid],
+                       self._row.get(self.ctrl[rid].parent_id, -1)) for rid in self.order]
         self.bus: dict[int, NeighbourState] = {}
         self.noise = noise
         self._rng = np.random.default_rng(seed + 7919)
@@ -125,98 +134,115 @@ class Engine:
                 self._fixes[r.id] = z
         self.k = 0
         self.triggering: set[str] = set()
-        self._robot_names = {f"robot{i}" for i in self.ids}
+        self._robot_names = set(self._names)
         self.err_hist: list[np.ndarray] = []
         self.trace = Trace([self.leader_id, *self.ids]) if trace else None
 
     # -- one tick -----------------------------------------------------------------
-    def _estimate(self, rid: int) -> np.ndarray:
-        if not self.noise:
-            return self.state.p[self._row[rid]]
-        return self.filters[rid].x
+    def _perceived(self, seen: list[list[float]],
+                   seen_array: np.ndarray) -> list[list[tuple[str, list[float], float]]]:
+        """Per row, the other robots ``(name, position, radius)`` a robot may perceive.
 
-    def _perceived(self, rid: int, estimates: np.ndarray, close: np.ndarray) -> list:
-        row = self._row[rid]
-        return [(f"robot{self.ids[j]}", estimates[j], self._radius[self.ids[j]])
-                for j in np.flatnonzero(close[row]) if j != row]
+        The controller keeps those within ``d_sen`` (SPEC §4). A small swarm hands every
+        robot all the others; a large one only those the cell grid finds within ``d_sen``.
+        Either way a robot's list is in row order, so its forces add up in the same order.
+        """
+        n = len(seen)
+        names, radii = self._names, self._radii
+        others = [(names[j], seen[j], radii[j]) for j in range(n)]
+        if n < VECTORIZE_FROM:
+            return [others[:row] + others[row + 1:] for row in range(n)]
+        i, j, _ = close_pairs(seen_array, self.sc.apf.d_sen)
+        near: list[list[int]] = [[] for _ in range(n)]
+        for a, b in zip(i.tolist(), j.tolist()):
+            near[a].append(b)
+            near[b].append(a)
+        return [[others[b] for b in sorted(rows)] for rows in near]
 
     def step(self) -> None:
         """Advance the swarm by one control tick."""
         t = self.k * self.dt
-        sc = self.sc
         lead = self.leader.step(t)
+        bus = self.bus
         if lead.publish:
-            self.bus[self.leader_id] = NeighbourState(self.leader_id, t, lead.p, lead.u)
+            bus[self.leader_id] = NeighbourState(self.leader_id, t, lead.p, lead.u)
         if self.noise and self.k % self._fix_every == 0:
-            for rid in self.ids:
-                z = self.state.p[self._row[rid]] + self._rng.normal(0.0, self._fix_std)
+            fixes = self.state.p + self._rng.normal(0.0, self._fix_std, size=self.state.p.shape)
+            for rid, z in zip(self.ids, fixes):
                 self._fixes[rid] = z
                 self.filters[rid].update(z, self._fix_std)
-        est = np.array([self._estimate(r) for r in self.ids])
-        seen = np.array([self._fixes[r] for r in self.ids]) if self.noise else est
-        if len(self.ids) > 1:
-            diff = seen[:, None, :] - seen[None, :, :]
-            close = np.einsum("ijk,ijk->ij", diff, diff) < sc.apf.d_sen ** 2
+        truth = self.state.p.tolist()
+        if self.noise:
+            est = [self.filters[r].x.tolist() for r in self.ids]
+            seen_array = np.array([self._fixes[r] for r in self.ids])
+            seen = seen_array.tolist()
         else:
-            close = np.zeros((1, 1), dtype=bool)
-        u = np.zeros((len(self.ids), 3))
-        modes = np.zeros(len(self.ids) + 1)
-        events = np.zeros(len(self.ids) + 1, dtype=bool)
-        events[0] = lead.publish
-        for rid in self.order:
-            c = self.ctrl[rid]
-            row = self._row[rid]
-            children = {ch: self.bus[ch] for ch in c.children if ch in self.bus}
-            d = c.step(t, est[row], self.bus.get(c.parent_id), children,
-                       self._perceived(rid, seen, close))
+            est, seen, seen_array = truth, truth, self.state.p
+        perceived = self._perceived(seen, seen_array)
+        n = len(self.ids)
+        u = np.zeros((n, 3))
+        tr = self.trace
+        if tr is not None:
+            modes, events = np.zeros(n + 1), np.zeros(n + 1, dtype=bool)
+        for rid, row, c, _ in self._plan:
+            children = {ch: bus[ch] for ch in c.children if ch in bus}
+            p = est[row]
+            d = c.step(t, p, bus.get(c.parent_id), children, perceived[row])
             if d.publish:
-                self.bus[rid] = NeighbourState(rid, t, est[row].copy(), d.u.copy(), d.A, d.B,
-                                               int(d.avoidance))
+                bus[rid] = NeighbourState(rid, t, np.array(p), d.u.copy(), d.A, d.B,
+                                          int(d.avoidance))
             if d.avoidance and d.repulsion is not None:
                 self.triggering.update(s for s in d.repulsion.sources
                                        if s not in self._robot_names)
             u[row] = d.u
-            modes[row + 1] = d.avoidance
-            events[row + 1] = d.event
-        self._record(t, lead.p, modes, events)
+            if tr is not None:
+                modes[row + 1] = d.avoidance
+                events[row + 1] = d.event
+        if tr is not None:
+            events[0] = lead.publish
+            self._record(t, lead.p, truth, modes, events)
+        else:
+            self._record(t, lead.p, truth)
         if self.noise:
             for rid in self.ids:
                 self.filters[rid].predict(u[self._row[rid]], self.dt)
         self.physics.step(self.state, u, self.dt)
         self.k += 1
 
-    def _record(self, t: float, p_leader: np.ndarray, modes: np.ndarray,
-                events: np.ndarray) -> None:
-        """True formation error of every robot, ‖Δe_l‖ of its incoming link (SPEC §3)."""
-        truth = {self.leader_id: p_leader}
-        angles = {self.leader_id: (0.0, 0.0)}
-        err = np.zeros(len(self.ids))
+    def _record(self, t: float, p_leader: np.ndarray, truth: list[list[float]],
+                modes: np.ndarray | None = None, events: np.ndarray | None = None) -> None:
+        """True formation error of every robot, ‖Δe_l‖ of its incoming link (SPEC §3).
+
+        ``truth`` holds the robots' true positions (rows); the trace needs modes and events.
+        """
+        n = len(self.ids)
+        lead = p_leader.tolist()
+        angles = [(0.0, 0.0)] * (n + 1)         # cumulative (A, B) per row; the leader is −1
+        err = [0.0] * n
         tr = self.trace
         if tr is not None:
-            p_all = np.zeros((len(self.ids) + 1, 3))
+            p_all = np.zeros((n + 1, 3))
             p_des = np.zeros_like(p_all)
             link = np.zeros_like(p_all)
             link_d = np.zeros_like(p_all)
             p_all[0] = p_leader
             p_des[0] = p_leader
-        for rid in self.order:
-            c = self.ctrl[rid]
-            row = self._row[rid]
-            pa, pb = angles[c.parent_id]
+        for _, row, c, parent in self._plan:
+            pa, pb = angles[parent]
             A, B = pa + c.adapt.alpha_d, pb + c.adapt.beta_d
-            angles[rid] = (A, B)
-            p = self.state.p[row]
-            truth[rid] = p
-            e = p - truth[c.parent_id]
-            ed = desired_edge(A, B, c.link.d)
-            err[row] = float(np.linalg.norm(e - ed))
+            angles[row] = (A, B)
+            (x, y, z), (qx, qy, qz) = truth[row], (truth[parent] if parent >= 0 else lead)
+            e = (x - qx, y - qy, z - qz)                     # e_l
+            edx, edy, edz = desired_edge_xyz(A, B, c.link.d)  # e_l^d
+            dx, dy, dz = e[0] - edx, e[1] - edy, e[2] - edz  # Δe_l
+            err[row] = math.sqrt(dx * dx + dy * dy + dz * dz)
             if tr is not None:
-                p_all[row + 1] = p
-                p_des[row + 1] = truth[c.parent_id] + ed
+                p_all[row + 1] = truth[row]
+                p_des[row + 1] = (qx + edx, qy + edy, qz + edz)
                 la, lb, ld = link_state(e)
                 link[row + 1] = (wrap(la - pa), lb - pb, ld)
                 link_d[row + 1] = (c.adapt.alpha_d, c.adapt.beta_d, c.link.d)
-        self.err_hist.append(err)
+        self.err_hist.append(np.array(err))
         if tr is not None:
             tr.t.append(t)
             tr.p.append(p_all)

@@ -11,6 +11,11 @@ actuator lag, an optional seeded water current, the tank's walls, and contacts.
 Contacts (robot–robot, robot–obstacle, robot–wall) are resolved by projecting the robot
 back onto the surface and are counted once per onset (a pair that stays in contact is
 one contact).
+
+Speed: a small swarm is stepped on plain floats (numpy's per-call overhead dominates
+3×3 arrays); from :data:`VECTORIZE_FROM` robots on, the step is vectorized and
+robot–robot pairs come from a cell grid (:func:`close_pairs`) instead of all N² pairs.
+Both paths do the same floating-point operations in the same order.
 """
 
 from __future__ import annotations
@@ -23,7 +28,65 @@ import numpy as np
 
 from swarm.potential import Obstacle
 
-__all__ = ["PhysicsState", "PoolPhysics", "StepReport"]
+__all__ = ["VECTORIZE_FROM", "PhysicsState", "PoolPhysics", "StepReport", "close_pairs"]
+
+#: From this many robots on, :class:`PoolPhysics` steps with numpy and a cell grid.
+VECTORIZE_FROM = 16
+_BRUTE_FORCE_UP_TO = 48     # close_pairs compares all pairs up to this many points
+
+
+def close_pairs(p: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """All pairs of points closer than ``reach``: ``(i, j, ‖p_i − p_j‖)`` with ``i < j``.
+
+    Pairs are sorted by ``(i, j)``. A few points are compared all against all; more are
+    binned into a grid of ``reach``-sized cells and each point is compared only with the
+    points of its own and the 26 neighbouring cells, so the cost grows with N (times the
+    local density), not with N².
+
+    Parameters
+    ----------
+    p : ndarray, shape (N, 3)
+        Points, m.
+    reach : float
+        Distance bound, m (> 0).
+    """
+    n = len(p)
+    x, y, z = (np.ascontiguousarray(c) for c in np.asarray(p, dtype=float).T)
+
+    def within(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        dx, dy, dz = x.take(a) - x.take(b), y.take(a) - y.take(b), z.take(a) - z.take(b)
+        dist = np.sqrt(dx * dx + dy * dy + dz * dz)
+        close = np.flatnonzero(dist < reach)
+        return a.take(close), b.take(close), dist.take(close)
+
+    if n <= _BRUTE_FORCE_UP_TO:
+        return within(*np.triu_indices(n, 1))
+    # Cell of every point, shifted so that the ±1 neighbours of any cell exist, and one
+    # integer key per cell; sorting the points by key makes each cell a run of `order`.
+    cell = np.floor(np.asarray(p) / reach).astype(np.int64)
+    cell -= cell.min(axis=0) - 1
+    nx, ny, nz = (int(v) + 2 for v in cell.max(axis=0))
+    key = (cell[:, 0] * ny + cell[:, 1]) * nz + cell[:, 2]
+    order = np.argsort(key, kind="stable")
+    shifts = np.array([(ox * ny + oy) * nz + oz
+                       for ox in (-1, 0, 1) for oy in (-1, 0, 1) for oz in (-1, 0, 1)])
+    target = (key[:, None] + shifts[None, :]).ravel()     # (point, neighbouring cell)
+    if nx * ny * nz <= 64 * n + 4096:                     # a dense table of the runs
+        counts = np.bincount(key, minlength=nx * ny * nz)
+        count = counts.take(target)
+        lo = (np.cumsum(counts) - counts).take(target)
+    else:                                                 # sparse: search the sorted keys
+        sorted_key = key.take(order)
+        lo = np.searchsorted(sorted_key, target, side="left")
+        count = np.searchsorted(sorted_key, target, side="right") - lo
+    # Expand the runs: a candidate (a, b) for every b in every neighbouring run of a.
+    a = np.repeat(np.arange(n).repeat(len(shifts)), count)
+    b = order.take(np.repeat(lo - (np.cumsum(count) - count), count) + np.arange(len(a)))
+    keep = np.flatnonzero(a < b)
+    a, b, dist = within(a.take(keep), b.take(keep))
+    # a is already ascending; a stable sort by (a, b) only reorders within each a
+    by_pair = np.argsort(a * n + b, kind="stable")
+    return a.take(by_pair), b.take(by_pair), dist.take(by_pair)
 
 
 @dataclass
@@ -96,6 +159,11 @@ class PoolPhysics:
         self._rng = np.random.default_rng(self.seed)
         self._mu = np.asarray(self.current_mean, dtype=float)
         self._index = {rid: k for k, rid in enumerate(self.ids)}
+        self._names = [f"robot{i}" for i in self.ids]
+        self._r_list, self._vmax_list = self._r.tolist(), self._vmax.tolist()
+        # Robot–robot contacts are searched within this reach (widened when no pair is
+        # that close, so that the smallest clearance is still exact).
+        self._reach = 2.0 * float(self._r.max()) + 1.0 if len(self._r) else 1.0
 
     def index(self, robot_id: int) -> int:
         """Row of a robot in the state arrays."""
@@ -109,52 +177,145 @@ class PoolPhysics:
     def step(self, state: PhysicsState, u: np.ndarray, dt: float) -> StepReport:
         """Advance ``state`` in place by ``dt`` (s) under commands ``u`` (N×3, m/s)."""
         u = np.asarray(u, dtype=float)
-        speed = np.linalg.norm(u, axis=1)
-        scale = np.minimum(1.0, self._vmax / np.maximum(speed, 1e-12))
-        target = u * scale[:, None]
-        if self.actuator_tau > 0:
-            state.v += (target - state.v) * (1.0 - math.exp(-dt / self.actuator_tau))
-        else:
-            state.v[:] = target
+        lag = 1.0 - math.exp(-dt / self.actuator_tau) if self.actuator_tau > 0 else 1.0
         if self.current_std > 0:
             a = dt / self.current_tau
+            # c ← c + (μ − c) dt/τ_c + σ √(2 dt/τ_c) ξ
             state.current += (self._mu - state.current) * a + self.current_std * math.sqrt(
                 2.0 * a) * self._rng.standard_normal(3)
-        state.p += (state.v + state.current) * dt
-        state.t += dt
-        return self._resolve_contacts(state)
-
-    def _resolve_contacts(self, state: PhysicsState) -> StepReport:
-        p, r = state.p, self._r
         touching: set[tuple[str, str]] = set()
-        clearance = math.inf
-        n = len(self.ids)
-        if n > 1:
-            diff = p[:, None, :] - p[None, :, :]
-            dist = np.sqrt(np.einsum("ijk,ijk->ij", diff, diff))
-            gap = dist - (r[:, None] + r[None, :])
-            iu = np.triu_indices(n, 1)
-            gaps = gap[iu]
-            clearance = min(clearance, float(gaps.min()))
-            for k in np.flatnonzero(gaps < 0.0):
-                i, j = int(iu[0][k]), int(iu[1][k])
-                touching.add((f"robot{self.ids[i]}", f"robot{self.ids[j]}"))
-                d = max(dist[i, j], 1e-9)
-                push = 0.5 * (-gap[i, j]) * diff[i, j] / d
-                p[i] += push
-                p[j] -= push
-        for k in range(n):
-            for ob in self.obstacles:
-                s, normal = ob.distance(p[k], float(r[k]))
-                clearance = min(clearance, s)
-                if s < 0.0:
-                    touching.add((f"robot{self.ids[k]}", ob.name))
-                    p[k] += (-s) * normal
-                    vn = float(state.v[k] @ normal)
-                    if vn < 0:
-                        state.v[k] -= vn * normal
-        new = tuple(sorted(touching - self._touching))
+        if len(self.ids) >= VECTORIZE_FROM:
+            self._move_vectorized(state, u, dt, lag)
+            clearance = self._robot_contacts_vectorized(state.p, touching)
+            p, v = state.p.tolist(), state.v.tolist()
+            clear_ob, pushed = self._obstacle_contacts(p, v, touching)
+            for k in pushed:
+                state.p[k], state.v[k] = p[k], v[k]
+        else:
+            p, v = state.p.tolist(), state.v.tolist()
+            self._move_floats(p, v, u.tolist(), state.current.tolist(), dt, lag)
+            clearance = self._robot_contacts_floats(p, touching)
+            clear_ob, _ = self._obstacle_contacts(p, v, touching)
+            state.p[:], state.v[:] = p, v
+        clearance = min(clearance, clear_ob)
+        state.t += dt
+        new = tuple(sorted(touching - self._touching)) if touching else ()
         self._touching = touching
         self.contacts += len(new)
         self.min_clearance = min(self.min_clearance, clearance)
         return StepReport(new, clearance)
+
+    # -- motion -----------------------------------------------------------------------
+    def _move_vectorized(self, state: PhysicsState, u: np.ndarray, dt: float,
+                         lag: float) -> None:
+        speed = np.sqrt(np.add.reduce(u * u, axis=1))
+        scale = np.minimum(1.0, self._vmax / np.maximum(speed, 1e-12))
+        target = u * scale[:, None]                             # sat(u)
+        if self.actuator_tau > 0:
+            state.v += (target - state.v) * lag                 # v ← v + (sat(u) − v) lag
+        else:
+            state.v[:] = target
+        state.p += (state.v + state.current) * dt               # p ← p + (v + c) dt
+
+    def _move_floats(self, p: list[list[float]], v: list[list[float]], u: list[list[float]],
+                     current: list[float], dt: float, lag: float) -> None:
+        """:meth:`_move_vectorized` robot by robot on plain floats (rows of p, v in place)."""
+        cx, cy, cz = current
+        ideal = not self.actuator_tau > 0
+        for k, ((ux, uy, uz), vmax) in enumerate(zip(u, self._vmax_list)):
+            speed = math.sqrt(ux * ux + uy * uy + uz * uz)
+            scale = min(1.0, vmax / max(speed, 1e-12))
+            tx, ty, tz = ux * scale, uy * scale, uz * scale     # sat(u)
+            if ideal:
+                vx, vy, vz = tx, ty, tz
+            else:                                               # v ← v + (sat(u) − v) lag
+                vx, vy, vz = v[k]
+                vx, vy, vz = vx + (tx - vx) * lag, vy + (ty - vy) * lag, vz + (tz - vz) * lag
+            x, y, z = p[k]
+            v[k] = [vx, vy, vz]
+            p[k] = [x + (vx + cx) * dt, y + (vy + cy) * dt, z + (vz + cz) * dt]
+
+    # -- contacts -----------------------------------------------------------------------
+    def _robot_contacts_floats(self, p: list[list[float]],
+                               touching: set[tuple[str, str]]) -> float:
+        """Robot–robot overlaps, all pairs (rows of p in place); the smallest clearance.
+
+        Overlaps are found at the positions the step started from, then each pair is
+        pushed apart symmetrically along its centre line, in pair order.
+        """
+        n, r = len(p), self._r_list
+        clearance = math.inf
+        overlaps = []
+        for a in range(n - 1):
+            ax, ay, az = p[a]
+            for b in range(a + 1, n):
+                bx, by, bz = p[b]
+                dx, dy, dz = ax - bx, ay - by, az - bz
+                dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+                gap = dist - (r[a] + r[b])
+                if gap < clearance:
+                    clearance = gap
+                if gap < 0.0:
+                    overlaps.append((a, b, dx, dy, dz, dist, gap))
+        for a, b, dx, dy, dz, dist, gap in overlaps:
+            touching.add((self._names[a], self._names[b]))
+            c = 0.5 * (-gap)
+            d = max(dist, 1e-9)
+            px, py, pz = c * dx / d, c * dy / d, c * dz / d
+            (ax, ay, az), (bx, by, bz) = p[a], p[b]
+            p[a] = [ax + px, ay + py, az + pz]
+            p[b] = [bx - px, by - py, bz - pz]
+        return clearance
+
+    def _robot_pairs(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Robot pairs within the contact reach; at least the closest pair if any."""
+        reach = self._reach
+        while True:
+            i, j, dist = close_pairs(p, reach)
+            if len(i) or reach > 1e6:
+                return i, j, dist
+            reach *= 4.0
+
+    def _robot_contacts_vectorized(self, p: np.ndarray,
+                                   touching: set[tuple[str, str]]) -> float:
+        """:meth:`_robot_contacts_floats` over the pairs a cell grid finds (p in place)."""
+        i, j, dist = self._robot_pairs(p)
+        if not len(i):
+            return math.inf
+        gaps = dist - (self._r[i] + self._r[j])
+        hit = np.flatnonzero(gaps < 0.0)
+        diffs = p[i[hit]] - p[j[hit]]
+        for k, diff in zip(hit.tolist(), diffs):
+            a, b = int(i[k]), int(j[k])
+            touching.add((self._names[a], self._names[b]))
+            push = 0.5 * (-float(gaps[k])) * diff / max(float(dist[k]), 1e-9)
+            p[a] += push
+            p[b] -= push
+        return float(gaps.min())
+
+    def _obstacle_contacts(self, p: list[list[float]], v: list[list[float]],
+                           touching: set[tuple[str, str]]) -> tuple[float, list[int]]:
+        """Robot–obstacle contacts (rows of p, v in place): smallest clearance, rows moved.
+
+        A robot inside an obstacle is projected back onto its surface and loses the part
+        of its velocity that points into it.
+        """
+        clearance = math.inf
+        pushed: list[int] = []
+        if self.obstacles:
+            for k, (x, y, z) in enumerate(p):
+                rk = self._r_list[k]
+                for ob in self.obstacles:
+                    s, nx, ny, nz = ob.distance_xyz(x, y, z, rk)
+                    if s < clearance:
+                        clearance = s
+                    if s < 0.0:
+                        touching.add((self._names[k], ob.name))
+                        x, y, z = x + (-s) * nx, y + (-s) * ny, z + (-s) * nz
+                        p[k] = [x, y, z]
+                        vx, vy, vz = v[k]
+                        vn = vx * nx + vy * ny + vz * nz
+                        if vn < 0:
+                            v[k] = [vx - vn * nx, vy - vn * ny, vz - vn * nz]
+                        pushed.append(k)
+        return clearance, pushed

@@ -68,6 +68,9 @@ class ControlParams:
             raise ConfigError(f"max_speed: expected > 0, got {self.max_speed}")
 
 
+Vec3 = tuple[float, float, float]
+
+
 def saturate(u: np.ndarray, max_speed: float) -> np.ndarray:
     """Scale ``u`` (m/s) down to ``‖u‖ ≤ max_speed``, keeping its direction."""
     n = math.sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
@@ -76,12 +79,30 @@ def saturate(u: np.ndarray, max_speed: float) -> np.ndarray:
     return u
 
 
+def _saturate_xyz(x: float, y: float, z: float, max_speed: float) -> Vec3:
+    """:func:`saturate` on plain floats."""
+    n = math.sqrt(x * x + y * y + z * z)
+    if n > max_speed:
+        s = max_speed / n
+        return x * s, y * s, z * s
+    return x, y, z
+
+
 def project_tangential(force: np.ndarray, link: np.ndarray) -> np.ndarray:
     """``P_l F = (I − n_l n_lᵀ) F`` with ``n_l = link/‖link‖`` (eq. (13))."""
-    n2 = float(link @ link)
+    return np.array(_project_tangential_xyz(force, link))
+
+
+def _project_tangential_xyz(force: Sequence[float], link: Sequence[float]) -> Vec3:
+    """:func:`project_tangential` on plain floats."""
+    fx, fy, fz = force
+    lx, ly, lz = link
+    n2 = lx * lx + ly * ly + lz * lz
     if n2 < 1e-18:
-        return force
-    return force - link * (float(force @ link) / n2)
+        return fx, fy, fz
+    # P_l F = F − n_l (n_l · F) = F − link (F · link) / ‖link‖²
+    c = (fx * lx + fy * ly + fz * lz) / n2
+    return fx - lx * c, fy - ly * c, fz - lz * c
 
 
 def cruise_control(v_ff: np.ndarray, delta_e_hat: np.ndarray, params: ControlParams) -> np.ndarray:
@@ -94,7 +115,9 @@ def cruise_control(v_ff: np.ndarray, delta_e_hat: np.ndarray, params: ControlPar
     delta_e_hat : ndarray, shape (3,)
         Held link error of the incoming link, m.
     """
-    return saturate(v_ff - params.k * delta_e_hat, params.max_speed)
+    (vx, vy, vz), (ex, ey, ez), k = v_ff, delta_e_hat, params.k
+    # u = v_ff − k Δê_l   (12)
+    return np.array(_saturate_xyz(vx - k * ex, vy - k * ey, vz - k * ez, params.max_speed))
 
 
 def avoidance_control(
@@ -119,11 +142,18 @@ def avoidance_control(
         ``F_i^o`` of eq. (7), m/s.
     link : ndarray, shape (3,)
         Incoming link vector ``e_l`` (for ``P_l``), m.
+
+    Every vector may also be given as three plain floats.
     """
+    k, omega = params.k, params.omega
     # F^g = −k Σ_l d_il Δe_l   (14): +1 for the incoming link, −1 for each outgoing one
-    g = -params.k * delta_e_in
-    for de in delta_e_children:
-        g = g + params.k * de
+    ex, ey, ez = delta_e_in
+    gx, gy, gz = -k * ex, -k * ey, -k * ez
+    for cx, cy, cz in delta_e_children:
+        gx, gy, gz = gx + k * cx, gy + k * cy, gz + k * cz
     # u = v_ff + ω F^g + (1 − ω) P_l F^o   (13)
-    u = v_ff + params.omega * g + (1.0 - params.omega) * project_tangential(force, link)
-    return saturate(u, params.max_speed)
+    vx, vy, vz = v_ff
+    px, py, pz = _project_tangential_xyz(force, link)
+    w = 1.0 - omega
+    return np.array(_saturate_xyz(vx + omega * gx + w * px, vy + omega * gy + w * py,
+                                  vz + omega * gz + w * pz, params.max_speed))

@@ -23,18 +23,28 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 from swarm.control import ControlParams, avoidance_control, cruise_control
-from swarm.linkage import LinkSpec, desired_edge, link_state, wrap
+from swarm.linkage import LinkSpec, desired_edge_xyz, link_state, wrap
 from swarm.pendulum import PendulumLink, PendulumParams
-from swarm.potential import APFParams, Obstacle, Repulsion, repulsion
+from swarm.potential import APFParams, Obstacle, Repulsion, repulsion_xyz
 from swarm.trigger import CommTrigger, ModeTrigger, Policy, TriggerParams
 
 __all__ = ["Decision", "NeighbourState", "RobotController"]
 
 _ZERO = np.zeros(3)
+_ZERO_XYZ = (0.0, 0.0, 0.0)
+
+Vec3 = tuple[float, float, float]
+
+
+def _floats(v: np.ndarray | Sequence[float]) -> Vec3:
+    """A 3-vector as plain floats (the per-tick arithmetic runs on them, not on numpy)."""
+    x, y, z = v.tolist() if isinstance(v, np.ndarray) else v
+    return float(x), float(y), float(z)
 
 
 @dataclass(frozen=True)
@@ -54,6 +64,8 @@ class NeighbourState:
         Cumulative desired angles of its incoming link, rad (0 for the leader).
     mode : int
         0 cruise, 1 avoidance.
+
+    A state is immutable: ``p`` and ``u`` are read as plain floats once and cached.
     """
 
     id: int
@@ -67,6 +79,22 @@ class NeighbourState:
     def position_at(self, t: float) -> np.ndarray:
         """Extrapolated position ``p + u (t − t_k)``, m."""
         return self.p + self.u * (t - self.t)
+
+    def position_at_xyz(self, t: float) -> Vec3:
+        """:meth:`position_at` as three plain floats."""
+        (x, y, z), (ux, uy, uz) = self._pu
+        dt = t - self.t
+        return x + ux * dt, y + uy * dt, z + uz * dt
+
+    @property
+    def u_xyz(self) -> Vec3:
+        """``u`` as three plain floats."""
+        return self._pu[1]
+
+    @cached_property
+    def _pu(self) -> tuple[Vec3, Vec3]:
+        # p and u as plain floats, read every tick by the children (a state is immutable)
+        return _floats(self.p), _floats(self.u)
 
 
 @dataclass
@@ -211,8 +239,8 @@ class RobotController:
         ----------
         t : float
             Simulation time, s.
-        p : ndarray, shape (3,)
-            The robot's position estimate, m.
+        p : array_like, shape (3,)
+            The robot's position estimate, m (an array or three floats).
         parent : NeighbourState or None
             Parent's last broadcast (None until one arrived: the robot waits).
         children : mapping of int to NeighbourState
@@ -225,28 +253,34 @@ class RobotController:
         if parent is None:
             self.u = np.zeros(3)
             return self._finish(Decision(self.u, False, self._changed(), False, False, True,
-                                         _ZERO, p, 0.0, 0.0))
+                                         _ZERO, np.array(p, dtype=float), 0.0, 0.0))
+        px, py, pz = _floats(p)
         # (7)-(9): monitored state and mode
-        rep = repulsion(p, self.radius, self.obstacles, neighbours, self.apf)
-        c.violations += rep.violations
-        avoid, to_cruise = self.mode.update(t, rep.magnitude)
+        fx, fy, fz, violations, clearance, sources = repulsion_xyz(
+            px, py, pz, self.radius, self.obstacles, neighbours, self.apf)
+        force = (fx, fy, fz)                    # F_i^o
+        c.violations += violations
+        avoid, to_cruise = self.mode.update(t, math.sqrt(fx * fx + fy * fy + fz * fz))
         # (15)-(16): adapt the desired angles of the incoming link
-        self.adapt.step(self.tick, rep.force, parent.A, parent.B, self.control.omega)
+        self.adapt.step(self.tick, force, parent.A, parent.B, self.control.omega)
         A = parent.A + self.adapt.alpha_d
         B = parent.B + self.adapt.beta_d
-        e_d = desired_edge(A, B, self.link.d)
-        p_parent = parent.position_at(t)
-        e = p - p_parent
-        delta_e = e - e_d                       # Δe_l = e_l − e_l^d   (SPEC §3)
-        v_ff = parent.u if self.control.feedforward else _ZERO
+        edx, edy, edz = desired_edge_xyz(A, B, self.link.d)
+        ppx, ppy, ppz = parent.position_at_xyz(t)
+        e = (px - ppx, py - ppy, pz - ppz)
+        delta_e = (e[0] - edx, e[1] - edy, e[2] - edz)  # Δe_l = e_l − e_l^d   (SPEC §3)
+        v_ff = parent.u_xyz if self.control.feedforward else _ZERO_XYZ
         event = False
         if avoid:
             c.avoidance_ticks += 1
-            de_children = [
-                (ch.position_at(t) - p) - desired_edge(ch.A, ch.B, self.children[cid])
-                for cid, ch in children.items() if cid in self.children
-            ]
-            self.u = avoidance_control(v_ff, delta_e, de_children, rep.force, e, self.control)
+            de_children = []
+            for cid, ch in children.items():
+                if cid in self.children:
+                    # Δe of an outgoing link: (p_child − p_i) − e_child^d
+                    qx, qy, qz = ch.position_at_xyz(t)
+                    cdx, cdy, cdz = desired_edge_xyz(ch.A, ch.B, self.children[cid])
+                    de_children.append(((qx - px) - cdx, (qy - py) - cdy, (qz - pz) - cdz))
+            self.u = avoidance_control(v_ff, delta_e, de_children, force, e, self.control)
             publish = True
         elif to_cruise or self.comm.due(t, delta_e, self.mode.t_cruise, self.tick):
             self.comm.fire(t, delta_e)          # Δê_l := Δe_l at the event
@@ -256,15 +290,17 @@ class RobotController:
             publish = True
         else:
             publish = False                     # hold: nothing sent, control unchanged
+        rep = Repulsion(np.array(force), violations, clearance, sources)
+        p_des = (ppx + edx, ppy + edy, ppz + edz)      # p_parent + e_l^d
         return self._finish(Decision(self.u, publish, self._changed(), avoid, event, False,
-                                     delta_e, p_parent + e_d, A, B, rep))
+                                     np.array(delta_e), np.array(p_des), A, B, rep))
 
     def _changed(self) -> bool:
-        sent = self.u_sent
-        u = self.u
-        return sent is None or (
-            math.fabs(u[0] - sent[0]) > 1e-12 or math.fabs(u[1] - sent[1]) > 1e-12
-            or math.fabs(u[2] - sent[2]) > 1e-12)
+        if self.u_sent is None:
+            return True
+        (ux, uy, uz), (sx, sy, sz) = self.u.tolist(), self.u_sent.tolist()
+        return (math.fabs(ux - sx) > 1e-12 or math.fabs(uy - sy) > 1e-12
+                or math.fabs(uz - sz) > 1e-12)
 
     def _finish(self, d: Decision) -> Decision:
         if d.command_changed:

@@ -25,8 +25,10 @@ __all__ = [
     "LinkSpec",
     "cumulative_angles",
     "desired_edge",
+    "desired_edge_xyz",
     "desired_positions",
     "edge_tangents",
+    "edge_tangents_xyz",
     "link_state",
     "wrap",
 ]
@@ -64,8 +66,16 @@ def desired_edge(A: float, B: float, d: float) -> np.ndarray:
     ndarray, shape (3,)
         ``d · [cos B cos A, cos B sin A, sin B]``, m.
     """
+    return np.array(desired_edge_xyz(A, B, d))
+
+
+def desired_edge_xyz(A: float, B: float, d: float) -> tuple[float, float, float]:
+    """:func:`desired_edge` as three plain floats (the controller's hot path).
+
+    ``e_l^d = d · [cos B cos A, cos B sin A, sin B]`` (SPEC §2), m.
+    """
     cb = math.cos(B)
-    return np.array([d * cb * math.cos(A), d * cb * math.sin(A), d * math.sin(B)])
+    return d * cb * math.cos(A), d * cb * math.sin(A), d * math.sin(B)
 
 
 def edge_tangents(A: float, B: float) -> tuple[np.ndarray, np.ndarray]:
@@ -75,9 +85,16 @@ def edge_tangents(A: float, B: float) -> tuple[np.ndarray, np.ndarray]:
     perpendicular to the link) and ``ẑ = ∂ê/∂B = [−sin B cos A, −sin B sin A, cos B]``
     (out of plane).
     """
+    t_hat, z_hat = edge_tangents_xyz(A, B)
+    return np.array(t_hat), np.array(z_hat)
+
+
+def edge_tangents_xyz(A: float, B: float) -> tuple[tuple[float, float, float],
+                                                    tuple[float, float, float]]:
+    """:func:`edge_tangents` as tuples of plain floats (the adaptation's hot path)."""
     sa, ca = math.sin(A), math.cos(A)
     sb, cb = math.sin(B), math.cos(B)
-    return np.array([-sa, ca, 0.0]), np.array([-sb * ca, -sb * sa, cb])
+    return (-sa, ca, 0.0), (-sb * ca, -sb * sa, cb)
 
 
 def link_state(e: np.ndarray) -> tuple[float, float, float]:

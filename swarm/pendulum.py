@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarm.errors import ConfigError
-from swarm.linkage import edge_tangents, wrap
+from swarm.linkage import edge_tangents_xyz, wrap
 
 __all__ = ["PendulumLink", "PendulumParams", "pendulum_rates"]
 
@@ -70,7 +70,7 @@ def pendulum_rates(
 
     Parameters
     ----------
-    force : ndarray, shape (3,)
+    force : array_like, shape (3,)
         ``F_i^o``, m/s.
     A, B : float
         Current cumulative desired angles of the link, rad.
@@ -81,11 +81,12 @@ def pendulum_rates(
     omega : float
         Weight ω of eq. (13).
     """
-    t_hat, z_hat = edge_tangents(A, B)
+    fx, fy, fz = force
+    t_hat, z_hat = edge_tangents_xyz(A, B)
     gain = (1.0 - omega) / (params.m * d)
     # α̇ = (1−ω)(F·t̂)/(m d) − k_g wrap(α − α0);  β̇ likewise with ẑ    (15)-(16), SPEC §8
-    ra = gain * float(force @ t_hat) - params.k_g * wrap(dalpha)
-    rb = gain * float(force @ z_hat) - params.k_g * wrap(dbeta)
+    ra = gain * (fx * t_hat[0] + fy * t_hat[1] + fz * t_hat[2]) - params.k_g * wrap(dalpha)
+    rb = gain * (fx * z_hat[0] + fy * z_hat[1] + fz * z_hat[2]) - params.k_g * wrap(dbeta)
     return ra, rb
 
 
@@ -117,18 +118,23 @@ class PendulumLink:
 
     def step(self, dt: float, force: np.ndarray, A_parent: float, B_parent: float,
              omega: float) -> None:
-        """Integrate the adaptation law over one tick ``dt`` (explicit Euler)."""
+        """Integrate the adaptation law over one tick ``dt`` (explicit Euler).
+
+        ``force`` is ``F_i^o`` (m/s), an array or three floats.
+        """
         if not self.params.enabled:
             return
-        da, db = self.deflection
-        if da == 0.0 and db == 0.0 and not (force[0] or force[1] or force[2]):
+        fx, fy, fz = force
+        pushed = bool(fx or fy or fz)
+        da, db = self.alpha_d - self.alpha0, self.beta_d - self.beta0
+        if da == 0.0 and db == 0.0 and not pushed:
             return
-        ra, rb = pendulum_rates(force, A_parent + self.alpha_d, B_parent + self.beta_d,
+        ra, rb = pendulum_rates((fx, fy, fz), A_parent + self.alpha_d, B_parent + self.beta_d,
                                 self.d, da, db, omega, self.params)
         lim = self.params.max_deflection
         da = min(max(da + ra * dt, -lim), lim)
         db = 0.0 if self.planar else min(max(db + rb * dt, -lim), lim)
-        if not (force[0] or force[1] or force[2]):
+        if not pushed:
             # Snap the last micro-radians of the exponential return to nominal.
             da = 0.0 if abs(da) < 1e-6 else da
             db = 0.0 if abs(db) < 1e-6 else db

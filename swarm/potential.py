@@ -32,6 +32,7 @@ __all__ = [
     "Sphere",
     "repulsion",
     "repulsion_magnitude",
+    "repulsion_xyz",
 ]
 
 
@@ -76,13 +77,23 @@ class APFParams:
 
 
 class Obstacle:
-    """An obstacle: something with a surface distance and an outward normal."""
+    """An obstacle: something with a surface distance and an outward normal.
+
+    A subclass implements :meth:`distance`; the built-in ones also implement
+    :meth:`distance_xyz` on plain floats, the form the engine's hot loops call.
+    """
 
     name: str
 
     def distance(self, p: np.ndarray, radius: float) -> tuple[float, np.ndarray]:
         """Surface distance ``s`` (m) from a robot of ``radius`` at ``p``, and ``n̂``."""
         raise NotImplementedError
+
+    def distance_xyz(self, x: float, y: float, z: float,
+                     radius: float) -> tuple[float, float, float, float]:
+        """:meth:`distance` on plain floats: ``(s, n̂_x, n̂_y, n̂_z)``."""
+        s, n = self.distance(np.array([x, y, z]), radius)
+        return float(s), float(n[0]), float(n[1]), float(n[2])
 
 
 @dataclass(frozen=True)
@@ -94,13 +105,17 @@ class Sphere(Obstacle):
     radius: float
 
     def distance(self, p: np.ndarray, radius: float) -> tuple[float, np.ndarray]:
-        dx = p[0] - self.center[0]
-        dy = p[1] - self.center[1]
-        dz = p[2] - self.center[2]
+        s, nx, ny, nz = self.distance_xyz(p[0], p[1], p[2], radius)
+        return s, np.array([nx, ny, nz])
+
+    def distance_xyz(self, x: float, y: float, z: float,
+                     radius: float) -> tuple[float, float, float, float]:
+        cx, cy, cz = self.center
+        dx, dy, dz = x - cx, y - cy, z - cz
         r = math.sqrt(dx * dx + dy * dy + dz * dz)
         if r < 1e-12:
-            return -radius - self.radius, np.array([1.0, 0.0, 0.0])
-        return r - radius - self.radius, np.array([dx / r, dy / r, dz / r])
+            return -radius - self.radius, 1.0, 0.0, 0.0
+        return r - radius - self.radius, dx / r, dy / r, dz / r
 
 
 @dataclass(frozen=True)
@@ -119,10 +134,15 @@ class Plane(Obstacle):
         object.__setattr__(self, "normal", tuple(float(v) for v in n / norm))
 
     def distance(self, p: np.ndarray, radius: float) -> tuple[float, np.ndarray]:
-        n = self.normal
-        s = ((p[0] - self.point[0]) * n[0] + (p[1] - self.point[1]) * n[1]
-             + (p[2] - self.point[2]) * n[2])
-        return s - radius, np.array(n)
+        s, _, _, _ = self.distance_xyz(p[0], p[1], p[2], radius)
+        return s, np.array(self.normal)
+
+    def distance_xyz(self, x: float, y: float, z: float,
+                     radius: float) -> tuple[float, float, float, float]:
+        nx, ny, nz = self.normal
+        ox, oy, oz = self.point
+        s = (x - ox) * nx + (y - oy) * ny + (z - oz) * nz
+        return s - radius, nx, ny, nz
 
 
 @dataclass(frozen=True)
@@ -134,18 +154,24 @@ class Box(Obstacle):
     hi: tuple[float, float, float]
 
     def distance(self, p: np.ndarray, radius: float) -> tuple[float, np.ndarray]:
+        s, nx, ny, nz = self.distance_xyz(p[0], p[1], p[2], radius)
+        return s, np.array([nx, ny, nz])
+
+    def distance_xyz(self, x: float, y: float, z: float,
+                     radius: float) -> tuple[float, float, float, float]:
+        p = (x, y, z)
         q = [min(max(p[k], self.lo[k]), self.hi[k]) for k in range(3)]
         d = [p[k] - q[k] for k in range(3)]
         r = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
         if r > 1e-12:
-            return r - radius, np.array([d[0] / r, d[1] / r, d[2] / r])
+            return r - radius, d[0] / r, d[1] / r, d[2] / r
         # Inside: the nearest face gives the way out.
         gaps = [(p[k] - self.lo[k], k, -1.0) for k in range(3)]
         gaps += [(self.hi[k] - p[k], k, 1.0) for k in range(3)]
         depth, k, sign = min(gaps)
-        n = np.zeros(3)
+        n = [0.0, 0.0, 0.0]
         n[k] = sign
-        return -depth - radius, n
+        return -depth - radius, n[0], n[1], n[2]
 
 
 def repulsion_magnitude(s: float, params: APFParams) -> float:
@@ -208,31 +234,59 @@ def repulsion(
         Other robots the robot perceives; those beyond ``d_sen`` are ignored.
     params : APFParams
     """
+    fx, fy, fz, violations, min_s, sources = repulsion_xyz(
+        float(p[0]), float(p[1]), float(p[2]), radius, obstacles, neighbours, params)
+    return Repulsion(np.array([fx, fy, fz]), violations, min_s, sources)
+
+
+def repulsion_xyz(
+    x: float,
+    y: float,
+    z: float,
+    radius: float,
+    obstacles: Iterable[Obstacle],
+    neighbours: Sequence[tuple[str, Sequence[float], float]],
+    params: APFParams,
+) -> tuple[float, float, float, int, float, tuple[str, ...]]:
+    """:func:`repulsion` on plain floats (the controller's hot path).
+
+    Returns ``(F_x, F_y, F_z, violations, min_clearance, sources)``, the fields of
+    :class:`Repulsion` with ``F_i^o`` as three floats.
+    """
     fx = fy = fz = 0.0
     violations = 0
     min_s = math.inf
     sources: list[str] = []
-
-    def add(name: str, s: float, n: np.ndarray) -> None:
-        nonlocal fx, fy, fz, violations, min_s
-        min_s = min(min_s, s)
-        if s <= params.d0:
+    d0, d_r, d_sen = params.d0, params.d_r, params.d_sen
+    near: list[tuple[str, float, float, float, float]] = []   # (name, s, n̂) with s ≤ d_r
+    for ob in obstacles:
+        s, nx, ny, nz = ob.distance_xyz(x, y, z, radius)
+        if s < min_s:
+            min_s = s
+        if s <= d_r:
+            near.append((ob.name, s, nx, ny, nz))
+    for name, q, r in neighbours:
+        qx, qy, qz = q
+        dx, dy, dz = x - qx, y - qy, z - qz
+        c = math.sqrt(dx * dx + dy * dy + dz * dz)
+        if c >= d_sen:
+            continue                    # not perceived
+        s = c - radius - r
+        if s < min_s:
+            min_s = s
+        if s <= d_r:
+            if c > 1e-12:
+                near.append((name, s, dx / c, dy / c, dz / c))
+            else:
+                near.append((name, s, 1.0, 0.0, 0.0))
+    # Beyond the protection distance F_ic = 0; the others add up, F_i^o = Σ_c F_ic   (7)
+    for name, s, nx, ny, nz in near:
+        if s <= d0:
             violations += 1
         f = repulsion_magnitude(s, params)
         if f > 0.0:
-            fx += f * n[0]
-            fy += f * n[1]
-            fz += f * n[2]
+            fx += f * nx
+            fy += f * ny
+            fz += f * nz
             sources.append(name)
-
-    for ob in obstacles:
-        s, n = ob.distance(p, radius)
-        add(ob.name, s, n)
-    for name, q, r in neighbours:
-        dx, dy, dz = p[0] - q[0], p[1] - q[1], p[2] - q[2]
-        c = math.sqrt(dx * dx + dy * dy + dz * dz)
-        if c >= params.d_sen:
-            continue
-        n = np.array([dx / c, dy / c, dz / c]) if c > 1e-12 else np.array([1.0, 0.0, 0.0])
-        add(name, c - radius - r, n)
-    return Repulsion(np.array([fx, fy, fz]), violations, min_s, tuple(sources))
+    return fx, fy, fz, violations, min_s, tuple(sources)

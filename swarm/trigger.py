@@ -178,9 +178,8 @@ class CommTrigger:
         if t - self.t_event < self.params.min_interval:
             return False
         # ε_l = Δê_l − Δe_l;  event when ‖ε_l‖ ≥ c0 + σ e^{−γ (t − t_s)}   (10)-(11)
-        ex = self.delta_e_hat[0] - delta_e[0]
-        ey = self.delta_e_hat[1] - delta_e[1]
-        ez = self.delta_e_hat[2] - delta_e[2]
+        hx, hy, hz = self.delta_e_hat.tolist()
+        ex, ey, ez = hx - delta_e[0], hy - delta_e[1], hz - delta_e[2]
         eps = math.sqrt(ex * ex + ey * ey + ez * ez)
         ref = t_s if self.params.reset_on_cruise else 0.0
         return eps >= comm_threshold(t, ref, self.params)
