@@ -1,0 +1,138 @@
+"""Generated formation trees (swarm.generate): valid scenarios the engine runs cleanly."""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from simulator.engine import Engine
+from swarm.generate import generate_tree
+from swarm.graph import gamma_bound
+from swarm.scenario import load_scenario
+
+PAPER_SIM = yaml.safe_load(
+    (Path(__file__).resolve().parent.parent / "swarm" / "scenarios" / "paper_sim.yaml")
+    .read_text(encoding="utf-8"))
+
+
+def _min_pairwise(points: np.ndarray) -> float:
+    d = np.linalg.norm(points[:, None, :] - points[None, :, :], axis=2)
+    return float((d + np.eye(len(points)) * 1e9).min())
+
+
+@pytest.mark.parametrize("n", [10, 100])
+def test_tree_is_a_valid_scenario(n: int) -> None:
+    sc = generate_tree(n, seed=3)
+    assert len(sc.robots) == n and sc.graph.n == n + 1 and sc.graph.m == n
+    assert sc.graph.root == sc.leader.id
+    assert sc.tick_hz == 20.0 and sc.settle_s == 10.0
+    # branching: nobody (the leader included) has more than 3 children
+    assert max(len(sc.graph.children(r)) for r in sc.graph.robot_ids) <= 3
+    # sensible links, robots start >= 1 m apart and near their desired places
+    assert all(1.0 <= link.d <= 2.0 for link in sc.links)
+    initial = np.array([r.initial for r in sc.robots])
+    assert _min_pairwise(np.vstack([initial, np.zeros((1, 3))])) >= 1.0
+    offsets = sc.desired_offsets()
+    desired = np.array([offsets[r.id] for r in sc.robots])
+    assert np.linalg.norm(initial - desired, axis=1).max() <= 0.1 + 1e-12
+    # straight leader path at 0.3 m/s, about 30 s long
+    traj = sc.leader.trajectory()
+    assert sc.leader.speed == pytest.approx(0.3)
+    assert len(sc.leader.waypoints) == 2
+    assert traj.end_time - sc.leader.start_s == pytest.approx(30.0)
+    # two spheres, not touching any robot at the start
+    assert [o.name for o in sc.obstacles] == ["sphere_a", "sphere_b"]
+    for ob in sc.obstacles:
+        assert min(ob.distance(p, 0.15)[0] for p in initial) > sc.apf.d_r
+    # paper_sim's gains, gamma within the graph's bound
+    for key in ("k", "omega", "feedforward"):
+        assert getattr(sc.control, key) == PAPER_SIM["control"][key]
+    for key in ("eta", "d0", "d_r", "d_sen", "f_max", "delta"):
+        assert getattr(sc.apf, key) == PAPER_SIM["apf"][key]
+    assert sc.trigger.sigma == PAPER_SIM["trigger"]["sigma"]
+    assert sc.trigger.c0 == PAPER_SIM["trigger"]["c0"]
+    assert 0 < sc.trigger.gamma <= gamma_bound(sc.graph.laplacian()) + 1e-12
+    assert sc.trigger.gamma == min(PAPER_SIM["trigger"]["gamma"],
+                                   gamma_bound(sc.graph.laplacian()))
+    assert sc.pendulum.k_g == PAPER_SIM["pendulum"]["k_g"]
+
+
+def test_seed_determines_the_tree() -> None:
+    a, b, c = generate_tree(30, seed=1), generate_tree(30, seed=1), generate_tree(30, seed=2)
+    assert a.raw == b.raw
+    assert a.raw != c.raw
+
+
+@pytest.mark.parametrize("branching", [1, 2, 5])
+def test_branching_bound(branching: int) -> None:
+    sc = generate_tree(12, seed=0, branching=branching)
+    children = Counter(link.parent for link in sc.link_ends)
+    assert max(children.values()) <= branching
+    if branching == 1:
+        assert max(sc.graph.depth(r) for r in sc.robot_ids) == 12     # a chain
+
+
+def test_mapping_is_a_scenario_file(tmp_path: Path) -> None:
+    sc = generate_tree(10, seed=5, tick_hz=50.0)
+    path = tmp_path / "tree10.yaml"
+    path.write_text(yaml.safe_dump(dict(sc.raw), sort_keys=False), encoding="utf-8")
+    again = load_scenario(path)
+    assert again.tick_hz == 50.0
+    assert again.robots == sc.robots and again.links == sc.links
+    assert again.obstacles == sc.obstacles
+
+
+@pytest.mark.parametrize("kwargs", [{"n_robots": 0}, {"n_robots": 2.5}, {"n_robots": True},
+                                    {"n_robots": 5, "branching": 0},
+                                    {"n_robots": 5, "tick_hz": 0.0},
+                                    {"n_robots": 5, "tick_hz": math.inf}])
+def test_bad_arguments(kwargs: dict) -> None:
+    with pytest.raises(ValueError):
+        generate_tree(**kwargs)
+
+
+def test_engine_runs_a_100_robot_tree_without_collisions() -> None:
+    sc = generate_tree(100, seed=0)
+    engine = Engine(sc)
+    engine.step()
+    # robots start far enough apart: nobody is in avoidance mode at the first tick
+    assert not any(c.mode.avoidance for c in engine.ctrl.values())
+    summary = engine.run(4.0).summary
+    assert summary["collisions"] == 0
+    assert summary["min_clearance_m"] > 0.0
+    assert len(summary["robots"]) == 100
+    assert all(r["ticks"] == 81 for r in summary["robots"].values())
+
+
+def test_engine_full_run_of_a_small_tree_meets_both_spheres() -> None:
+    sc = generate_tree(10, seed=0)
+    summary = Engine(sc).run().summary
+    assert summary["collisions"] == 0
+    assert summary["obstacles_triggering_avoidance"] == ["sphere_a", "sphere_b"]
+    assert max(r["final_error_m"] for r in summary["robots"].values()) < 0.1
+
+
+@pytest.mark.parametrize("trigger", ["event", "continuous", "periodic:0.5"])
+def test_large_swarm_path_matches_small_swarm_path(trigger: str,
+                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    """The vectorized, cell-grid engine and physics give the very same run as the float path."""
+    import simulator.engine as engine_mod
+    import simulator.physics as physics_mod
+
+    sc = generate_tree(24, seed=4)
+    runs = []
+    for threshold in (10**6, 2):
+        monkeypatch.setattr(physics_mod, "VECTORIZE_FROM", threshold)
+        monkeypatch.setattr(engine_mod, "VECTORIZE_FROM", threshold)
+        result = Engine(sc, trigger, noise=True, trace=True).run(12.0)
+        del result.summary["wall_s"]
+        runs.append((result.summary, result.trace.arrays()))
+    (a, ta), (b, tb) = runs
+    assert a == b
+    for key in ta:
+        np.testing.assert_array_equal(ta[key], tb[key])
