@@ -101,7 +101,7 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
     # One contiguous sequence per key, so a receiver can tell a lost sample from a gap.
     state_seq, cmd_seq, tel_seq = SeqCounter(), SeqCounter(), SeqCounter()
     counts = {"state_msgs": 0, "cmd_msgs": 0, "telemetry_msgs": 0, "fixes": 0,
-              "keepalive_msgs": 0}
+              "keepalive_msgs": 0, "waiting_ticks": 0}
     last_event: list[tuple] = []      # the fields of the last state broadcast at an event
     last_state: list[bytes] = []
     triggering: set[str] = set()
@@ -184,6 +184,8 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
                     children[c] = neighbour_state(m)
             neighbours = [(f"robot{i}", np.array((x, y, z)), radius.get(i, spec.radius))
                           for i, x, y, z in near if i != robot_id]
+            if p_hat is None or parent is None:
+                counts["waiting_ticks"] += 1      # not localized, or no parent state yet
             if p_hat is None:
                 d = ctrl.step(t, np.array(spec.initial), None, children, neighbours)
             else:

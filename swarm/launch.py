@@ -373,6 +373,7 @@ def build_summary(scenario: Scenario, trigger: str, duration: float, speed: floa
             "injected_loss": own.get("injected_loss", 0),
             "own_cmd_msgs": own.get("cmd_msgs", 0),
             "executed_ticks": own.get("ticks", 0),
+            "waiting_ticks": own.get("waiting_ticks", 0),
             "missed_ticks": own.get("missed_ticks", 0),
             "dropped": own.get("dropped", {}),
             "final_error_m": ref.get("final_error_m", float("nan")),
