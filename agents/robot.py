@@ -42,6 +42,7 @@ from swarm.transport import open_session
 __all__ = ["LatencyStats", "main", "neighbour_state", "run"]
 
 TELEMETRY_HZ = 5.0  # Hz of simulated time
+REJOIN_M = 0.1      # m: a (re)started robot has joined once its link error is below this
 
 
 class LatencyStats:
@@ -120,11 +121,46 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
             state_latency.add(time.time() - clock_ref[0].wall_of(msg.t))
         last_parent_t[:] = [msg.t]
 
+    # Ancestors up to (not including) the leader, parent first: whom to follow if the
+    # parent's process is gone (its liveliness token disappears).
+    leader_id = scenario.leader.id
+    ancestors: list[int] = []
+    node: int | None = ctrl.nominal_parent_id
+    while node is not None and node != leader_id:
+        ancestors.append(node)
+        node = scenario.graph.parent(node)
+    lost: dict[int, float] = {}          # ancestor id -> wall time its token went away
+    reattachments: list[dict[str, Any]] = []
+
+    def on_token(sample: zenoh.Sample) -> None:
+        info = keys.parse(str(sample.key_expr))
+        if info.robot_id is None:
+            return
+        if sample.kind == zenoh.SampleKind.DELETE:
+            lost.setdefault(info.robot_id, time.time())
+        else:
+            lost.pop(info.robot_id, None)
+
     with open_session(conf) as session:
-        subs = [session.declare_subscriber(keys.state_key(ns, ctrl.parent_id),
-                                           inbox.handler("state", on_message=on_parent_state))]
+        state_subs = {ctrl.parent_id: session.declare_subscriber(
+            keys.state_key(ns, ctrl.parent_id),
+            inbox.handler("state", on_message=on_parent_state))}
+        subs = [session.liveliness().declare_subscriber(
+            keys.alive_key(ns, "robot", a), on_token, history=True) for a in ancestors]
         subs += [session.declare_subscriber(keys.state_key(ns, c), inbox.handler("state"))
                  for c in ctrl.children]
+
+        def follow(target: int) -> None:
+            """Follow ``target`` (the parent, or the nearest live ancestor)."""
+            if target == ctrl.nominal_parent_id:
+                ctrl.restore()
+                return
+            if target not in state_subs:
+                state_subs[target] = session.declare_subscriber(
+                    keys.state_key(ns, target), inbox.handler("state"))
+                fetch_latest(session, keys.state_key(ns, target), inbox)
+            k = ancestors.index(target) if target in ancestors else len(ancestors)
+            ctrl.reattach(target, [scenario.link_of(a) for a in reversed(ancestors[:k])])
         subs.append(session.declare_subscriber(keys.camera_key(ns, robot_id),
                                                inbox.handler("camera", queue=16)))
         pub_state = session.declare_publisher(keys.state_key(ns, robot_id))
@@ -150,6 +186,7 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
         sched.missed = first_tick       # a late start misses the ticks before it
         next_tel = 0.0
         last_event_t = last_sent_t = -1.0
+        rejoined_t: float | None = None
         while True:
             t = sched.next(stop)
             if t is None or t >= end_t:
@@ -175,6 +212,18 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
                 latest = inbox.get("camera", robot_id)
                 near = latest.near if isinstance(latest, CameraFix) else ()
             p_hat = kf.x if kf is not None else None
+            # -- a lost parent: follow the nearest live ancestor through the composed link
+            target = next((a for a in ancestors if a not in lost), leader_id)
+            if target == ctrl.nominal_parent_id and ctrl.parent_id != target and (
+                    inbox.get("state", target) is None):
+                target = ctrl.parent_id     # back, but no fresh state from it yet
+            if target != ctrl.parent_id:
+                gone = ctrl.nominal_parent_id
+                if gone in lost:
+                    inbox.forget("state", gone)   # its next state is the restarted one
+                follow(target)
+                reattachments.append({"t": t, "follow": target, "wall": time.time(),
+                                      "parent_lost_wall": lost.get(gone)})
             parent_msg = inbox.get("state", ctrl.parent_id)
             parent = neighbour_state(parent_msg) if isinstance(parent_msg, RobotState) else None
             children = {}
@@ -190,6 +239,9 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
                 d = ctrl.step(t, np.array(spec.initial), None, children, neighbours)
             else:
                 d = ctrl.step(t, p_hat, parent, children, neighbours)
+            if rejoined_t is None and not d.waiting and p_hat is not None and (
+                    float(np.linalg.norm(d.delta_e)) < REJOIN_M):
+                rejoined_t = t
             if d.avoidance and d.repulsion is not None:
                 triggering.update(s for s in d.repulsion.sources if s not in robot_names)
             # -- output: state at events / in avoidance, command when it changes
@@ -228,7 +280,7 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
                 counts["telemetry_msgs"] += 1
         token.undeclare()
         queryable.undeclare()
-        for s in subs:
+        for s in [*subs, *state_subs.values()]:
             s.undeclare()
     c = ctrl.counters
     scheduled = int(round(end_t * scenario.tick_hz))
@@ -239,6 +291,9 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
         "injected_loss": loss.dropped if loss is not None else 0,
         "obstacles_triggering_avoidance": sorted(triggering),
         "link_deflection_rad": [wrap(a) for a in ctrl.adapt.deflection],
+        "reattachments": reattachments,
+        "started_t": first_tick * dt,
+        "rejoined_t": rejoined_t,
         "latency": {"parent_state": state_latency.summary(),
                     "camera_frame_to_command": frame_latency.summary()},
     }

@@ -207,6 +207,26 @@ class RobotController:
         self.u_sent: np.ndarray | None = None
         self.counters = _Counters()
         self.last: Decision | None = None
+        self.nominal_parent_id = parent_id
+        self.via: tuple[LinkSpec, ...] = ()
+
+    # -- re-attachment (a lost parent) ------------------------------------------------
+    def reattach(self, ancestor_id: int, via: Sequence[LinkSpec]) -> None:
+        """Follow ``ancestor_id`` through the composed desired link while a parent is gone.
+
+        ``via`` are the nominal links from the ancestor down to the lost parent, root
+        side first. The desired edge becomes the sum of their desired edges and the
+        robot's own (the linkage's kinematics, SPEC §2: angles keep accumulating along
+        the path), so the robot keeps its place in the formation and the angles it
+        broadcasts to its own children do not change.
+        """
+        self.parent_id = ancestor_id
+        self.via = tuple(via)
+
+    def restore(self) -> None:
+        """Back to the nominal tree: follow the nominal parent again."""
+        self.parent_id = self.nominal_parent_id
+        self.via = ()
 
     # -- read-only views ------------------------------------------------------------
     @property
@@ -261,11 +281,20 @@ class RobotController:
         force = (fx, fy, fz)                    # F_i^o
         c.violations += violations
         avoid, to_cruise = self.mode.update(t, math.sqrt(fx * fx + fy * fy + fz * fz))
+        # Re-attached to an ancestor: the desired edges of the lost links come first.
+        A0, B0 = parent.A, parent.B
+        vx = vy = vz = 0.0
+        for link in self.via:
+            A0 += link.alpha
+            B0 += link.beta
+            lx, ly, lz = desired_edge_xyz(A0, B0, link.d)
+            vx, vy, vz = vx + lx, vy + ly, vz + lz
         # (15)-(16): adapt the desired angles of the incoming link
-        self.adapt.step(self.tick, force, parent.A, parent.B, self.control.omega)
-        A = parent.A + self.adapt.alpha_d
-        B = parent.B + self.adapt.beta_d
+        self.adapt.step(self.tick, force, A0, B0, self.control.omega)
+        A = A0 + self.adapt.alpha_d
+        B = B0 + self.adapt.beta_d
         edx, edy, edz = desired_edge_xyz(A, B, self.link.d)
+        edx, edy, edz = edx + vx, edy + vy, edz + vz
         ppx, ppy, ppz = parent.position_at_xyz(t)
         e = (px - ppx, py - ppy, pz - ppz)
         delta_e = (e[0] - edx, e[1] - edy, e[2] - edz)  # Δe_l = e_l − e_l^d   (SPEC §3)

@@ -73,3 +73,33 @@ def test_lossy_state_messages_still_converge(tmp_path: Path, loss: float) -> Non
         assert r["keepalive_msgs"] > 0
         # the recovery traffic is on the wire and counted in the robot's budget
         assert r["state_msgs"] >= r["keepalive_msgs"]
+
+
+def _summary_line(log: Path) -> dict:
+    for line in reversed(log.read_text().splitlines()):
+        if line.startswith("SUMMARY "):
+            return json.loads(line[len("SUMMARY "):])
+    raise AssertionError(f"no SUMMARY line in {log}")
+
+
+def test_killed_parent_children_reattach_and_robot_rejoins(tmp_path: Path) -> None:
+    """SIGKILL robot 1 (robot 2's parent): robot 2 follows the leader through the composed
+    link within 0.5 s, robot 1 is restarted and back at its place within 10 s, no contact."""
+    proc, pids, out = _start(tmp_path)
+    time.sleep(12.0)
+    os.kill(pids["robot1"], signal.SIGKILL)
+    killed = time.time()
+    s = _finish(proc, out)
+    assert s["collisions"] == 0
+    assert [r["name"] for r in s["restarts"]] == ["robot1"]
+    logdir = Path(s["logdir"])
+    child = _summary_line(logdir / "robot2.log")
+    follow = [r["follow"] for r in child["reattachments"]]
+    assert follow[:2] == [3, 1], child["reattachments"]      # leader, then back to robot 1
+    detected = child["reattachments"][0]["parent_lost_wall"] - killed
+    assert 0.0 <= detected < 0.5, detected
+    back = _summary_line(logdir / "robot1.log")                # the restarted process
+    assert back["rejoined_t"] is not None
+    assert back["rejoined_t"] - back["started_t"] < 10.0, back
+    for rid, r in s["robots"].items():
+        assert r["final_error_m"] < 0.1, (rid, r)
