@@ -412,11 +412,13 @@ def print_summary(summary: dict[str, Any], other: dict[str, Any] | None = None) 
 
     runs = [summary] if other is None else [other, summary]
     table = Table(title=f"{summary['scenario']} on Zenoh — {summary['duration_s']:.1f} s at "
-                        f"{summary['tick_hz']:g} Hz, speed {summary['speed']:g}")
+                        f"{summary['tick_hz']:g} Hz, speed {summary['speed']:g}",
+                  caption="messages seen on the wire; reduction = 1 − (state + cmd) / "
+                          "(2 × control ticks); err = RMS formation error, last 10 %")
     table.add_column("robot", justify="right")
     for run_ in runs:
-        tag = run_["trigger_spec"]
-        for col in ("state msgs", "cmd msgs", "wire reduction", "rms err (m)"):
+        tag = run_["trigger_spec"].replace("continuous", "cont.").replace("periodic", "per.")
+        for col in ("state", "cmd", "reduction", "err (m)"):
             table.add_column(f"{tag}\n{col}", justify="right")
     for rid in summary["robots"]:
         row = [rid]
