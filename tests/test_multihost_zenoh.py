@@ -30,7 +30,7 @@ pytestmark = pytest.mark.zenoh
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "broker_configs"
 SCENARIO = "paper_pool"
-DURATION = 12.0
+DURATION = 20.0  # simulated s: past robot 1's pass by the obstacle
 HOST_A = ("physics", "camera", "leader", "robot1")
 HOST_B = ("robot2", "wire")
 
@@ -125,4 +125,7 @@ def test_swarm_split_over_two_routers_converges(procs, tmp_path: Path) -> None:
     assert wire["robots"]["1"]["cmd"]["msgs"] == robot1["cmd_msgs"] > 0
     assert wire["robots"]["2"]["cmd"]["msgs"] == robot2["cmd_msgs"] > 0
     assert wire["wire"]["truth"]["msgs"] > 0.99 * physics["truth_msgs"]
-    assert robot2["fixes"] > 0 and robot2["missed_ticks"] <= 0.05 * robot2["ticks"]
+    # Robot 2 kept its tick rate once running (the ticks before its start, the clock
+    # master's epoch being earlier, count as missed too).
+    late = round(robot2["started_t"] * 20.0)  # paper_pool ticks at 20 Hz
+    assert robot2["fixes"] > 0 and robot2["missed_ticks"] - late <= 0.05 * robot2["ticks"]
