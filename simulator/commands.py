@@ -34,6 +34,8 @@ def register_physics(sub: Subparsers) -> None:
     add_clock_args(p)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--duration", type=positive_float, default=None)
+    p.add_argument("--watchdog", type=positive_float, default=0.2, metavar="S",
+                   help="stop a robot S simulated s after its process is gone (default 0.2)")
     p.set_defaults(func=lazy("simulator.physics_node"))
 
 

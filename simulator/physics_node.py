@@ -208,6 +208,7 @@ def run(args: argparse.Namespace) -> int:
     stop = threading.Event()
     with handle_stop_signals(stop):
         summary = main(session_config(args), scenario, ns=args.ns, epoch=args.epoch,
-                       speed=args.speed, seed=args.seed, duration=args.duration, stop=stop)
+                       speed=args.speed, seed=args.seed, duration=args.duration,
+                       watchdog_s=args.watchdog, stop=stop)
     print(summary_line("physics", None, summary), flush=True)
     return 0
