@@ -119,6 +119,8 @@ class Engine:
         # Parents first: (id, row, controller, row of the parent or -1 for the leader).
         self._plan = [(rid, self._row[rid], self.ctrl[rid],
                        self._row.get(self.ctrl[rid].parent_id, -1)) for rid in self.order]
+        # ... and what _record reads of each: (row, parent row, adaptation, link length).
+        self._links = [(row, parent, c.adapt, c.link.d) for _, row, c, parent in self._plan]
         self.bus: dict[int, NeighbourState] = {}
         self.noise = noise
         self._rng = np.random.default_rng(seed + 7919)
@@ -227,21 +229,21 @@ class Engine:
             link_d = np.zeros_like(p_all)
             p_all[0] = p_leader
             p_des[0] = p_leader
-        for _, row, c, parent in self._plan:
+        for row, parent, adapt, d in self._links:
             pa, pb = angles[parent]
-            A, B = pa + c.adapt.alpha_d, pb + c.adapt.beta_d
+            A, B = pa + adapt.alpha_d, pb + adapt.beta_d
             angles[row] = (A, B)
             (x, y, z), (qx, qy, qz) = truth[row], (truth[parent] if parent >= 0 else lead)
-            e = (x - qx, y - qy, z - qz)                     # e_l
-            edx, edy, edz = desired_edge_xyz(A, B, c.link.d)  # e_l^d
-            dx, dy, dz = e[0] - edx, e[1] - edy, e[2] - edz  # Δe_l
+            ex, ey, ez = x - qx, y - qy, z - qz              # e_l
+            edx, edy, edz = desired_edge_xyz(A, B, d)        # e_l^d
+            dx, dy, dz = ex - edx, ey - edy, ez - edz        # Δe_l
             err[row] = math.sqrt(dx * dx + dy * dy + dz * dz)
             if tr is not None:
                 p_all[row + 1] = truth[row]
                 p_des[row + 1] = (qx + edx, qy + edy, qz + edz)
-                la, lb, ld = link_state(e)
+                la, lb, ld = link_state((ex, ey, ez))
                 link[row + 1] = (wrap(la - pa), lb - pb, ld)
-                link_d[row + 1] = (c.adapt.alpha_d, c.adapt.beta_d, c.link.d)
+                link_d[row + 1] = (adapt.alpha_d, adapt.beta_d, d)
         self.err_hist.append(np.array(err))
         if tr is not None:
             tr.t.append(t)

@@ -37,6 +37,8 @@ __all__ = ["Decision", "NeighbourState", "RobotController"]
 
 _ZERO = np.zeros(3)
 _ZERO_XYZ = (0.0, 0.0, 0.0)
+_NO_FORCE = np.zeros(3)             # F_i^o of the (usual) tick with nothing within d_r
+_NO_FORCE.flags.writeable = False
 
 Vec3 = tuple[float, float, float]
 
@@ -319,10 +321,12 @@ class RobotController:
             publish = True
         else:
             publish = False                     # hold: nothing sent, control unchanged
-        rep = Repulsion(np.array(force), violations, clearance, sources)
+        rep = Repulsion(np.array(force) if sources else _NO_FORCE, violations, clearance,
+                        sources)
         p_des = (ppx + edx, ppy + edy, ppz + edz)      # p_parent + e_l^d
+        errors = np.array((delta_e, p_des))             # one allocation for both
         return self._finish(Decision(self.u, publish, self._changed(), avoid, event, False,
-                                     np.array(delta_e), np.array(p_des), A, B, rep))
+                                     errors[0], errors[1], A, B, rep))
 
     def _changed(self) -> bool:
         if self.u_sent is None:
