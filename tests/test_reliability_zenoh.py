@@ -103,3 +103,19 @@ def test_killed_parent_children_reattach_and_robot_rejoins(tmp_path: Path) -> No
     assert back["rejoined_t"] - back["started_t"] < 10.0, back
     for rid, r in s["robots"].items():
         assert r["final_error_m"] < 0.1, (rid, r)
+
+
+def test_hung_robot_is_stopped_by_the_physics_watchdog(tmp_path: Path) -> None:
+    """SIGSTOP freezes robot 2: its session's lease (2 s) expires, its token goes, and
+    physics stops the robot; after SIGCONT it carries on (no restart: it did not die)."""
+    proc, pids, out = _start(tmp_path)
+    time.sleep(12.0)
+    os.kill(pids["robot2"], signal.SIGSTOP)
+    time.sleep(5.0)
+    os.kill(pids["robot2"], signal.SIGCONT)
+    s = _finish(proc, out)
+    assert s["watchdog_stops"] >= 1
+    assert s["restarts"] == []
+    assert s["collisions"] == 0
+    assert s["robots"]["2"]["missed_ticks"] >= 50          # it was frozen for 5 s at 20 Hz
+    assert s["robots"]["2"]["final_error_m"] < 0.1          # and caught up afterwards
