@@ -1,0 +1,420 @@
+"""Shared helpers of the benchmark scripts: machine facts, scenario variants, launched runs.
+
+Not a benchmark itself. Every script in ``bench/`` writes ``bench/results/<name>.json``
+with a ``"machine"`` block (:func:`machine_info`) so a figure always travels with the
+conditions it was measured under (load average before and after, git revision, dirty
+files: other engineers edit the tree while these run).
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import os
+import platform
+import re
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+ROOT = Path(__file__).resolve().parent.parent
+RESULTS = ROOT / "bench" / "results"
+if str(ROOT) not in sys.path:              # `python bench/x.py` from anywhere
+    sys.path.insert(0, str(ROOT))
+
+from swarm.scenario import Scenario, parse_scenario  # noqa: E402
+
+
+# --------------------------------------------------------------------------------------
+# Machine and load
+# --------------------------------------------------------------------------------------
+def _cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "?"
+
+
+def _mem_gb() -> float:
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemTotal"):
+                return int(line.split()[1]) / 1024 / 1024
+    except OSError:
+        pass
+    return math.nan
+
+
+def loadavg() -> list[float]:
+    """1, 5 and 15 minute load averages (empty where unavailable)."""
+    try:
+        return [round(x, 2) for x in os.getloadavg()]
+    except OSError:
+        return []
+
+
+def _git(*args: str) -> str:
+    try:
+        return subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True,
+                              timeout=10).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return ""
+
+
+def machine_info() -> dict[str, Any]:
+    """nproc, CPU model, memory, Python / numpy / zenoh versions, load, git revision."""
+    import numpy
+
+    try:
+        from importlib.metadata import version
+
+        zenoh_v = version("eclipse-zenoh")
+    except Exception:  # pragma: no cover - zenoh missing
+        zenoh_v = "?"
+    dirty = [line[3:] for line in _git("status", "--porcelain").splitlines()
+             if line[:2].strip() and not line[3:].startswith("bench/")]
+    return {
+        "nproc": os.cpu_count(),
+        "cpu": _cpu_model(),
+        "mem_gb": round(_mem_gb(), 1),
+        "python": platform.python_version(),
+        "numpy": numpy.__version__,
+        "zenoh": zenoh_v,
+        "platform": platform.platform(),
+        "loadavg_start": loadavg(),
+        "git": _git("rev-parse", "--short", "HEAD"),
+        "git_dirty_outside_bench": dirty,
+        "date": time.strftime("%Y-%m-%d %H:%M:%S %z"),
+    }
+
+
+def write_results(name: str, data: dict[str, Any]) -> Path:
+    """Write ``bench/results/<name>.json`` (machine block's end load added)."""
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    data.setdefault("machine", machine_info())
+    data["machine"]["loadavg_end"] = loadavg()
+    path = RESULTS / f"{name}.json"
+    path.write_text(json.dumps(_finite(data), indent=2, default=_json_default) + "\n")
+    return path
+
+
+def _finite(o: Any) -> Any:
+    """NaN and infinities as null (strict JSON)."""
+    if isinstance(o, float) and not math.isfinite(o):
+        return None
+    if isinstance(o, dict):
+        return {k: _finite(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_finite(v) for v in o]
+    return o
+
+
+def _json_default(o: Any) -> Any:
+    try:
+        import numpy as np
+
+        if isinstance(o, np.generic):
+            return o.item()
+        if isinstance(o, np.ndarray):
+            return o.tolist()
+    except ImportError:  # pragma: no cover
+        pass
+    raise TypeError(f"not JSON serializable: {type(o).__name__}")
+
+
+def md_table(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
+    """A GitHub markdown table."""
+    out = ["| " + " | ".join(header) + " |", "| " + " | ".join("---" for _ in header) + " |"]
+    out += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+    return "\n".join(out)
+
+
+# --------------------------------------------------------------------------------------
+# Scenarios and their variants
+# --------------------------------------------------------------------------------------
+def raw_scenario(name: str) -> dict[str, Any]:
+    """The YAML mapping of a shipped scenario (a fresh copy, free to edit)."""
+    path = ROOT / "swarm" / "scenarios" / f"{name}.yaml"
+    return yaml.safe_load(path.read_text(encoding="utf-8"))
+
+
+def variant(raw: dict[str, Any], **trigger: float) -> dict[str, Any]:
+    """A copy of a scenario mapping with some ``trigger:`` fields replaced."""
+    out = copy.deepcopy(raw)
+    out.setdefault("trigger", {}).update(trigger)
+    return out
+
+
+def build(raw: dict[str, Any], source: str | None = None) -> Scenario:
+    """Validate a scenario mapping."""
+    return parse_scenario(raw, source=source or f"{raw.get('name', 'scenario')}.yaml")
+
+
+def tree_scenario(n_robots: int, seed: int = 0) -> tuple[dict[str, Any], str]:
+    """A generated tree of ``n_robots``: ``(mapping, generator)``.
+
+    Uses ``swarm.generate.generate_tree`` when the package has it, else the fallback
+    :func:`fallback_tree` below (so the benchmarks do not depend on its arrival).
+    """
+    try:
+        from swarm.generate import generate_tree  # type: ignore[import-not-found]
+    except ImportError:
+        return fallback_tree(n_robots, seed), "bench._common.fallback_tree"
+    tree = generate_tree(n_robots, seed)
+    if isinstance(tree, Scenario):
+        return dict(tree.raw), "swarm.generate.generate_tree"
+    return copy.deepcopy(dict(tree)), "swarm.generate.generate_tree"
+
+
+TURNS = [[0.0, 0.0, 0.0], [3.0, 0.0, 0.0], [5.0, 2.0, 0.0], [7.0, 2.0, 0.0], [9.0, 0.0, 0.0],
+         [11.0, 0.0, 0.0]]
+"""A leader path with four 45° turns (12.7 m), for :func:`with_turns`."""
+
+
+def with_turns(raw: dict[str, Any]) -> dict[str, Any]:
+    """A copy of a scenario whose leader follows :data:`TURNS` instead of its own path.
+
+    The generated trees' leader goes straight at constant speed, where a robot fed its
+    parent's velocity (feedforward) needs almost no updates; the turns make it need them.
+    """
+    out = copy.deepcopy(raw)
+    out["leader"] = {**out["leader"], "waypoints": copy.deepcopy(TURNS)}
+    out["name"] = f"{out['name']}turn"
+    return out
+
+
+def fallback_tree(n_robots: int, seed: int = 0, spacing: float = 1.2) -> dict[str, Any]:
+    """A wedge of ``n_robots`` behind a virtual leader, each row hanging off the one ahead.
+
+    Rows of ``w = ceil(sqrt(n))`` robots, ``spacing`` m apart; row 0 hangs off the
+    leader, a robot of row ``i > 0`` off the robot ahead of it (so the tree is ``w``
+    chains of depth ``n / w``). Planar, no tank; the leader turns once and passes two
+    spheres that put the formation's flank robots into avoidance. Robots start 0.1-0.3
+    m off their desired places (seeded).
+    """
+    import numpy as np
+
+    rng = np.random.default_rng(seed)
+    w = max(1, math.ceil(math.sqrt(n_robots)))
+    leader = n_robots + 1
+    pos: dict[int, tuple[float, float]] = {leader: (0.0, 0.0)}
+    parent: dict[int, int] = {}
+    grid: dict[tuple[int, int], int] = {}
+    for k in range(n_robots):
+        rid = k + 1
+        i, j = divmod(k, w)
+        pos[rid] = (-(i + 1) * spacing, (j - (w - 1) / 2) * spacing)
+        parent[rid] = leader if i == 0 else grid[(i - 1, j)]
+        grid[(i, j)] = rid
+    absolute = {leader: 0.0}
+    links, robots = [], []
+    for rid in range(1, n_robots + 1):
+        px, py = pos[parent[rid]]
+        x, y = pos[rid]
+        a = math.atan2(y - py, x - px)
+        absolute[rid] = a
+        rel = (a - absolute[parent[rid]] + math.pi) % (2 * math.pi) - math.pi
+        links.append({"parent": parent[rid], "child": rid, "alpha": float(rel), "beta": 0.0,
+                      "d": float(math.hypot(x - px, y - py))})
+        off = rng.uniform(0.1, 0.3) * np.array([math.cos(t := rng.uniform(0, 2 * math.pi)),
+                                                 math.sin(t)])
+        robots.append({"id": rid, "initial": [float(x + off[0]), float(y + off[1]), 0.0]})
+    half = (w - 1) / 2 * spacing
+    return {
+        "name": f"tree{n_robots}",
+        "description": f"fallback wedge tree of {n_robots} robots (bench/_common.py)",
+        "tick_hz": 20, "settle_s": 10, "planar": True,
+        "robot_defaults": {"radius": 0.15, "max_speed": 0.6},
+        "leader": {"id": leader, "speed": 0.3, "start_s": 2.0,
+                   "waypoints": [[0, 0, 0], [12, 0, 0], [18, 6, 0]]},
+        "robots": robots, "links": links,
+        "obstacles": [
+            {"name": "sphere_a", "type": "sphere", "center": [6.0, half + 0.55, 0.0],
+             "radius": 0.2},
+            {"name": "sphere_b", "type": "sphere", "center": [14.0, -half - 2.0, 0.0],
+             "radius": 0.2},
+        ],
+        "control": {"k": 0.5, "omega": 0.5, "feedforward": True},
+        "apf": {"eta": 0.002, "d0": 0.05, "d_r": 0.5, "d_sen": 2.0, "f_max": 1.0,
+                "delta": 0.1},
+        "trigger": {"sigma": 1.0, "gamma": 0.2, "c0": 0.02, "reset_on_cruise": True,
+                    "min_interval": 0.0},
+        "pendulum": {"enabled": True, "m": 1.0, "k_g": 0.5, "max_deflection": 0.8},
+        "physics": {"actuator_tau": 0.1, "rate_hz": 50},
+        "localization": {"std_m": 0.005, "depth_std_m": 0.005, "rate_hz": 10, "q": 0.0002},
+        "camera": {"rate_hz": 10, "follow": True, "view_m": [float(2 * half + 4),
+                                                             float(n_robots / w + 4)],
+                   "px_per_m": 60},
+    }
+
+
+def with_camera(raw: dict[str, Any], margin: float = 2.0, px_per_m: float = 60.0,
+                rate_hz: float = 10.0) -> dict[str, Any]:
+    """A copy of a scenario whose camera follows the swarm and sees the whole formation.
+
+    A generated tree has no ``camera:`` section, and the default view (4.4 x 3.6 m,
+    fixed at the origin) would leave most of a large formation unlocalized. The view is
+    the formation's xy extent plus ``margin`` on each side; ``px_per_m = 60`` keeps the
+    0.3 m marker at 18 px (the detector needs 12).
+    """
+    import numpy as np
+
+    out = copy.deepcopy(raw)
+    sc = build(out)
+    off = np.array([*sc.desired_offsets().values(), (0.0, 0.0, 0.0)])
+    span = off[:, :2].max(0) - off[:, :2].min(0) + 2 * margin
+    out["camera"] = {**out.get("camera", {}), "follow": True, "rate_hz": rate_hz,
+                     "px_per_m": px_per_m,
+                     "view_m": [round(float(span[0]), 2), round(float(span[1]), 2)]}
+    return out
+
+
+def write_temp_yaml(raw: dict[str, Any], tag: str) -> Path:
+    """Write a scenario mapping to a temp YAML file (for ``swarm launch PATH``)."""
+    fd, name = tempfile.mkstemp(prefix=f"bench-{tag}-", suffix=".yaml")
+    with os.fdopen(fd, "w") as f:
+        yaml.safe_dump(raw, f, sort_keys=False)
+    return Path(name)
+
+
+# --------------------------------------------------------------------------------------
+# Launched runs
+# --------------------------------------------------------------------------------------
+def robot_summaries(logdir: str | Path) -> dict[str, dict[str, Any]]:
+    """The ``SUMMARY {...}`` line of every ``robotN.log`` of a launched run, by robot id."""
+    out: dict[str, dict[str, Any]] = {}
+    for log in sorted(Path(logdir).glob("robot*.log")):
+        for line in reversed(log.read_text(errors="replace").splitlines()):
+            if line.startswith("SUMMARY "):
+                data = json.loads(line[len("SUMMARY "):])
+                out[str(data.get("id", log.stem[5:]))] = data
+                break
+    return out
+
+
+_STARTED = re.compile(r"launch: started (\S+) \(pid (\d+)\)")
+
+
+def _proc_sample(pid: int, pss: bool = False) -> list[float] | None:
+    """[CPU seconds, RSS MiB, PSS MiB or NaN] of a live PID from /proc, None if gone.
+
+    PSS (proportional set size, /proc/PID/smaps_rollup) shares each page among the
+    processes mapping it: unlike RSS, it adds up to the machine's memory.
+    """
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+        status = Path(f"/proc/{pid}/status").read_text()
+        rollup = Path(f"/proc/{pid}/smaps_rollup").read_text() if pss else ""
+    except OSError:
+        return None
+    f = stat.rsplit(")", 1)[1].split()
+    cpu = (int(f[11]) + int(f[12])) / os.sysconf("SC_CLK_TCK")
+    rss = next((int(line.split()[1]) / 1024 for line in status.splitlines()
+                if line.startswith("VmRSS:")), None)
+    pss_mb = next((int(line.split()[1]) / 1024 for line in rollup.splitlines()
+                   if line.startswith("Pss:")), math.nan)
+    return None if rss is None else [cpu, rss, pss_mb]
+
+
+def launch(scenario: str | Path, *, trigger: str = "event", duration: float | None = None,
+           camera_noise: bool = True, speed: float = 1.0, seed: int = 0,
+           timeout: float | None = None, sample_s: float = 0.5) -> dict[str, Any]:
+    """``swarm launch SCENARIO --headless --summary-json F``; the summary plus the robots'
+    own SUMMARY lines (``"robot_logs"``), the load around the run and, under
+    ``"samples"``, every child's ``[wall time, CPU s, RSS MiB, PSS MiB]`` read from /proc
+    every
+    ``sample_s`` (the children's PIDs come from the launcher's ``started NAME (pid N)``
+    lines), so that start-up (imports) and the run itself can be told apart."""
+    fd, out = tempfile.mkstemp(prefix="bench-launch-", suffix=".json")
+    os.close(fd)
+    argv = [sys.executable, "-m", "swarm", "launch", str(scenario), "--headless",
+            "--summary-json", out, "--trigger", trigger, "--speed", repr(speed),
+            "--seed", str(seed)]
+    if duration is not None:
+        argv += ["--duration", repr(duration)]
+    if not camera_noise:
+        argv.append("--no-camera-noise")
+    load0 = loadavg()
+    t0 = time.time()
+    pids: dict[str, int] = {}
+    err: list[str] = []
+
+    proc = subprocess.Popen(argv, cwd=ROOT, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+
+    def read_stderr() -> None:
+        assert proc.stderr is not None
+        for line in proc.stderr:
+            err.append(line)
+            m = _STARTED.search(line)
+            if m:
+                pids[m.group(1)] = int(m.group(2))
+
+    reader = threading.Thread(target=read_stderr, daemon=True)
+    reader.start()
+    samples: dict[str, list[list[float]]] = {}
+    k = 0
+    while proc.poll() is None:
+        if timeout is not None and time.time() - t0 > timeout:
+            proc.terminate()        # the launcher stops its own children on SIGTERM
+            proc.wait(30)
+            break
+        now = time.time()
+        for name, pid in list(pids.items()):
+            got = _proc_sample(pid, pss=k % 4 == 0)     # PSS every 4th sample: dearer
+            if got is not None:
+                samples.setdefault(name, []).append([now, *got])
+        k += 1
+        time.sleep(sample_s)
+    reader.join(5)
+    wall = time.time() - t0
+    try:
+        summary = json.loads(Path(out).read_text())
+    except (OSError, ValueError):
+        raise RuntimeError(f"swarm launch failed (code {proc.returncode}):\n"
+                           f"{''.join(err)[-3000:]}") from None
+    finally:
+        Path(out).unlink(missing_ok=True)
+    summary["robot_logs"] = robot_summaries(summary["logdir"])
+    summary["samples"] = samples
+    summary["bench"] = {"argv": argv[1:], "exit_code": proc.returncode, "wall_s": wall,
+                        "git": _git("rev-parse", "--short", "HEAD"),
+                        "loadavg_before": load0, "loadavg_after": loadavg()}
+    return summary
+
+
+def steady_usage(samples: dict[str, list[list[float]]], t_from: float, t_to: float
+                 ) -> dict[str, dict[str, float]]:
+    """CPU (% of one core) and mean RSS of each child between two wall times.
+
+    From the /proc samples of :func:`launch`: the CPU time a child used inside
+    ``[t_from, t_to]`` over the length of its samples there (start-up excluded).
+    """
+    out = {}
+    for name, rows in samples.items():
+        win = [r for r in rows if t_from <= r[0] <= t_to]
+        if len(win) < 2 or win[-1][0] <= win[0][0]:
+            continue
+        pss = [r[3] for r in win if len(r) > 3 and math.isfinite(r[3])]
+        out[name] = {"cpu_pct": 100 * (win[-1][1] - win[0][1]) / (win[-1][0] - win[0][0]),
+                     "rss_mb": sum(r[2] for r in win) / len(win),
+                     "pss_mb": sum(pss) / len(pss) if pss else math.nan,
+                     "window_s": win[-1][0] - win[0][0],
+                     "startup_cpu_s": win[0][1]}
+    return out
+
+
+def pct(x: float, digits: int = 1) -> str:
+    """``0.981`` → ``98.1 %``."""
+    return "–" if x is None or not math.isfinite(x) else f"{100 * x:.{digits}f} %"

@@ -1,0 +1,358 @@
+"""Savings frontier: formation error against messages, event trigger vs periodic vs continuous.
+
+For each scenario (``paper_sim``; ``tree20``, a generated tree of 20 robots
+(``swarm.generate.generate_tree(20, 0)``, straight leader path); ``tree20turn``, the same
+tree with a leader path of four 45° turns), the in-process engine runs the whole mission
+for
+
+- the **event** trigger over a grid of ``σ``, ``γ`` (up to the graph's bound, eq. (10))
+  and the floor ``c0``;
+- **periodic** sampling over a sweep of periods;
+- **continuous** control (an update every tick).
+
+Messages = updates per robot (cruise events + avoidance ticks, SPEC §9), the mean over
+the robots; on the wire each update is one state message plus (at most) one command, so
+the ratios are the wire's too. Error = the mean over robots of the RMS formation error
+over the last 10 % of the run (``rms_error_last10pct_m``) and, from the engine's per-tick
+errors, the mean error over the whole run (transient included).
+
+"Event beats periodic at equal error" is measured by interpolating periodic's Pareto
+front (the fewest messages periodic needs for a given error, log-log linear between its
+points) at each event point's error: ``ratio = periodic messages / event messages``.
+
+    .venv/bin/python bench/frontier.py            # full sweep, three scenarios (~12 min on 2 cores)
+    .venv/bin/python bench/frontier.py --quick    # small sweep, paper_sim only (~10 s)
+
+Writes ``bench/results/frontier[_quick].json`` and ``frontier[_quick].png``, prints a
+markdown table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import math
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import (
+    RESULTS,
+    build,
+    machine_info,
+    md_table,
+    raw_scenario,
+    tree_scenario,
+    variant,
+    with_turns,
+    write_results,
+)
+
+from swarm.graph import gamma_bound
+
+FULL = {
+    "sigma": [0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0],
+    "gamma": [0.05, 0.1, 0.2, 0.5],
+    "c0": [0.0, 0.005, 0.01, 0.02, 0.05, 0.1],
+    "periods": [0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.6, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0,
+                2.5, 3.0, 4.0, 5.0],
+}
+QUICK = {
+    "sigma": [0.1, 1.0],
+    "gamma": [0.2],
+    "c0": [0.005, 0.02],
+    "periods": [0.2, 1.0, 3.0],
+}
+
+
+def run_point(task: dict[str, Any]) -> dict[str, Any]:
+    """One engine run (in a worker process): the point's messages and errors."""
+    from simulator.engine import Engine
+
+    sc = build(task["raw"])
+    eng = Engine(sc, task["trigger"], seed=task["seed"], noise=task["noise"])
+    t0 = time.perf_counter()
+    res = eng.run(task.get("duration"))
+    wall = time.perf_counter() - t0
+    s = res.summary
+    robots = s["robots"].values()
+    errs = np.array(eng.err_hist)                      # (ticks, robots)
+    updates = np.array([r["updates"] for r in robots], dtype=float)
+    ticks = np.array([r["ticks"] for r in robots], dtype=float)
+    return {
+        "scenario": task["scenario"], "family": task["family"], "trigger": task["trigger"],
+        **task["params"],
+        "msgs_per_robot": float(updates.mean()),
+        "msgs_total": int(updates.sum()),
+        "ticks_per_robot": float(ticks.mean()),
+        "reduction": float(1.0 - updates.sum() / ticks.sum()),
+        "err_last10_m": float(np.mean([r["rms_error_last10pct_m"] for r in robots])),
+        "err_run_mean_m": float(errs.mean()),
+        "err_run_rms_m": float(np.sqrt(np.mean(errs ** 2))),
+        "err_max_m": float(errs.max()),
+        "collisions": s["collisions"],
+        "wall_s": wall,
+    }
+
+
+def tasks_for(name: str, raw: dict[str, Any], grid: dict[str, list[float]], noise: bool,
+              seed: int) -> list[dict[str, Any]]:
+    """Every run of one scenario: event grid, periodic sweep, continuous."""
+    sc = build(raw)
+    bound = gamma_bound(sc.graph.laplacian())
+    gammas = sorted({min(g, bound) for g in grid["gamma"]})
+    base = {"scenario": name, "seed": seed, "noise": noise}
+    out = []
+    for sigma, gamma, c0 in itertools.product(grid["sigma"], gammas, grid["c0"]):
+        out.append({**base, "family": "event", "trigger": "event",
+                    "raw": variant(raw, sigma=sigma, gamma=gamma, c0=c0),
+                    "params": {"sigma": sigma, "gamma": gamma, "c0": c0}})
+    tick = 1.0 / sc.tick_hz
+    for period in grid["periods"]:
+        if period < tick - 1e-12:
+            continue
+        out.append({**base, "family": "periodic", "trigger": f"periodic:{period:g}",
+                    "raw": raw, "params": {"period": period}})
+    out.append({**base, "family": "continuous", "trigger": "continuous", "raw": raw,
+                "params": {}})
+    return out
+
+
+def pareto(points: list[dict[str, Any]], err_key: str) -> list[dict[str, Any]]:
+    """Points no other point beats on both messages and error, by increasing messages."""
+    pts = sorted(points, key=lambda p: (p["msgs_per_robot"], p[err_key]))
+    front, best = [], math.inf
+    for p in pts:
+        if p[err_key] < best:
+            front.append(p)
+            best = p[err_key]
+    return front
+
+
+def periodic_msgs_at(front: list[dict[str, Any]], err: float, err_key: str) -> float | None:
+    """Messages periodic sampling needs for ``err`` (log-log interpolation of its front).
+
+    None outside the range periodic's front covers (no extrapolation).
+    """
+    if not front:
+        return None
+    xs = np.log([p[err_key] for p in front])     # error falls as messages rise
+    ys = np.log([p["msgs_per_robot"] for p in front])
+    lx = math.log(err)
+    if lx > xs.max() + 1e-12 or lx < xs.min() - 1e-12:
+        return None
+    order = np.argsort(xs)
+    return float(math.exp(np.interp(lx, xs[order], ys[order])))
+
+
+def compare(points: list[dict[str, Any]], err_key: str,
+            default: dict[str, float]) -> dict[str, Any]:
+    """How many times fewer messages the event trigger needs than periodic, at equal error."""
+    per_front = pareto([p for p in points if p["family"] == "periodic"], err_key)
+    ev = [p for p in points if p["family"] == "event"]
+    ev_front = pareto(ev, err_key)
+    rows = []
+    for p in ev_front:
+        m = periodic_msgs_at(per_front, p[err_key], err_key)
+        rows.append({"sigma": p["sigma"], "gamma": p["gamma"], "c0": p["c0"],
+                     "err": p[err_key], "event_msgs": p["msgs_per_robot"],
+                     "periodic_msgs": m, "ratio": None if m is None else m / p["msgs_per_robot"]})
+    ratios = [r["ratio"] for r in rows if r["ratio"] is not None]
+    dflt = next((p for p in ev if all(abs(p[k] - v) < 1e-12 for k, v in default.items())),
+                None)
+    dflt_cmp = None
+    if dflt is not None:
+        m = periodic_msgs_at(per_front, dflt[err_key], err_key)
+        dflt_cmp = {"err": dflt[err_key], "event_msgs": dflt["msgs_per_robot"],
+                    "periodic_msgs": m, "ratio": None if m is None else m / dflt["msgs_per_robot"]}
+    return {"event_front": rows, "periodic_front": [
+                {"period": p["period"], "err": p[err_key], "msgs": p["msgs_per_robot"]}
+                for p in per_front],
+            "ratio_min": min(ratios) if ratios else None,
+            "ratio_median": float(np.median(ratios)) if ratios else None,
+            "ratio_max": max(ratios) if ratios else None,
+            "n_compared": len(ratios), "n_front": len(rows), "default": dflt_cmp}
+
+
+def plot(data: dict[str, Any], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = list(data["scenarios"])
+    keys = [("err_last10_m", "RMS error, last 10 % of the run (m)"),
+            ("err_run_mean_m", "mean error over the whole run (m)")]
+    fig, axes = plt.subplots(len(keys), len(names), figsize=(6.5 * len(names), 9.5),
+                             squeeze=False, layout="constrained")
+    for col, name in enumerate(names):
+        sd = data["scenarios"][name]
+        pts = sd["points"]
+        for row, (ek, label) in enumerate(keys):
+            ax = axes[row][col]
+            ev = [p for p in pts if p["family"] == "event"]
+            sc = ax.scatter([p["msgs_per_robot"] for p in ev], [p[ek] for p in ev],
+                            c=np.log10([p["sigma"] for p in ev]), cmap="viridis", marker="o",
+                            s=22, alpha=0.75, label="event (colour: log10 σ)")
+            front = pareto(ev, ek)
+            ax.plot([p["msgs_per_robot"] for p in front], [p[ek] for p in front], "-",
+                    color="tab:green", lw=1, alpha=0.8, label="event Pareto front")
+            per = sorted((p for p in pts if p["family"] == "periodic"),
+                         key=lambda p: p["msgs_per_robot"])
+            ax.plot([p["msgs_per_robot"] for p in per], [p[ek] for p in per], "s--",
+                    color="tab:red", ms=6, label="periodic (period sweep)")
+            for p in per:
+                ax.annotate(f"{p['period']:g}s", (p["msgs_per_robot"], p[ek]), fontsize=7,
+                            color="tab:red", xytext=(3, 3), textcoords="offset points")
+            for p in pts:
+                if p["family"] == "continuous":
+                    ax.plot(p["msgs_per_robot"], p[ek], "*", color="black", ms=14,
+                            label="continuous")
+            d = sd["default_event"]
+            dp = [p for p in ev if all(abs(p[k] - v) < 1e-12 for k, v in d.items())]
+            if dp:
+                ax.plot(dp[0]["msgs_per_robot"], dp[0][ek], "o", mfc="none", mec="tab:orange",
+                        ms=13, mew=2, label="event, scenario's σ, γ, c0")
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+            ax.grid(True, which="both", alpha=0.3)
+            ax.set_xlabel("messages per robot (updates = events + avoidance ticks)")
+            ax.set_ylabel(label)
+            ax.set_title(f"{name} ({sd['n_robots']} robots, {sd['ticks_per_robot']:.0f} ticks)")
+            if row == 0 and col == 0:
+                ax.legend(fontsize=7, loc="upper right")
+        fig.colorbar(sc, ax=axes[:, col].tolist(), shrink=0.5, label="log10 σ")
+    fig.suptitle("Savings frontier, in-process engine"
+                 + (" (localization noise on)" if data["noise"] else " (noise off)"))
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def fmt(x: float | None, spec: str = ".3g") -> str:
+    return "–" if x is None else format(x, spec)
+
+
+def report(data: dict[str, Any]) -> str:
+    """The markdown tables of a result file."""
+    out = []
+    for name, sd in data["scenarios"].items():
+        pts = sd["points"]
+        out.append(f"### {name} ({sd['n_robots']} robots, {sd['ticks_per_robot']:.0f} ticks "
+                   f"per robot, {len(pts)} runs)\n")
+        rows = []
+        ev = [p for p in pts if p["family"] == "event"]
+        front_ids = {id(p) for p in pareto(ev, "err_last10_m")}
+        d = sd["default_event"]
+        for p in sorted(pts, key=lambda p: (p["family"] != "continuous",
+                                            p["family"] != "periodic", -p["msgs_per_robot"])):
+            is_default = p["family"] == "event" and all(abs(p[k] - v) < 1e-12
+                                                        for k, v in d.items())
+            if p["family"] == "event" and id(p) not in front_ids and not is_default:
+                continue
+            if p["family"] == "event":
+                what = f"σ={p['sigma']:g} γ={p['gamma']:g} c0={p['c0']:g}"
+                what += " (scenario's)" if is_default else ""
+            elif p["family"] == "periodic":
+                what = f"T={p['period']:g} s"
+            else:
+                what = "every tick"
+            rows.append([p["family"], what, f"{p['msgs_per_robot']:.1f}",
+                         f"{100 * p['reduction']:.2f} %", f"{p['err_last10_m']:.4f}",
+                         f"{p['err_run_mean_m']:.4f}", str(p["collisions"])])
+        out.append(md_table(["family", "parameters", "msgs/robot", "reduction",
+                             "RMS err last 10 % (m)", "mean err whole run (m)", "collisions"],
+                            rows))
+        out.append("\n(event rows: the Pareto front on the last-10 % error, plus the "
+                   "scenario's own parameters)\n")
+        for ek, label in (("err_last10_m", "last-10 % RMS error"),
+                          ("err_run_mean_m", "whole-run mean error")):
+            c = sd["compare"][ek]
+            dd = c["default"]
+            line = (f"- at equal {label}: periodic needs {fmt(c['ratio_min'], '.2f')}× to "
+                    f"{fmt(c['ratio_max'], '.2f')}× (median {fmt(c['ratio_median'], '.2f')}×) "
+                    f"the event trigger's messages over the {c['n_compared']} of "
+                    f"{c['n_front']} event-front points inside periodic's range")
+            if dd is not None:
+                line += (f"; scenario's σ, γ, c0: {dd['event_msgs']:.1f} msgs at "
+                         f"{dd['err']:.4f} m vs periodic {fmt(dd['periodic_msgs'], '.1f')} "
+                         f"({fmt(dd['ratio'], '.2f')}×)")
+            out.append(line)
+        out.append("")
+    return "\n".join(out)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true", help="small sweep, paper_sim only")
+    ap.add_argument("--scenarios", nargs="+", default=None,
+                    help="shipped scenario names and/or treeN, treeNturn (default: paper_sim "
+                         "tree20 tree20turn; --quick: paper_sim)")
+    ap.add_argument("--noise", action="store_true", help="engine's localization noise on")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
+    ap.add_argument("--out", default=None, help="result name (default frontier[_quick])")
+    ap.add_argument("--no-plot", action="store_true")
+    ap.add_argument("--report", action="store_true",
+                    help="print the tables (and redraw the figure) of the recorded result")
+    args = ap.parse_args(argv)
+
+    grid = QUICK if args.quick else FULL
+    names = args.scenarios or (["paper_sim"] if args.quick
+                               else ["paper_sim", "tree20", "tree20turn"])
+    out_name = args.out or ("frontier_quick" if args.quick else "frontier") + (
+        "_noise" if args.noise else "")
+    if args.report:
+        data = json.loads((RESULTS / f"{out_name}.json").read_text())
+        if not args.no_plot:
+            plot(data, RESULTS / f"{out_name}.png")
+        print(report(data))
+        return 0
+    machine = machine_info()
+    data: dict[str, Any] = {"bench": "frontier", "argv": sys.argv[1:], "grid": grid,
+                            "noise": args.noise, "seed": args.seed, "jobs": args.jobs,
+                            "machine": machine, "scenarios": {}}
+    t0 = time.time()
+    for name in names:
+        if name.startswith("tree"):
+            turns = name.endswith("turn")
+            raw, gen = tree_scenario(int(name[4:].removesuffix("turn")), args.seed)
+            if turns:
+                raw, gen = with_turns(raw), f"{gen} + bench._common.with_turns"
+        else:
+            raw, gen = raw_scenario(name), f"swarm/scenarios/{name}.yaml"
+        sc = build(raw)
+        tasks = tasks_for(name, raw, grid, args.noise, args.seed)
+        print(f"frontier: {name}: {len(tasks)} runs of {sc.duration_s:.1f} s "
+              f"({len(sc.robots)} robots) on {args.jobs} workers", file=sys.stderr, flush=True)
+        if args.jobs > 1:
+            with ProcessPoolExecutor(args.jobs) as pool:
+                points = list(pool.map(run_point, tasks))
+        else:
+            points = [run_point(t) for t in tasks]
+        default = {k: float(sc.raw["trigger"][k]) for k in ("sigma", "gamma", "c0")}
+        data["scenarios"][name] = {
+            "source": gen, "n_robots": len(sc.robots), "tick_hz": sc.tick_hz,
+            "duration_s": sc.duration_s, "ticks_per_robot": points[0]["ticks_per_robot"],
+            "gamma_bound": gamma_bound(sc.graph.laplacian()), "default_event": default,
+            "points": points,
+            "compare": {ek: compare(points, ek, default)
+                        for ek in ("err_last10_m", "err_run_mean_m")},
+        }
+    data["wall_s"] = time.time() - t0
+    path = write_results(out_name, data)
+    if not args.no_plot:
+        plot(data, RESULTS / f"{out_name}.png")
+    print(report(data))
+    print(f"wrote {path}" + ("" if args.no_plot else f" and {RESULTS / out_name}.png"),
+          f"in {data['wall_s']:.0f} s", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
