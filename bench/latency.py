@@ -1,0 +1,120 @@
+"""Latency on the embedded router, and CPU and memory per process, from launched runs.
+
+Each configuration is one ``swarm launch SCENARIO --headless --trigger T`` (real time,
+camera noise on). Every robot measures, against the shared clock, and prints in its
+``SUMMARY`` line (``<logdir>/robotN.log``):
+
+- ``parent_state``: from the tick its parent published a state at to this robot's
+  reception of it (Zenoh publish → router → subscriber callback);
+- ``camera_frame_to_command``: from a camera frame's instant (the truth the camera
+  rendered) to the command this robot published using that frame's fix. It includes the
+  wait for the robot's next control tick: frames are taken on tick instants, so a fix
+  reaches the robot just after the tick of its own instant and is used one tick later.
+
+``--trigger continuous`` on ``paper_pool`` makes every tick produce a command (so every
+frame is timed); the event trigger shows what the robots see in the real mode. The
+launcher samples each child's CPU time and RSS from /proc once a second.
+
+    .venv/bin/python bench/latency.py                 # 4 runs, ~4 min
+    .venv/bin/python bench/latency.py --configs paper_pool:continuous --repeat 3
+
+Writes ``bench/results/latency.json``, prints markdown tables.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import RESULTS, launch, loadavg, machine_info, md_table, write_results
+
+DEFAULT = ["paper_pool:continuous", "paper_pool:event", "paper_sim:continuous",
+           "paper_sim:event"]
+
+
+def one(scenario: str, trigger: str, seed: int, duration: float | None) -> dict[str, Any]:
+    s = launch(scenario, trigger=trigger, seed=seed, duration=duration, timeout=600)
+    robots = {}
+    for rid, r in s["robots"].items():
+        own = s["robot_logs"].get(rid, {})
+        robots[rid] = {"latency": own.get("latency", {}), "missed_ticks": r["missed_ticks"],
+                       "executed_ticks": r["executed_ticks"], "state_msgs": r["state_msgs"],
+                       "cmd_msgs": r["cmd_msgs"], "fixes": own.get("fixes")}
+    return {"scenario": scenario, "trigger": trigger, "seed": seed,
+            "duration_s": s["duration_s"], "tick_hz": s["tick_hz"], "wall_s": s["wall_s"],
+            "robots": robots, "processes": s["processes"], "wire": s["wire"],
+            "collisions": s["collisions"], "deaths": s["deaths"],
+            "loadavg_before": s["bench"]["loadavg_before"],
+            "loadavg_after": s["bench"]["loadavg_after"], "logdir": s["logdir"]}
+
+
+def lat(d: dict[str, Any]) -> list[str]:
+    if not d or not d.get("n"):
+        return ["0", "–", "–", "–"]
+    return [str(d["n"]), f"{d['p50_ms']:.1f}", f"{d['p99_ms']:.1f}", f"{d['max_ms']:.1f}"]
+
+
+def report(data: dict[str, Any]) -> str:
+    rows, prow = [], []
+    for run in data["runs"]:
+        tag = f"{run['scenario']} {run['trigger']}"
+        for rid, r in run["robots"].items():
+            L = r["latency"]
+            rows.append([tag, rid, *lat(L.get("parent_state", {})),
+                         *lat(L.get("camera_frame_to_command", {})),
+                         f"{r['missed_ticks']}/{r['executed_ticks']}"])
+        for name, p in run["processes"].items():
+            if "cpu_s" not in p:
+                continue
+            wall = p.get("wall_s") or float("nan")
+            # RSS 0: the last sample caught the process exiting (no VmRSS in /proc)
+            prow.append([tag, name, f"{p['cpu_s']:.2f}", f"{100 * p['cpu_s'] / wall:.1f} %",
+                         f"{p['rss_mb']:.0f}" if p["rss_mb"] else "–",
+                         f"{p['peak_rss_mb']:.0f}" if p["peak_rss_mb"] else "–"])
+    t1 = md_table(["run", "robot", "parent→child n", "p50 ms", "p99 ms", "max ms",
+                   "frame→cmd n", "p50 ms", "p99 ms", "max ms", "missed ticks"], rows)
+    t2 = md_table(["run", "process", "CPU s", "CPU % of one core", "RSS MB", "peak RSS MB"],
+                  prow)
+    loads = "\n".join(f"- {r['scenario']} {r['trigger']}: {r['duration_s']:.1f} s at "
+                      f"{r['tick_hz']:g} Hz, load {r['loadavg_before']} → {r['loadavg_after']}"
+                      f", collisions {r['collisions']}, deaths {len(r['deaths'])}"
+                      for r in data["runs"])
+    return f"{t1}\n\nCPU and memory per process (last /proc sample):\n\n{t2}\n\n{loads}"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--configs", nargs="+", default=DEFAULT, metavar="SCENARIO:TRIGGER")
+    ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--duration", type=float, default=None, help="simulated s (default: mission)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out", default="latency")
+    ap.add_argument("--report", action="store_true",
+                    help="print the tables of the recorded results/<out>.json, no runs")
+    args = ap.parse_args(argv)
+    if args.report:
+        print(report(json.loads((RESULTS / f"{args.out}.json").read_text())))
+        return 0
+    data: dict[str, Any] = {"bench": "latency", "argv": sys.argv[1:], "machine": machine_info(),
+                            "runs": []}
+    t0 = time.time()
+    for k in range(args.repeat):
+        for cfg in args.configs:
+            scenario, _, trigger = cfg.partition(":")
+            print(f"latency: launch {scenario} --trigger {trigger or 'event'} (load "
+                  f"{loadavg()})", file=sys.stderr, flush=True)
+            data["runs"].append(one(scenario, trigger or "event", args.seed + k, args.duration))
+    data["wall_s"] = time.time() - t0
+    path = write_results(args.out, data)
+    print(report(data))
+    print(f"wrote {path} in {data['wall_s']:.0f} s", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
