@@ -1,0 +1,362 @@
+"""Robot processes on one machine: how large a swarm holds real time here.
+
+For each size N (default 4, 8, 12, 16, 24, 32, 48, 64; it stops after two sizes in a row
+fail), a generated tree of N robots is launched at real time (``swarm launch TREE.yaml
+--headless --duration D``, camera noise on, event trigger): router, wire monitor,
+physics, camera, leader and N robot processes. Recorded per run:
+
+- how late the robots started (a robot counts the ticks before its start as missed;
+  those are split out here) and the ticks they skipped once running;
+- ticks run without a fix or a parent state yet (``waiting ticks``);
+- physics steps and camera frames skipped;
+- CPU (% of one core) and RSS per process. CPU is measured by this script's own /proc
+  samples (every 0.5 s) from 2 s after the swarm's t = 0 to 1 s before its end, so
+  start-up (imports, sessions) is counted apart, as "start-up CPU s";
+- latency (parent state → child, camera frame → command), wire bytes per second per
+  key class.
+
+A size *holds real time* when its robots, once running, skip fewer than 1 % of their
+control ticks (and nobody dies).
+
+The in-process engine's speed for 10 to 1,000 robots is ``bench/bench_engine.py``'s
+(not re-measured here).
+
+    .venv/bin/python bench/scale.py                          # ~6 min
+    .venv/bin/python bench/scale.py --sizes 4 8 16 --duration 20 --repeat 2
+
+Writes ``bench/results/scale.json`` (and ``scale.png``), prints markdown tables.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import statistics
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import (
+    RESULTS,
+    build,
+    launch,
+    loadavg,
+    machine_info,
+    md_table,
+    steady_usage,
+    tree_scenario,
+    with_camera,
+    write_results,
+    write_temp_yaml,
+)
+
+HOLD = 0.01     # largest fraction of skipped control ticks that still counts as real time
+
+
+def all_summaries(logdir: str | Path) -> dict[str, dict[str, Any]]:
+    """The last ``SUMMARY {...}`` line of every ``<name>.log`` of a launched run."""
+    out: dict[str, dict[str, Any]] = {}
+    for log in sorted(Path(logdir).glob("*.log")):
+        for line in reversed(log.read_text(errors="replace").splitlines()):
+            if line.startswith("SUMMARY "):
+                try:
+                    out[log.stem] = json.loads(line[len("SUMMARY "):])
+                except ValueError:
+                    pass
+                break
+    return out
+
+
+def one(n: int, steady_s: float, allowance_per_robot: float, seed: int) -> dict[str, Any]:
+    """Launch a tree of ``n`` robots for ``steady_s`` plus a start-up allowance, measure."""
+    raw, gen = tree_scenario(n, seed)
+    raw = with_camera(raw)
+    sc = build(raw)
+    duration = min(steady_s + allowance_per_robot * n, sc.duration_s + 59.0)
+    path = write_temp_yaml(raw, f"tree{n}")
+    try:
+        s = launch(path, trigger="event", duration=duration, seed=seed, timeout=900)
+    finally:
+        path.unlink(missing_ok=True)
+    sums = all_summaries(s["logdir"])
+    dur = s["duration_s"]
+    scheduled = int(round(dur * sc.tick_hz))
+    robots = s["robots"]
+    missed = sum(r["missed_ticks"] for r in robots.values())
+    executed = sum(r["executed_ticks"] for r in robots.values())
+    procs = s["processes"]
+    epoch = sums.get("physics", {}).get("epoch")
+    # A robot that starts late counts the ticks before its start as missed (agents/robot.py);
+    # split those (start-up) from the ticks skipped once running (real time).
+    started = [s["robot_logs"].get(rid, {}).get("started_t") or 0.0 for rid in robots]
+    late = sum(math.ceil(t * sc.tick_hz - 1e-9) for t in started)
+    skipped = missed - late
+    # Steady state: from 2 s after the last robot started to 1 s before the end (start-up,
+    # i.e. imports and session set-up, excluded), from bench's own /proc samples.
+    t_from = 2.0 + max(started, default=0.0)
+    steady = steady_usage(s["samples"], epoch + t_from, epoch + dur - 1.0) if epoch else {}
+
+    def cpu_pct(name: str) -> float:
+        return steady.get(name, {}).get("cpu_pct", math.nan)
+
+    def lifetime_pct(name: str) -> float:
+        p = procs.get(name, {})
+        return 100 * p["cpu_s"] / p["wall_s"] if p.get("wall_s") else math.nan
+
+    robot_names = [f"robot{rid}" for rid in robots]
+    robot_cpu = [cpu_pct(x) for x in robot_names]
+    robot_rss = [procs.get(x, {}).get("peak_rss_mb") or math.nan for x in robot_names]
+    robot_startup = [steady.get(x, {}).get("startup_cpu_s", math.nan) for x in robot_names]
+    total_cpu_s = sum(p.get("cpu_s", 0.0) for p in procs.values())
+    wall_span = max((p.get("wall_s", 0.0) for p in procs.values()), default=math.nan)
+    lat_state, lat_frame = [], []
+    for rid in robots:
+        L = s["robot_logs"].get(rid, {}).get("latency", {})
+        if L.get("parent_state", {}).get("n"):
+            lat_state.append(L["parent_state"])
+        if L.get("camera_frame_to_command", {}).get("n"):
+            lat_frame.append(L["camera_frame_to_command"])
+
+    def lat_agg(items: list[dict[str, Any]]) -> dict[str, float]:
+        if not items:
+            return {}
+        return {"n": sum(i["n"] for i in items),
+                "p50_ms_median": statistics.median(i["p50_ms"] for i in items),
+                "p99_ms_max": max(i["p99_ms"] for i in items),
+                "max_ms": max(i["max_ms"] for i in items)}
+
+    return {
+        "n_robots": n, "generator": gen, "tick_hz": sc.tick_hz, "duration_s": dur,
+        "seed": seed, "wall_s": s["wall_s"], "exit_code": s["bench"]["exit_code"],
+        "loadavg_before": s["bench"]["loadavg_before"],
+        "loadavg_after": s["bench"]["loadavg_after"],
+        "deaths": s["deaths"], "collisions": s["collisions"],
+        "scheduled_ticks_per_robot": scheduled, "camera_view_m": raw["camera"]["view_m"],
+        "steady_window_s": max(0.0, dur - 1.0 - t_from),
+        "missed_ticks": missed, "missed_frac": skipped / (scheduled * n),
+        "missed_incl_late_frac": missed / (scheduled * n),
+        "late_start_s_max": max(started, default=0.0),
+        "late_start_s_mean": float(np.mean(started)) if started else 0.0,
+        "lost_frac": 1 - executed / (scheduled * n),
+        "robot_missed_max": max((r["missed_ticks"] for r in robots.values()), default=0),
+        # ticks a robot ran without a fix or its parent's state yet (start-up, out of view)
+        "waiting_frac": sum(r.get("waiting_ticks", 0) for r in robots.values())
+        / (scheduled * n),
+        "other_missed": {k: v.get("missed_ticks") for k, v in sums.items()
+                         if not k.startswith("robot") and "missed_ticks" in v},
+        "camera": {k: sums.get("camera", {}).get(k) for k in ("frames", "fixes",
+                                                             "dropped_on_purpose")},
+        "cpu_pct": {"robot_mean": float(np.nanmean(robot_cpu)), "robot_max": float(np.nanmax(
+            robot_cpu)), "robots_sum": float(np.nansum(robot_cpu)),
+            **{k: cpu_pct(k) for k in ("router", "wire", "physics", "camera", "leader")}},
+        "cpu_pct_lifetime": {"robot_mean": float(np.nanmean([lifetime_pct(x)
+                                                              for x in robot_names])),
+                             **{k: lifetime_pct(k) for k in ("router", "wire", "physics",
+                                                             "camera", "leader")}},
+        "robot_startup_cpu_s_mean": float(np.nanmean(robot_startup)),
+        "cores_used_steady": sum(v["cpu_pct"] for v in steady.values()) / 100
+        if steady else math.nan,
+        "cores_used": total_cpu_s / wall_span if wall_span else math.nan,
+        "rss_mb": {"robot_mean_peak": float(np.nanmean(robot_rss)),
+                   "robots_sum_peak": float(np.nansum(robot_rss)),
+                   **{k: procs.get(k, {}).get("peak_rss_mb") for k in
+                      ("router", "wire", "physics", "camera", "leader")}},
+        "rss_total_mb": sum(p.get("peak_rss_mb", 0.0) for p in procs.values()),
+        "pss_mb": {"robot_mean": float(np.nanmean([steady.get(x, {}).get("pss_mb", math.nan)
+                                                   for x in robot_names])) if steady else None,
+                   "total": float(np.nansum([v.get("pss_mb", math.nan)
+                                             for v in steady.values()])) if steady else None},
+        "steady": steady,
+        "wire_bytes_per_s": {k: v["bytes"] / dur for k, v in s["wire"].items()},
+        "wire_msgs_per_s": {k: v["msgs"] / dur for k, v in s["wire"].items()},
+        "latency": {"parent_state": lat_agg(lat_state),
+                    "camera_frame_to_command": lat_agg(lat_frame)},
+        "reduction_mean": float(np.mean([r["reduction"] for r in robots.values()])),
+        "processes": procs, "samples": s["samples"], "logdir": s["logdir"],
+    }
+
+
+def fit(xs: list[float], ys: list[float]) -> tuple[float, float]:
+    """Least-squares ``y = a + b·x``: (a, b)."""
+    x, y = np.array(xs, float), np.array(ys, float)
+    ok = np.isfinite(x) & np.isfinite(y)
+    if ok.sum() < 2:
+        return math.nan, math.nan
+    b, a = np.polyfit(x[ok], y[ok], 1)
+    return float(a), float(b)
+
+
+def holds(r: dict[str, Any]) -> bool:
+    """Real time once running: < 1 % of control ticks skipped, nobody died, and the
+    robots did run (a steady window of at least 10 s after the last one started)."""
+    return (r["missed_frac"] < HOLD and not r["deaths"]
+            and r.get("steady_window_s", 0.0) >= 10.0)
+
+
+def holds_with_startup(r: dict[str, Any]) -> bool:
+    """Also counting the ticks lost to a late start (the robots' own ``missed_ticks``)."""
+    return holds(r) and r["missed_incl_late_frac"] < HOLD
+
+
+def analyse(runs: list[dict[str, Any]]) -> dict[str, Any]:
+    holding = [r for r in runs if holds(r)]
+    largest = max((r["n_robots"] for r in holding), default=None)
+    failing = sorted({r["n_robots"] for r in runs} - {r["n_robots"] for r in holding})
+    largest_su = max((r["n_robots"] for r in runs if holds_with_startup(r)), default=None)
+    ns = [r["n_robots"] for r in runs]
+    fits = {}
+    for k in ("robot_mean", "robots_sum", "router", "wire", "physics", "camera", "leader"):
+        fits[f"cpu_pct.{k}"] = fit(ns, [r["cpu_pct"][k] for r in runs])
+    fits["cores_used_steady"] = fit(ns, [r["cores_used_steady"] for r in runs])
+    fits["robot_startup_cpu_s_mean"] = fit(ns, [r["robot_startup_cpu_s_mean"] for r in runs])
+    fits["rss_total_mb"] = fit(ns, [r["rss_total_mb"] for r in runs])
+    for k in ("camera", "truth", "state", "cmd", "telemetry"):
+        fits[f"wire_bytes_per_s.{k}"] = fit(ns, [r["wire_bytes_per_s"].get(k, 0.0) for r in runs])
+    return {"largest_holding": largest, "sizes_failing": failing, "hold_threshold": HOLD,
+            "largest_holding_incl_startup": largest_su,
+            "fits_a_plus_b_n": fits}
+
+
+def plot(data: dict[str, Any], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    runs = sorted(data["runs"], key=lambda r: r["n_robots"])
+    ns = [r["n_robots"] for r in runs]
+    fig, ax = plt.subplots(1, 3, figsize=(16, 4.6), layout="constrained")
+    for k, style in (("robots_sum", "o-"), ("camera", "s-"), ("router", "^-"),
+                     ("physics", "v-"), ("wire", "d-"), ("leader", "x-")):
+        ax[0].plot(ns, [r["cpu_pct"][k] for r in runs], style, label=k)
+    ax[0].axhline(100 * (data["machine"]["nproc"] or 1), color="k", ls=":", label="all cores")
+    ax[0].set(xlabel="robots", ylabel="CPU, % of one core", title="CPU per process group")
+    ax[0].legend(fontsize=8)
+    ax[1].plot(ns, [100 * r["missed_frac"] for r in runs], "o-", label="robots: skipped ticks")
+    ax[1].plot(ns, [100 * r["missed_incl_late_frac"] for r in runs], "s--",
+               label="robots: skipped + late start")
+    ax[1].axhline(100 * HOLD, color="r", ls=":", label="1 % (real-time limit)")
+    ax[1].set(xlabel="robots", ylabel="%", title="control ticks missed", yscale="symlog")
+    ax[1].legend(fontsize=8)
+    for k in ("camera", "truth", "state", "cmd", "telemetry"):
+        ax[2].plot(ns, [r["wire_bytes_per_s"].get(k, 0.0) / 1e3 for r in runs], "o-", label=k)
+    ax[2].set(xlabel="robots", ylabel="kB/s (payload)", title="wire traffic per class")
+    ax[2].legend(fontsize=8)
+    fig.suptitle(f"swarm launch, generated trees, real time, {data['duration_s']:g} s per run, "
+                 f"{data['machine']['nproc']} cores")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def fnum(x: float | None, spec: str) -> str:
+    return "–" if x is None or not math.isfinite(x) else format(x, spec)
+
+
+def lat3(d: dict[str, Any]) -> str:
+    """``p50 / p99 / max`` ms of an aggregated latency."""
+    if not d:
+        return "–"
+    return f"{d['p50_ms_median']:.1f} / {d['p99_ms_max']:.1f} / {d['max_ms']:.1f}"
+
+
+def report(data: dict[str, Any]) -> str:
+    rows, rows2 = [], []
+    for r in sorted(data["runs"], key=lambda r: r["n_robots"]):
+        c = r["cpu_pct"]
+        ls, lf = r["latency"]["parent_state"], r["latency"]["camera_frame_to_command"]
+        om = r["other_missed"]
+        rows.append([r["n_robots"], f"{r['tick_hz']:g}", f"{100 * r['missed_frac']:.2f} %",
+                     f"{r['late_start_s_mean']:.2f} / {r['late_start_s_max']:.2f}",
+                     f"{100 * r['waiting_frac']:.2f} %", f"{om.get('physics', '–')}",
+                     f"{om.get('camera', '–')}", f"{r['cores_used_steady']:.2f}",
+                     f"{r['robot_startup_cpu_s_mean']:.1f}",
+                     f"{c['robot_mean']:.1f}", f"{c['camera']:.1f}", f"{c['router']:.1f}",
+                     f"{c['physics']:.1f}", f"{c['wire']:.1f}",
+                     f"{r['rss_mb']['robot_mean_peak']:.0f}", f"{r['rss_total_mb'] / 1024:.2f}",
+                     fnum((r.get("pss_mb") or {}).get("robot_mean"), ".0f"),
+                     fnum(((r.get("pss_mb") or {}).get("total") or math.nan) / 1024, ".2f"),
+                     f"{r.get('steady_window_s', math.nan):.0f}", len(r["deaths"])])
+        wb = r["wire_bytes_per_s"]
+        rows2.append([r["n_robots"], *(f"{wb.get(k, 0.0) / 1e3:.1f}" for k in
+                                       ("state", "cmd", "telemetry", "camera", "truth")),
+                      f"{sum(wb.values()) / 1e3:.1f}",
+                      lat3(ls), lat3(lf),
+                      f"{100 * r['reduction_mean']:.1f} %",
+                      f"{r['loadavg_before'][0] if r['loadavg_before'] else '?'}"])
+    t1 = md_table(["robots", "tick Hz", "skipped ticks (running)", "late start s mean / max",
+                   "waiting ticks", "physics skipped",
+                   "camera skipped", "cores used", "start-up CPU s/robot", "CPU %/robot",
+                   "camera %", "router %", "physics %", "wire %", "RSS MB/robot",
+                   "RSS total GB", "PSS MB/robot", "PSS total GB", "steady window s",
+                   "deaths"], rows)
+    t2 = md_table(["robots", "state kB/s", "cmd kB/s", "telemetry kB/s", "camera kB/s",
+                   "truth kB/s", "total kB/s", "parent→child ms p50/p99/max",
+                   "frame→cmd ms p50/p99/max", "wire reduction", "load before"], rows2)
+    a = data["analysis"]
+    f = a["fits_a_plus_b_n"]
+    fits = "\n".join(f"- {k}: {v[0]:.3g} + {v[1]:.3g}·N" for k, v in f.items())
+    return (f"{t1}\n\n{t2}\n\nlargest swarm holding real time once running (skipped < "
+            f"{100 * a['hold_threshold']:g} % of control ticks): {a['largest_holding']} robots;"
+            f" sizes failing: {a['sizes_failing']}; counting the ticks lost to late starts "
+            f"too: {a.get('largest_holding_incl_startup')} robots\n\nlinear fits over N:\n"
+            f"{fits}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[4, 8, 12, 16, 24, 32, 48, 64])
+    ap.add_argument("--duration", type=float, default=25.0,
+                    help="s of steady state wanted after the last robot started")
+    ap.add_argument("--startup-allowance", type=float, default=0.5, metavar="S",
+                    help="s per robot added to the run for late starts (default 0.5: "
+                         "start-up takes ~1.3 CPU s per robot, 2 cores, and the launcher's "
+                         "lead is 3 + 0.3 N s)")
+    ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--stop-after-fail", type=int, default=2,
+                    help="stop after this many consecutive sizes fail real time")
+    ap.add_argument("--cooldown", type=float, default=15.0,
+                    help="s to wait between runs (the previous run's processes wind down)")
+    ap.add_argument("--out", default="scale")
+    ap.add_argument("--report", action="store_true",
+                    help="print the tables of the recorded results/<out>.json, no runs")
+    args = ap.parse_args(argv)
+    if args.report:
+        print(report(json.loads((RESULTS / f"{args.out}.json").read_text())))
+        return 0
+    data: dict[str, Any] = {"bench": "scale", "argv": sys.argv[1:], "machine": machine_info(),
+                            "duration_s": args.duration, "runs": []}
+    t0 = time.time()
+    fails = 0
+    for n in args.sizes:
+        ok_any = False
+        for k in range(args.repeat):
+            if data["runs"]:
+                time.sleep(args.cooldown)
+            print(f"scale: launch tree of {n} robots for {args.duration:g} s, run {k + 1} "
+                  f"(load {loadavg()})", file=sys.stderr, flush=True)
+            r = one(n, args.duration, args.startup_allowance, args.seed + k)
+            print(f"scale:   skipped {100 * r['missed_frac']:.2f} % of control ticks, "
+                  f"{r['cores_used_steady']:.2f} cores in the run", file=sys.stderr, flush=True)
+            data["runs"].append(r)
+            ok_any |= holds(r)
+        fails = 0 if ok_any else fails + 1
+        if fails >= args.stop_after_fail:
+            print(f"scale: {fails} sizes in a row failed real time; stopping", file=sys.stderr)
+            break
+    data["analysis"] = analyse(data["runs"])
+    data["wall_s"] = time.time() - t0
+    path = write_results(args.out, data)
+    plot(data, RESULTS / f"{args.out}.png")
+    print(report(data))
+    print(f"wrote {path} in {data['wall_s']:.0f} s", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
