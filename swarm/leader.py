@@ -9,6 +9,7 @@ velocity changes (SPEC §7): between two such events its children extrapolate it
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -47,6 +48,10 @@ class ReferenceTrajectory:
         seg = np.linalg.norm(np.diff(pts, axis=0), axis=1) if len(pts) > 1 else np.zeros(0)
         self._seg_len = seg
         self._t_knots = self.start_s + np.concatenate([[0.0], np.cumsum(seg) / self.speed])
+        # Plain-float copies for the per-tick evaluation (no small numpy arrays there).
+        self._pts = [tuple(float(v) for v in q) for q in pts]
+        self._len = [float(v) for v in seg]
+        self._knots = [float(v) for v in self._t_knots]
 
     @property
     def length(self) -> float:
@@ -64,26 +69,37 @@ class ReferenceTrajectory:
 
     def _segment(self, t: float) -> int:
         """Index of the segment active at time t, or −1 (before start / after end)."""
-        if t < self.start_s or len(self._seg_len) == 0 or t >= self._t_knots[-1]:
+        if t < self.start_s or not self._len or t >= self._knots[-1]:
             return -1
-        return int(np.searchsorted(self._t_knots, t, side="right") - 1)
+        return bisect_right(self._knots, t) - 1
+
+    def position_xyz(self, t: float) -> tuple[float, float, float]:
+        """:meth:`position` as three plain floats."""
+        if t <= self.start_s or not self._len:
+            return self._pts[0]
+        if t >= self._knots[-1]:
+            return self._pts[-1]
+        k = self._segment(t)
+        frac = (t - self._knots[k]) * self.speed / self._len[k]
+        (ax, ay, az), (bx, by, bz) = self._pts[k], self._pts[k + 1]
+        return ax + frac * (bx - ax), ay + frac * (by - ay), az + frac * (bz - az)
+
+    def velocity_xyz(self, t: float) -> tuple[float, float, float]:
+        """:meth:`velocity` as three plain floats."""
+        k = self._segment(t)
+        if k < 0 or self._len[k] == 0:
+            return 0.0, 0.0, 0.0
+        g = self.speed / self._len[k]
+        (ax, ay, az), (bx, by, bz) = self._pts[k], self._pts[k + 1]
+        return (bx - ax) * g, (by - ay) * g, (bz - az) * g
 
     def position(self, t: float) -> np.ndarray:
         """Reference position at time t, m."""
-        if t <= self.start_s or len(self._seg_len) == 0:
-            return self.points[0].copy()
-        if t >= self._t_knots[-1]:
-            return self.points[-1].copy()
-        k = self._segment(t)
-        frac = (t - self._t_knots[k]) * self.speed / self._seg_len[k]
-        return self.points[k] + frac * (self.points[k + 1] - self.points[k])
+        return np.array(self.position_xyz(t))
 
     def velocity(self, t: float) -> np.ndarray:
         """Reference velocity at time t (piecewise constant), m/s."""
-        k = self._segment(t)
-        if k < 0 or self._seg_len[k] == 0:
-            return np.zeros(3)
-        return (self.points[k + 1] - self.points[k]) * (self.speed / self._seg_len[k])
+        return np.array(self.velocity_xyz(t))
 
 
 @dataclass(frozen=True)
@@ -107,11 +123,13 @@ class LeaderController:
     def step(self, t: float) -> LeaderDecision:
         """One tick at time t."""
         self.ticks += 1
-        p = self.trajectory.position(t)
-        u = self.trajectory.velocity(t)
+        ux, uy, uz = self.trajectory.velocity_xyz(t)
         sent = self.u_sent
-        publish = sent is None or any(math.fabs(u[k] - sent[k]) > 1e-12 for k in range(3))
+        publish = sent is None or (math.fabs(ux - sent[0]) > 1e-12
+                                   or math.fabs(uy - sent[1]) > 1e-12
+                                   or math.fabs(uz - sent[2]) > 1e-12)
+        u = np.array((ux, uy, uz)) if publish else sent
         if publish:
             self.u_sent = u
             self.events += 1
-        return LeaderDecision(p, u, publish)
+        return LeaderDecision(np.array(self.trajectory.position_xyz(t)), u, publish)
