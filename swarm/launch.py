@@ -292,6 +292,9 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
         n = len(scenario.robots)
         epoch = time.time() + 4.0 + 0.3 * n       # start-up grace (imports, sessions)
         clock = ["--epoch", repr(epoch), "--speed", repr(speed)]
+        if not quiet:
+            print(f"launch: clock epoch {epoch!r} speed {speed!r} (simulated t = 0 at the "
+                  f"epoch, {duration:g} s of mission)", file=sys.stderr, flush=True)
         dur = ["--duration", repr(duration)]
         sup.start("physics", ["physics", scenario_arg, *common, *clock, *dur,
                               "--seed", str(seed)])

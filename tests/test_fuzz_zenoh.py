@@ -10,10 +10,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import re
-import signal
-import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -21,6 +17,7 @@ import msgpack
 import numpy as np
 import pytest
 import zenoh
+from launched import LaunchedSwarm
 
 from swarm import keys
 from swarm.errors import MessageError
@@ -69,20 +66,11 @@ def test_malformed_payloads_are_counted_dropped_and_harmless(tmp_path: Path) -> 
     ns = f"fuzz{os.getpid()}"
     endpoint = f"tcp/127.0.0.1:{port}"
     summary_file = tmp_path / "s.json"
-    argv = [sys.executable, "-m", "swarm", "launch", "paper_pool", "--headless",
-            "--listen", endpoint, "--ns", ns, "--summary-json", str(summary_file)]
-    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
-    pids: dict[str, int] = {}
+    swarm = LaunchedSwarm(["paper_pool", "--headless", "--listen", endpoint, "--ns", ns,
+                           "--summary-json", str(summary_file)], robots=["robot1", "robot2"])
+    proc, pids = swarm.proc, swarm.pids
     try:
-        assert proc.stderr is not None
-        deadline = time.monotonic() + 60
-        while "robot2" not in pids:
-            assert time.monotonic() < deadline, "launcher did not start the robots"
-            m = re.match(r"launch: started (\S+) \(pid (\d+)\)", proc.stderr.readline())
-            if m:
-                pids[m.group(1)] = int(m.group(2))
-        time.sleep(8.0)  # the swarm is up and swimming
+        swarm.wait_sim(4.0)  # the swarm is up and swimming
         targets = [keys.state_key(ns, 1), keys.state_key(ns, 2), keys.state_key(ns, 3),
                    keys.cmd_key(ns, 1), keys.cmd_key(ns, 2), keys.camera_key(ns, 1),
                    keys.camera_key(ns, 2), keys.truth_key(ns), keys.telemetry_key(ns, 1)]
@@ -110,11 +98,9 @@ def test_malformed_payloads_are_counted_dropped_and_harmless(tmp_path: Path) -> 
         # Every process is still alive while the run goes on.
         dead = [n for n, p in pids.items() if proc.poll() is None and not _alive(p)]
         assert dead == [], dead
-        proc.wait(timeout=120)
+        swarm.wait(timeout=120)
     finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGTERM)
-            proc.wait(timeout=30)
+        swarm.kill()
     s = json.loads(summary_file.read_text())
     assert s["deaths"] == [], s["deaths"]
     assert s["collisions"] == 0

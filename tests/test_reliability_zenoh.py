@@ -4,50 +4,33 @@ from __future__ import annotations
 
 import json
 import os
-import re
 import signal
-import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
+from launched import LaunchedSwarm
 
 pytestmark = [pytest.mark.zenoh, pytest.mark.slow]
 
 
-def _start(tmp_path: Path, *extra: str) -> tuple[subprocess.Popen[str], dict[str, int], Path]:
+def _start(tmp_path: Path, *extra: str) -> tuple[LaunchedSwarm, Path]:
     out = tmp_path / "s.json"
-    argv = [sys.executable, "-m", "swarm", "launch", "paper_pool", "--headless",
-            "--summary-json", str(out), *extra]
-    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
-    pids: dict[str, int] = {}
-    assert proc.stderr is not None
-    deadline = time.monotonic() + 60
-    while "robot2" not in pids:
-        assert time.monotonic() < deadline, "launcher did not start the robots"
-        m = re.match(r"launch: started (\S+) \(pid (\d+)\)", proc.stderr.readline())
-        if m:
-            pids[m.group(1)] = int(m.group(2))
-    return proc, pids, out
+    swarm = LaunchedSwarm(["paper_pool", "--headless", "--summary-json", str(out), *extra],
+                          robots=["robot1", "robot2"])
+    return swarm, out
 
 
-def _finish(proc: subprocess.Popen[str], out: Path) -> dict:
-    try:
-        proc.wait(timeout=150)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGTERM)
-            proc.wait(timeout=30)
+def _finish(swarm: LaunchedSwarm, out: Path) -> dict:
+    swarm.wait(timeout=150)
     return json.loads(out.read_text())
 
 
 def test_router_killed_and_restarted_swarm_reconverges(tmp_path: Path) -> None:
-    proc, pids, out = _start(tmp_path)
-    time.sleep(10.0)
-    os.kill(pids["router"], signal.SIGKILL)
-    s = _finish(proc, out)
+    swarm, out = _start(tmp_path)
+    swarm.wait_sim(5.0)
+    os.kill(swarm.pids["router"], signal.SIGKILL)
+    s = _finish(swarm, out)
     assert [d["name"] for d in s["deaths"]] == ["router"]
     assert [r["name"] for r in s["restarts"]] == ["router"]
     # No other process needed a restart: each ran with one PID from start to end.
@@ -57,13 +40,13 @@ def test_router_killed_and_restarted_swarm_reconverges(tmp_path: Path) -> None:
     assert s["collisions"] == 0
     for rid, r in s["robots"].items():
         assert r["final_error_m"] < 0.1, (rid, r)
-    assert proc.returncode == 0
+    assert swarm.proc.returncode == 0
 
 
 @pytest.mark.parametrize("loss", [0.1, 0.3])
 def test_lossy_state_messages_still_converge(tmp_path: Path, loss: float) -> None:
-    proc, _pids, out = _start(tmp_path, "--drop-state", str(loss), "--keepalive", "1.0")
-    s = _finish(proc, out)
+    swarm, out = _start(tmp_path, "--drop-state", str(loss), "--keepalive", "1.0")
+    s = _finish(swarm, out)
     assert s["collisions"] == 0
     assert s["deaths"] == []
     injected = sum(r["injected_loss"] for r in s["robots"].values())
@@ -85,11 +68,11 @@ def _summary_line(log: Path) -> dict:
 def test_killed_parent_children_reattach_and_robot_rejoins(tmp_path: Path) -> None:
     """SIGKILL robot 1 (robot 2's parent): robot 2 follows the leader through the composed
     link within 0.5 s, robot 1 is restarted and back at its place within 10 s, no contact."""
-    proc, pids, out = _start(tmp_path)
-    time.sleep(12.0)
-    os.kill(pids["robot1"], signal.SIGKILL)
+    swarm, out = _start(tmp_path)
+    swarm.wait_sim(7.5)
+    os.kill(swarm.pids["robot1"], signal.SIGKILL)
     killed = time.time()
-    s = _finish(proc, out)
+    s = _finish(swarm, out)
     assert s["collisions"] == 0
     assert [r["name"] for r in s["restarts"]] == ["robot1"]
     logdir = Path(s["logdir"])
@@ -108,12 +91,12 @@ def test_killed_parent_children_reattach_and_robot_rejoins(tmp_path: Path) -> No
 def test_hung_robot_is_stopped_by_the_physics_watchdog(tmp_path: Path) -> None:
     """SIGSTOP freezes robot 2: its session's lease (2 s) expires, its token goes, and
     physics stops the robot; after SIGCONT it carries on (no restart: it did not die)."""
-    proc, pids, out = _start(tmp_path)
-    time.sleep(12.0)
-    os.kill(pids["robot2"], signal.SIGSTOP)
+    swarm, out = _start(tmp_path)
+    swarm.wait_sim(7.5)
+    os.kill(swarm.pids["robot2"], signal.SIGSTOP)
     time.sleep(5.0)
-    os.kill(pids["robot2"], signal.SIGCONT)
-    s = _finish(proc, out)
+    os.kill(swarm.pids["robot2"], signal.SIGCONT)
+    s = _finish(swarm, out)
     assert s["watchdog_stops"] >= 1
     assert s["restarts"] == []
     assert s["collisions"] == 0

@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 import pytest
+from launched import LaunchedSwarm
 
 pytestmark = pytest.mark.zenoh
 
@@ -94,46 +95,30 @@ def test_paper_sim_wire_reduction_with_camera_noise(tmp_path: Path) -> None:
 
 
 def test_launcher_reports_a_killed_robot_within_a_second(tmp_path: Path) -> None:
-    argv = [sys.executable, "-m", "swarm", "launch", "paper_pool", "--headless",
-            "--duration", "25", "--summary-json", str(tmp_path / "s.json")]
-    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
-    pids: dict[str, int] = {}
+    swarm = LaunchedSwarm(["paper_pool", "--headless", "--duration", "25", "--summary-json",
+                           str(tmp_path / "s.json")], robots=["robot1", "robot2"])
     try:
-        deadline = time.monotonic() + 60
-        assert proc.stderr is not None
-        while "robot1" not in pids or "physics" not in pids:
-            assert time.monotonic() < deadline, "launcher did not start the robots"
-            line = proc.stderr.readline()
-            m = re.match(r"launch: started (\S+) \(pid (\d+)\)", line)
-            if m:
-                pids[m.group(1)] = int(m.group(2))
-        time.sleep(6.0)  # let the swarm start
-        os.kill(pids["robot1"], signal.SIGKILL)
+        swarm.wait_sim(3.0)  # the swarm is running
+        os.kill(swarm.pids["robot1"], signal.SIGKILL)
         killed = time.monotonic()
         while True:
-            line = proc.stderr.readline()
+            line = swarm.readline()
             assert line, "launcher ended without reporting the death"
             if "robot1" in line and "died" in line:
                 break
         assert time.monotonic() - killed < 1.0
-        proc.wait(timeout=90)
+        assert swarm.wait(timeout=90) == 0
         summary = json.loads((tmp_path / "s.json").read_text())
         assert [d["name"] for d in summary["deaths"]] == ["robot1"]
         assert summary["watchdog_stops"] == 1  # physics stopped the orphaned robot
         # The supervisor brought it back (default policy on-failure), so the run passes.
         assert [r["name"] for r in summary["restarts"]] == ["robot1"]
         assert len(summary["processes"]["robot1"]["pids"]) == 2
-        pids["robot1-restarted"] = summary["processes"]["robot1"]["pids"][1]
-        assert proc.returncode == 0
+        for name, info in summary["processes"].items():
+            for pid in info["pids"]:
+                assert not _alive(pid), f"{name} (pid {pid}) left behind"
     finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGTERM)
-            proc.wait(timeout=30)
-        for name, pid in pids.items():
-            if _alive(pid):
-                os.kill(pid, signal.SIGKILL)
-                pytest.fail(f"{name} (pid {pid}) left behind")
+        swarm.kill()
 
 
 def test_sigterm_to_launcher_stops_every_child(tmp_path: Path) -> None:
