@@ -127,6 +127,7 @@ def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
     stopped: set[int] = set()
     watchdog_stops = 0
     truth_msgs = 0
+    contact_log: list[dict[str, Any]] = []    # the first contacts, for diagnosis
     with open_session(conf) as session:
         subs = [
             session.declare_subscriber(keys.cmd_key(ns, keys.ANY), inbox.handler("cmd")),
@@ -170,7 +171,10 @@ def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
                 cmd = inbox.get("cmd", rid)
                 if isinstance(cmd, Command):
                     u[k] = cmd.u        # zero-order hold of the last command
-            physics.step(state, u, dt)
+            report = physics.step(state, u, dt)
+            for a, b in report.new_contacts:
+                if len(contact_log) < 50:
+                    contact_log.append({"t": t + dt, "a": a, "b": b})
             pub.put(Truth(seq(), t + dt, ids, [tuple(p) for p in state.p],
                           [tuple(v) for v in state.v], physics.contacts,
                           float(min(physics.min_clearance, POS_MAX))).encode())
@@ -191,6 +195,7 @@ def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
             s.undeclare()
     return {
         "collisions": physics.contacts,
+        "contacts": contact_log,
         "min_clearance_m": float(physics.min_clearance),
         "truth_msgs": truth_msgs,
         "missed_ticks": sched.missed,

@@ -392,6 +392,7 @@ def build_summary(scenario: Scenario, trigger: str, duration: float, speed: floa
         "speed": speed,
         "camera_noise": camera_noise,
         "collisions": physics.get("collisions", -1),
+        "contacts": physics.get("contacts", []),
         "min_clearance_m": physics.get("min_clearance_m", float("nan")),
         "watchdog_stops": physics.get("watchdog_stops", 0),
         "obstacles_triggering_avoidance": sorted(triggering),
