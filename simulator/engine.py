@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from simulator.physics import VECTORIZE_FROM, PoolPhysics, close_pairs
+from simulator.physics import VECTORIZE_FROM, build_physics, close_pairs
 from swarm.controller import NeighbourState, RobotController
 from swarm.estimator import PositionKalman
 from swarm.leader import LeaderController
@@ -92,7 +92,7 @@ class Engine:
                  noise: bool = False, trace: bool = False) -> None:
         self.sc = scenario
         self.trigger = trigger
-        policy, period = parse_policy(trigger)
+        parse_policy(trigger)   # a bad trigger fails before anything is built
         self.dt = scenario.tick
         self.leader_id = scenario.leader.id
         self.ids = list(scenario.robot_ids)
@@ -100,18 +100,9 @@ class Engine:
         self.leader = LeaderController(scenario.leader.trajectory())
         self.ctrl: dict[int, RobotController] = {}
         for spec in scenario.robots:
-            parent = scenario.graph.parent(spec.id)
-            assert parent is not None
-            self.ctrl[spec.id] = RobotController(
-                spec.id, parent, scenario.link_of(spec.id), scenario.child_lengths(spec.id),
-                spec.radius, scenario.control, scenario.trigger, scenario.apf,
-                scenario.pendulum, scenario.obstacles, self.dt, policy, period,
-                planar=scenario.planar)
-        ph = scenario.physics
-        self.physics = PoolPhysics(
-            self.ids, [r.radius for r in scenario.robots], [r.max_speed for r in scenario.robots],
-            scenario.obstacles, ph.actuator_tau, ph.current_mean, ph.current_std,
-            ph.current_tau, seed)
+            # the very controller `swarm agent` runs (same factory, same parameters)
+            self.ctrl[spec.id] = scenario.controller(spec.id, trigger)
+        self.physics = build_physics(scenario, seed)
         self.state = self.physics.initial_state(np.array([r.initial for r in scenario.robots]))
         self._row = {rid: k for k, rid in enumerate(self.ids)}
         self._names = [f"robot{i}" for i in self.ids]

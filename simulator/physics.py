@@ -27,8 +27,16 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from swarm.potential import Obstacle
+from swarm.scenario import Scenario
 
-__all__ = ["VECTORIZE_FROM", "PhysicsState", "PoolPhysics", "StepReport", "close_pairs"]
+__all__ = [
+    "VECTORIZE_FROM",
+    "PhysicsState",
+    "PoolPhysics",
+    "StepReport",
+    "build_physics",
+    "close_pairs",
+]
 
 #: From this many robots on, :class:`PoolPhysics` steps with numpy and a cell grid.
 VECTORIZE_FROM = 16
@@ -319,3 +327,15 @@ class PoolPhysics:
                             v[k] = [vx - vn * nx, vy - vn * ny, vz - vn * nz]
                         pushed.append(k)
         return clearance, pushed
+
+
+def build_physics(scenario: Scenario, seed: int = 0) -> PoolPhysics:
+    """The pool of a scenario: its robots, obstacles, tank, thrusters and current.
+
+    The in-process engine and the physics process build it the same way.
+    """
+    ph = scenario.physics
+    return PoolPhysics(
+        list(scenario.robot_ids), [r.radius for r in scenario.robots],
+        [r.max_speed for r in scenario.robots], scenario.obstacles, ph.actuator_tau,
+        ph.current_mean, ph.current_std, ph.current_tau, seed)

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 import zenoh
 
-from simulator.physics import PoolPhysics
+from simulator.physics import build_physics
 from swarm import keys
 from swarm.clock import SimClock, TickSchedule
 from swarm.linkage import cumulative_angles, desired_edge
@@ -36,18 +36,9 @@ from swarm.router import handle_stop_signals
 from swarm.scenario import Scenario, load_scenario
 from swarm.transport import open_session
 
-__all__ = ["FormationReferee", "build_physics", "main", "run"]
+__all__ = ["FormationReferee", "main", "run"]
 
 WATCHDOG_S = 0.2  # s of simulated time after a robot's liveliness loss before it is stopped
-
-
-def build_physics(scenario: Scenario, seed: int = 0) -> PoolPhysics:
-    """The pool of a scenario: its robots, obstacles, tank, thrusters and current."""
-    ph = scenario.physics
-    return PoolPhysics(
-        list(scenario.robot_ids), [r.radius for r in scenario.robots],
-        [r.max_speed for r in scenario.robots], scenario.obstacles, ph.actuator_tau,
-        ph.current_mean, ph.current_std, ph.current_tau, seed)
 
 
 class FormationReferee:
