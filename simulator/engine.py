@@ -279,19 +279,8 @@ class Engine:
                 "final_error_m": float(errs[-1, row]) if len(errs) else math.nan,
                 "rms_error_last10pct_m": float(np.sqrt(np.mean(errs[-tail:, row] ** 2)))
                 if len(errs) else math.nan,
-                "max_deflection_rad": 0.0,
+                "max_deflection_rad": self.ctrl[rid].adapt.max_deflection,
             }
-        if self.trace is not None and self.trace.link_d:
-            ld = np.array(self.trace.link_d)
-            nominal = {rid: self.ctrl[rid].link for rid in self.ids}
-            for rid in self.ids:
-                col = self._row[rid] + 1
-                dev = np.abs(ld[:, col, 0] - nominal[rid].alpha)
-                dev = np.maximum(dev, np.abs(ld[:, col, 1] - nominal[rid].beta))
-                robots[str(rid)]["max_deflection_rad"] = float(dev.max())
-        else:
-            for rid in self.ids:
-                del robots[str(rid)]["max_deflection_rad"]
         return {
             "scenario": self.sc.name,
             "trigger": self.trigger.split(":")[0],

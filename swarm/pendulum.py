@@ -110,6 +110,7 @@ class PendulumLink:
         self.planar = planar
         self.alpha_d = alpha0
         self.beta_d = beta0
+        self.max_deflection = 0.0   # largest |deflection| so far, rad
 
     @property
     def deflection(self) -> tuple[float, float]:
@@ -140,3 +141,4 @@ class PendulumLink:
             db = 0.0 if abs(db) < 1e-6 else db
         self.alpha_d = self.alpha0 + da
         self.beta_d = self.beta0 + db
+        self.max_deflection = max(self.max_deflection, abs(da), abs(db))
