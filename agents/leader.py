@@ -18,7 +18,7 @@ from swarm import keys
 from swarm.clock import TickSchedule
 from swarm.leader import LeaderController
 from swarm.messages import RobotState
-from swarm.node import SeqCounter, resolve_clock, session_config, summary_line
+from swarm.node import LatestState, SeqCounter, resolve_clock, session_config, summary_line
 from swarm.router import handle_stop_signals
 from swarm.scenario import Scenario, load_scenario
 from swarm.transport import open_session
@@ -36,16 +36,12 @@ def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
     dt = scenario.tick
     end_t = scenario.duration_s if duration is None else duration
     seq = SeqCounter()
-    last: list[bytes] = []
+    latest = LatestState(keys.state_key(ns, lid))
     sent = 0
     with open_session(conf) as session:
         pub = session.declare_publisher(keys.state_key(ns, lid))
 
-        def answer(query: zenoh.Query) -> None:
-            if last:
-                query.reply(keys.state_key(ns, lid), last[0])
-
-        queryable = session.declare_queryable(keys.state_key(ns, lid), answer)
+        queryable = session.declare_queryable(keys.state_key(ns, lid), latest.answer)
         token = session.liveliness().declare_token(keys.alive_key(ns, "leader", lid))
         clock = resolve_clock(session, ns, epoch, speed, stop=stop)
         sched = TickSchedule(clock, dt, start_tick=max(0, math.ceil(clock.now() / dt)))
@@ -58,7 +54,7 @@ def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
                 payload = RobotState(lid, seq(), t, tuple(d.p), tuple(d.u), 0.0, 0.0, 0,
                                      leader.events).encode()
                 pub.put(payload)
-                last[:] = [payload]
+                latest.set(payload)
                 sent += 1
         token.undeclare()
         queryable.undeclare()

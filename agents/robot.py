@@ -34,7 +34,15 @@ from swarm.estimator import PositionKalman
 from swarm.faults import LossInjector
 from swarm.linkage import wrap
 from swarm.messages import CameraFix, Command, RobotState, Telemetry
-from swarm.node import Inbox, SeqCounter, resolve_clock, session_config, summary_line
+from swarm.node import (
+    Inbox,
+    LatestState,
+    Liveness,
+    SeqCounter,
+    resolve_clock,
+    session_config,
+    summary_line,
+)
 from swarm.router import handle_stop_signals
 from swarm.scenario import Scenario, load_scenario
 from swarm.transport import open_session
@@ -104,7 +112,7 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
     counts = {"state_msgs": 0, "cmd_msgs": 0, "telemetry_msgs": 0, "fixes": 0,
               "keepalive_msgs": 0, "waiting_ticks": 0}
     last_event: list[tuple] = []      # the fields of the last state broadcast at an event
-    last_state: list[bytes] = []
+    served = LatestState(keys.state_key(ns, robot_id))   # for late joiners' queries
     triggering: set[str] = set()
     robot_names = {f"robot{i}" for i in scenario.robot_ids}
 
@@ -129,24 +137,17 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
     while node is not None and node != leader_id:
         ancestors.append(node)
         node = scenario.graph.parent(node)
-    lost: dict[int, float] = {}          # ancestor id -> wall time its token went away
+    liveness = Liveness()
+    lost = liveness.lost                 # ancestor id -> wall time its token went away
     reattachments: list[dict[str, Any]] = []
-
-    def on_token(sample: zenoh.Sample) -> None:
-        info = keys.parse(str(sample.key_expr))
-        if info.robot_id is None:
-            return
-        if sample.kind == zenoh.SampleKind.DELETE:
-            lost.setdefault(info.robot_id, time.time())
-        else:
-            lost.pop(info.robot_id, None)
 
     with open_session(conf) as session:
         state_subs = {ctrl.parent_id: session.declare_subscriber(
             keys.state_key(ns, ctrl.parent_id),
             inbox.handler("state", on_message=on_parent_state))}
         subs = [session.liveliness().declare_subscriber(
-            keys.alive_key(ns, "robot", a), on_token, history=True) for a in ancestors]
+            keys.alive_key(ns, "robot", a), liveness.callback, history=True)
+            for a in ancestors]
         subs += [session.declare_subscriber(keys.state_key(ns, c), inbox.handler("state"))
                  for c in ctrl.children]
 
@@ -167,11 +168,7 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
         pub_cmd = session.declare_publisher(keys.cmd_key(ns, robot_id))
         pub_tel = session.declare_publisher(keys.telemetry_key(ns, robot_id))
 
-        def answer(query: zenoh.Query) -> None:
-            if last_state:
-                query.reply(keys.state_key(ns, robot_id), last_state[0])
-
-        queryable = session.declare_queryable(keys.state_key(ns, robot_id), answer)
+        queryable = session.declare_queryable(keys.state_key(ns, robot_id), served.answer)
         token = session.liveliness().declare_token(keys.alive_key(ns, "robot", robot_id))
         clock = resolve_clock(session, ns, epoch, speed, stop=stop)
         clock_ref.append(clock)
@@ -250,7 +247,7 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
                           ctrl.counters.events)
                 payload = RobotState(robot_id, state_seq(), *fields).encode()
                 pub_state.put(payload)
-                last_state[:] = [payload]
+                served.set(payload)
                 last_event[:] = [fields]
                 counts["state_msgs"] += 1
                 last_event_t = last_sent_t = t

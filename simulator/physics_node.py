@@ -31,7 +31,7 @@ from swarm import keys
 from swarm.clock import SimClock, TickSchedule
 from swarm.linkage import cumulative_angles, desired_edge
 from swarm.messages import POS_MAX, ClockInfo, Command, RobotState, Truth
-from swarm.node import Inbox, SeqCounter, session_config, summary_line
+from swarm.node import Inbox, Liveness, SeqCounter, session_config, summary_line
 from swarm.router import handle_stop_signals
 from swarm.scenario import Scenario, load_scenario
 from swarm.transport import open_session
@@ -114,7 +114,8 @@ def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
     referee = FormationReferee(scenario)
     seq = SeqCounter()
     clock_payload = ClockInfo(clock.epoch, clock.speed).encode()
-    lost: dict[int, float] = {}         # robot id -> wall time its token disappeared
+    liveness = Liveness()
+    lost = liveness.lost                # robot id -> wall time its token disappeared
     stopped: set[int] = set()
     watchdog_stops = 0
     truth_msgs = 0
@@ -128,17 +129,8 @@ def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
         def answer_clock(query: zenoh.Query) -> None:
             query.reply(keys.clock_key(ns), clock_payload)
 
-        def on_token(sample: zenoh.Sample) -> None:
-            info = keys.parse(str(sample.key_expr))
-            if info.robot_id is None:
-                return
-            if sample.kind == zenoh.SampleKind.DELETE:
-                lost.setdefault(info.robot_id, time.time())
-            else:
-                lost.pop(info.robot_id, None)
-
         subs.append(session.liveliness().declare_subscriber(
-            keys.alive_key(ns, "robot", keys.ANY), on_token, history=True))
+            keys.alive_key(ns, "robot", keys.ANY), liveness.callback, history=True))
         queryable = session.declare_queryable(keys.clock_key(ns), answer_clock)
         pub = session.declare_publisher(keys.truth_key(ns))
         token = session.liveliness().declare_token(keys.alive_key(ns, "physics", 0))

@@ -45,6 +45,8 @@ from swarm.transport import load_config
 __all__ = [
     "SUMMARY_PREFIX",
     "Inbox",
+    "LatestState",
+    "Liveness",
     "SeqCounter",
     "parse_summary_line",
     "resolve_clock",
@@ -148,6 +150,44 @@ class Inbox:
             self.latest.pop((kind, source_id), None)
             self.queues.pop((kind, source_id), None)
         self.guard.reset((kind, source_id))
+
+
+class Liveness:
+    """Which robots' liveliness tokens went away, and when (wall time).
+
+    Pass :meth:`callback` to ``session.liveliness().declare_subscriber(..., history=True)``:
+    a DELETE marks the robot lost (first time only), a PUT (it is back) clears it.
+    """
+
+    def __init__(self) -> None:
+        self.lost: dict[int, float] = {}
+
+    def callback(self, sample: zenoh.Sample) -> None:
+        info = keys.parse(str(sample.key_expr))
+        if info.robot_id is None:
+            return
+        if sample.kind == zenoh.SampleKind.DELETE:
+            self.lost.setdefault(info.robot_id, time.time())
+        else:
+            self.lost.pop(info.robot_id, None)
+
+
+class LatestState:
+    """The last payload a process published on a key, served to late joiners.
+
+    Declare ``session.declare_queryable(key, latest.answer)``; :meth:`set` after each put.
+    """
+
+    def __init__(self, key: str) -> None:
+        self.key = key
+        self.payload: bytes | None = None
+
+    def set(self, payload: bytes) -> None:
+        self.payload = payload
+
+    def answer(self, query: zenoh.Query) -> None:
+        if self.payload is not None:
+            query.reply(self.key, self.payload)
 
 
 def session_config(args: argparse.Namespace) -> zenoh.Config:
