@@ -66,8 +66,9 @@ def loadavg() -> list[float]:
 
 def _git(*args: str) -> str:
     try:
-        return subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True,
-                              timeout=10).stdout.strip()
+        out = subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True,
+                             timeout=10).stdout
+        return out.rstrip("\n") if "--porcelain" in args else out.strip()
     except (OSError, subprocess.SubprocessError):
         return ""
 
@@ -259,14 +260,16 @@ def fallback_tree(n_robots: int, seed: int = 0, spacing: float = 1.2) -> dict[st
     }
 
 
-def with_camera(raw: dict[str, Any], margin: float = 2.0, px_per_m: float = 60.0,
+def with_camera(raw: dict[str, Any], margin: float = 2.0, px_per_m: float = 90.0,
                 rate_hz: float = 10.0) -> dict[str, Any]:
     """A copy of a scenario whose camera follows the swarm and sees the whole formation.
 
     A generated tree has no ``camera:`` section, and the default view (4.4 x 3.6 m,
     fixed at the origin) would leave most of a large formation unlocalized. The view is
-    the formation's xy extent plus ``margin`` on each side; ``px_per_m = 60`` keeps the
-    0.3 m marker at 18 px (the detector needs 12).
+    the formation's xy extent plus ``margin`` on each side. ``px_per_m = 90`` puts the
+    0.3 m marker at 27 px: measured with ``simulator.camera.CameraModel`` on the
+    generated trees, 60 px/m (18 px) detects only 50-70 % of the robots a frame under the
+    default noise and blur, 90 and 120 px/m about 95 % (3 % are dropped on purpose).
     """
     import numpy as np
 
@@ -327,15 +330,97 @@ def _proc_sample(pid: int, pss: bool = False) -> list[float] | None:
     return None if rss is None else [cpu, rss, pss_mb]
 
 
+class Probe:
+    """Listens to a launched swarm's physics truth and camera fixes.
+
+    Records ``[arrival wall time, simulation time t]`` of every truth message (one per
+    physics step) and every camera fix (one per robot seen per frame; the frames are
+    the distinct ``t``), decoding only the ``t`` field (msgpack), so that the steps and
+    frames the world processes actually produced, and how late they arrive, can be
+    counted over any window of the run. One more subscriber on the router, like the
+    wire monitor.
+    """
+
+    def __init__(self, endpoint: str, ns: str) -> None:
+        self.endpoint, self.ns = endpoint, ns
+        self.truth: list[list[float]] = []
+        self.camera: list[list[float]] = []
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self.error: str | None = None
+
+    @property
+    def started(self) -> bool:
+        return self._thread.ident is not None
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self.started:
+            self._thread.join(10)
+
+    def _run(self) -> None:
+        import msgpack
+
+        from swarm import keys
+        from swarm.transport import load_config, open_session
+
+        def recorder(rows: list[list[float]]) -> Any:
+            def on_sample(sample: Any) -> None:
+                now = time.time()
+                try:
+                    t = msgpack.unpackb(bytes(sample.payload.to_bytes()))["t"]
+                except Exception:
+                    return
+                rows.append([now, float(t)])
+            return on_sample
+
+        try:
+            conf = load_config(None, role="client", connect=[self.endpoint])
+            with open_session(conf) as session:
+                subs = [session.declare_subscriber(keys.truth_key(self.ns),
+                                                   recorder(self.truth)),
+                        session.declare_subscriber(keys.camera_key(self.ns, keys.ANY),
+                                                   recorder(self.camera))]
+                self._stop.wait()
+                for sub in subs:
+                    sub.undeclare()
+        except Exception as exc:   # a probe failure must not lose the run
+            self.error = f"{type(exc).__name__}: {exc}"
+
+
+def world_rates(rows: list[list[float]], epoch: float, speed: float, t_from: float,
+                t_to: float) -> dict[str, float]:
+    """Distinct instants ``t`` per second (physics steps, camera frames) and lateness
+    (arrival − the wall instant of their ``t``) of the :class:`Probe` rows whose
+    simulation time is in ``[t_from, t_to]``."""
+    win = [r for r in rows if t_from <= r[1] <= t_to]
+    if not win or t_to <= t_from:
+        return {"n": 0}
+    import numpy as np
+
+    lag = np.array([1e3 * (a - (epoch + t / speed)) for a, t in win])
+    instants = len({round(t, 6) for _, t in win})
+    return {"n": len(win), "per_s": instants / (t_to - t_from),
+            "msgs_per_instant": len(win) / instants,
+            "lag_p50_ms": float(np.percentile(lag, 50)),
+            "lag_p99_ms": float(np.percentile(lag, 99)), "lag_max_ms": float(lag.max())}
+
+
 def launch(scenario: str | Path, *, trigger: str = "event", duration: float | None = None,
            camera_noise: bool = True, speed: float = 1.0, seed: int = 0,
-           timeout: float | None = None, sample_s: float = 0.5) -> dict[str, Any]:
+           timeout: float | None = None, sample_s: float = 0.5,
+           probe: bool = False) -> dict[str, Any]:
     """``swarm launch SCENARIO --headless --summary-json F``; the summary plus the robots'
     own SUMMARY lines (``"robot_logs"``), the load around the run and, under
     ``"samples"``, every child's ``[wall time, CPU s, RSS MiB, PSS MiB]`` read from /proc
     every
     ``sample_s`` (the children's PIDs come from the launcher's ``started NAME (pid N)``
-    lines), so that start-up (imports) and the run itself can be told apart."""
+    lines), so that start-up (imports) and the run itself can be told apart. With
+    ``probe``, a :class:`Probe` listens to the truth and the camera fixes (``"probe"``:
+    its rows)."""
     fd, out = tempfile.mkstemp(prefix="bench-launch-", suffix=".json")
     os.close(fd)
     argv = [sys.executable, "-m", "swarm", "launch", str(scenario), "--headless",
@@ -345,6 +430,14 @@ def launch(scenario: str | Path, *, trigger: str = "event", duration: float | No
         argv += ["--duration", repr(duration)]
     if not camera_noise:
         argv.append("--no-camera-noise")
+    prober = None
+    if probe:
+        from swarm.transport import free_tcp_port
+
+        endpoint = f"tcp/127.0.0.1:{free_tcp_port()}"
+        ns = f"bench{os.getpid()}x{int(time.time() * 1000) % 10**8}"
+        argv += ["--listen", endpoint, "--ns", ns]
+        prober = Probe(endpoint, ns)
     load0 = loadavg()
     t0 = time.time()
     pids: dict[str, int] = {}
@@ -366,6 +459,8 @@ def launch(scenario: str | Path, *, trigger: str = "event", duration: float | No
     samples: dict[str, list[list[float]]] = {}
     k = 0
     while proc.poll() is None:
+        if prober is not None and not prober.started and "wire" in pids:
+            prober.start()           # the launcher starts the wire monitor once the router is up
         if timeout is not None and time.time() - t0 > timeout:
             proc.terminate()        # the launcher stops its own children on SIGTERM
             proc.wait(30)
@@ -378,6 +473,8 @@ def launch(scenario: str | Path, *, trigger: str = "event", duration: float | No
         k += 1
         time.sleep(sample_s)
     reader.join(5)
+    if prober is not None:
+        prober.stop()
     wall = time.time() - t0
     try:
         summary = json.loads(Path(out).read_text())
@@ -388,6 +485,9 @@ def launch(scenario: str | Path, *, trigger: str = "event", duration: float | No
         Path(out).unlink(missing_ok=True)
     summary["robot_logs"] = robot_summaries(summary["logdir"])
     summary["samples"] = samples
+    if prober is not None:
+        summary["probe"] = {"truth": prober.truth, "camera": prober.camera,
+                            "error": prober.error}
     summary["bench"] = {"argv": argv[1:], "exit_code": proc.returncode, "wall_s": wall,
                         "git": _git("rev-parse", "--short", "HEAD"),
                         "loadavg_before": load0, "loadavg_after": loadavg()}

@@ -21,7 +21,7 @@ control ticks (and nobody dies).
 The in-process engine's speed for 10 to 1,000 robots is ``bench/bench_engine.py``'s
 (not re-measured here).
 
-    .venv/bin/python bench/scale.py                          # ~6 min
+    .venv/bin/python bench/scale.py                          # ~9 min
     .venv/bin/python bench/scale.py --sizes 4 8 16 --duration 20 --repeat 2
 
 Writes ``bench/results/scale.json`` (and ``scale.png``), prints markdown tables.
@@ -51,6 +51,7 @@ from _common import (
     steady_usage,
     tree_scenario,
     with_camera,
+    world_rates,
     write_results,
     write_temp_yaml,
 )
@@ -80,7 +81,8 @@ def one(n: int, steady_s: float, allowance_per_robot: float, seed: int) -> dict[
     duration = min(steady_s + allowance_per_robot * n, sc.duration_s + 59.0)
     path = write_temp_yaml(raw, f"tree{n}")
     try:
-        s = launch(path, trigger="event", duration=duration, seed=seed, timeout=900)
+        s = launch(path, trigger="event", duration=duration, seed=seed, timeout=900,
+                   probe=True)
     finally:
         path.unlink(missing_ok=True)
     sums = all_summaries(s["logdir"])
@@ -100,6 +102,16 @@ def one(n: int, steady_s: float, allowance_per_robot: float, seed: int) -> dict[
     # i.e. imports and session set-up, excluded), from bench's own /proc samples.
     t_from = 2.0 + max(started, default=0.0)
     steady = steady_usage(s["samples"], epoch + t_from, epoch + dur - 1.0) if epoch else {}
+    # What the world processes produced, from the probe: physics steps (truth messages)
+    # and camera frames (distinct frame instants among the fixes).
+    world: dict[str, Any] = {"probe_error": s.get("probe", {}).get("error")}
+    if epoch and "probe" in s:
+        for name, rows, rate in (("physics", s["probe"]["truth"], sc.physics.rate_hz),
+                                 ("camera", s["probe"]["camera"], sc.camera.rate_hz)):
+            for phase, (a, b) in (("startup", (0.0, t_from)), ("steady", (t_from, dur - 1.0))):
+                w = world_rates(rows, epoch, s["speed"], a, b)
+                w["expected_per_s"] = rate
+                world[f"{name}_{phase}"] = w
 
     def cpu_pct(name: str) -> float:
         return steady.get(name, {}).get("cpu_pct", math.nan)
@@ -166,18 +178,21 @@ def one(n: int, steady_s: float, allowance_per_robot: float, seed: int) -> dict[
                    "robots_sum_peak": float(np.nansum(robot_rss)),
                    **{k: procs.get(k, {}).get("peak_rss_mb") for k in
                       ("router", "wire", "physics", "camera", "leader")}},
-        "rss_total_mb": sum(p.get("peak_rss_mb", 0.0) for p in procs.values()),
+        # from this script's samples: the launcher's last sample of a process that was
+        # exiting has no RSS (0)
+        "rss_total_mb": sum(v["rss_mb"] for v in steady.values()) if steady
+        else sum(p.get("peak_rss_mb", 0.0) for p in procs.values()),
         "pss_mb": {"robot_mean": float(np.nanmean([steady.get(x, {}).get("pss_mb", math.nan)
                                                    for x in robot_names])) if steady else None,
                    "total": float(np.nansum([v.get("pss_mb", math.nan)
                                              for v in steady.values()])) if steady else None},
-        "steady": steady,
+        "steady": steady, "world": world,
         "wire_bytes_per_s": {k: v["bytes"] / dur for k, v in s["wire"].items()},
         "wire_msgs_per_s": {k: v["msgs"] / dur for k, v in s["wire"].items()},
         "latency": {"parent_state": lat_agg(lat_state),
                     "camera_frame_to_command": lat_agg(lat_frame)},
         "reduction_mean": float(np.mean([r["reduction"] for r in robots.values()])),
-        "processes": procs, "samples": s["samples"], "logdir": s["logdir"],
+        "processes": procs, "logdir": s["logdir"],
     }
 
 
@@ -203,11 +218,24 @@ def holds_with_startup(r: dict[str, Any]) -> bool:
     return holds(r) and r["missed_incl_late_frac"] < HOLD
 
 
+def world_holds(r: dict[str, Any]) -> bool | None:
+    """Physics and camera keep their rate in the steady window: ≥ 99 % of the physics
+    steps and of the camera frames."""
+    w = r.get("world") or {}
+    ph, cam = w.get("physics_steady", {}), w.get("camera_steady", {})
+    if not ph.get("n") or not cam.get("n"):
+        return None
+    return (ph["per_s"] >= 0.99 * ph["expected_per_s"]
+            and cam["per_s"] >= 0.99 * cam["expected_per_s"])
+
+
 def analyse(runs: list[dict[str, Any]]) -> dict[str, Any]:
     holding = [r for r in runs if holds(r)]
     largest = max((r["n_robots"] for r in holding), default=None)
     failing = sorted({r["n_robots"] for r in runs} - {r["n_robots"] for r in holding})
     largest_su = max((r["n_robots"] for r in runs if holds_with_startup(r)), default=None)
+    largest_world = max((r["n_robots"] for r in runs if holds(r) and world_holds(r)),
+                        default=None)
     ns = [r["n_robots"] for r in runs]
     fits = {}
     for k in ("robot_mean", "robots_sum", "router", "wire", "physics", "camera", "leader"):
@@ -219,6 +247,7 @@ def analyse(runs: list[dict[str, Any]]) -> dict[str, Any]:
         fits[f"wire_bytes_per_s.{k}"] = fit(ns, [r["wire_bytes_per_s"].get(k, 0.0) for r in runs])
     return {"largest_holding": largest, "sizes_failing": failing, "hold_threshold": HOLD,
             "largest_holding_incl_startup": largest_su,
+            "largest_holding_with_world": largest_world,
             "fits_a_plus_b_n": fits}
 
 
@@ -230,7 +259,7 @@ def plot(data: dict[str, Any], path: Path) -> None:
 
     runs = sorted(data["runs"], key=lambda r: r["n_robots"])
     ns = [r["n_robots"] for r in runs]
-    fig, ax = plt.subplots(1, 3, figsize=(16, 4.6), layout="constrained")
+    fig, ax = plt.subplots(1, 4, figsize=(21, 4.6), layout="constrained")
     for k, style in (("robots_sum", "o-"), ("camera", "s-"), ("router", "^-"),
                      ("physics", "v-"), ("wire", "d-"), ("leader", "x-")):
         ax[0].plot(ns, [r["cpu_pct"][k] for r in runs], style, label=k)
@@ -241,14 +270,28 @@ def plot(data: dict[str, Any], path: Path) -> None:
     ax[1].plot(ns, [100 * r["missed_incl_late_frac"] for r in runs], "s--",
                label="robots: skipped + late start")
     ax[1].axhline(100 * HOLD, color="r", ls=":", label="1 % (real-time limit)")
-    ax[1].set(xlabel="robots", ylabel="%", title="control ticks missed", yscale="symlog")
+    ax[1].set_yscale("symlog", linthresh=0.1)
+    ax[1].set_ylim(bottom=0)
+    ax[1].set(xlabel="robots", ylabel="% of the scheduled ticks", title="robots' control ticks")
     ax[1].legend(fontsize=8)
+    for key, style, label in (("physics_steady", "v-", "physics steps (100 Hz), steady"),
+                              ("camera_steady", "s-", "camera frames (10 Hz), steady"),
+                              ("physics_startup", "v:", "physics steps, start-up"),
+                              ("camera_startup", "s:", "camera frames, start-up")):
+        xs = [r["n_robots"] for r in runs if (r.get("world") or {}).get(key, {}).get("n")]
+        ys = [100 * r["world"][key]["per_s"] / r["world"][key]["expected_per_s"]
+              for r in runs if (r.get("world") or {}).get(key, {}).get("n")]
+        ax[3].plot(xs, ys, style, label=label)
+    ax[3].axhline(100, color="k", ls=":")
+    ax[3].set(xlabel="robots", ylabel="% of the nominal rate", ylim=(0, 105),
+              title="world processes: rate kept")
+    ax[3].legend(fontsize=8)
     for k in ("camera", "truth", "state", "cmd", "telemetry"):
         ax[2].plot(ns, [r["wire_bytes_per_s"].get(k, 0.0) / 1e3 for r in runs], "o-", label=k)
     ax[2].set(xlabel="robots", ylabel="kB/s (payload)", title="wire traffic per class")
     ax[2].legend(fontsize=8)
-    fig.suptitle(f"swarm launch, generated trees, real time, {data['duration_s']:g} s per run, "
-                 f"{data['machine']['nproc']} cores")
+    fig.suptitle(f"swarm launch, generated trees, real time ({data['duration_s']:g} s of steady "
+                 f"state after the last robot started), {data['machine']['nproc']} cores")
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -297,13 +340,36 @@ def report(data: dict[str, Any]) -> str:
     t2 = md_table(["robots", "state kB/s", "cmd kB/s", "telemetry kB/s", "camera kB/s",
                    "truth kB/s", "total kB/s", "parent→child ms p50/p99/max",
                    "frame→cmd ms p50/p99/max", "wire reduction", "load before"], rows2)
+    rows3 = []
+    for r in sorted(data["runs"], key=lambda r: r["n_robots"]):
+        w = r.get("world") or {}
+        if "physics_steady" not in w:
+            continue
+        cells = [r["n_robots"]]
+        for key in ("physics_startup", "physics_steady", "camera_startup", "camera_steady"):
+            x = w[key]
+            cells.append(f"{x['per_s']:.1f} / {x['expected_per_s']:g}" if x.get("n") else "–")
+        for key in ("physics_steady", "camera_steady"):
+            x = w[key]
+            cells.append(f"{x['lag_p50_ms']:.1f} / {x['lag_p99_ms']:.1f} / {x['lag_max_ms']:.1f}"
+                         if x.get("n") else "–")
+        cam = w["camera_steady"]
+        cells.append(f"{100 * cam['msgs_per_instant'] / r['n_robots']:.0f} %"
+                     if cam.get("msgs_per_instant") else "–")
+        rows3.append(cells)
+    t3 = md_table(["robots", "physics steps/s, start-up", "physics steps/s, steady",
+                   "camera frames/s, start-up", "camera frames/s, steady",
+                   "physics truth lateness ms p50/p99/max", "camera fix lateness ms "
+                   "p50/p99/max", "robots fixed per frame"], rows3) if rows3 else ""
     a = data["analysis"]
     f = a["fits_a_plus_b_n"]
     fits = "\n".join(f"- {k}: {v[0]:.3g} + {v[1]:.3g}·N" for k, v in f.items())
-    return (f"{t1}\n\n{t2}\n\nlargest swarm holding real time once running (skipped < "
+    return (f"{t1}\n\n{t2}\n\n{t3}\n\nlargest swarm holding real time once running (skipped < "
             f"{100 * a['hold_threshold']:g} % of control ticks): {a['largest_holding']} robots;"
             f" sizes failing: {a['sizes_failing']}; counting the ticks lost to late starts "
-            f"too: {a.get('largest_holding_incl_startup')} robots\n\nlinear fits over N:\n"
+            f"too: {a.get('largest_holding_incl_startup')} robots; with physics and camera at "
+            f"their rate too (steady state): {a.get('largest_holding_with_world')} robots"
+            f"\n\nlinear fits over N:\n"
             f"{fits}")
 
 
@@ -327,7 +393,13 @@ def main(argv: list[str] | None = None) -> int:
                     help="print the tables of the recorded results/<out>.json, no runs")
     args = ap.parse_args(argv)
     if args.report:
-        print(report(json.loads((RESULTS / f"{args.out}.json").read_text())))
+        data = json.loads((RESULTS / f"{args.out}.json").read_text())
+        for r in data["runs"]:          # as the current code computes it
+            if r.get("steady"):
+                r["rss_total_mb"] = sum(v["rss_mb"] for v in r["steady"].values())
+        data["analysis"] = analyse(data["runs"])
+        plot(data, RESULTS / f"{args.out}.png")
+        print(report(data))
         return 0
     data: dict[str, Any] = {"bench": "scale", "argv": sys.argv[1:], "machine": machine_info(),
                             "duration_s": args.duration, "runs": []}
