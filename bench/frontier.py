@@ -20,7 +20,7 @@ errors, the mean error over the whole run (transient included).
 front (the fewest messages periodic needs for a given error, log-log linear between its
 points) at each event point's error: ``ratio = periodic messages / event messages``.
 
-    .venv/bin/python bench/frontier.py            # full sweep, three scenarios (~12 min on 2 cores)
+    .venv/bin/python bench/frontier.py            # full sweep, three scenarios (~4 min on 2 cores)
     .venv/bin/python bench/frontier.py --quick    # small sweep, paper_sim only (~10 s)
 
 Writes ``bench/results/frontier[_quick].json`` and ``frontier[_quick].png``, prints a
@@ -151,6 +151,20 @@ def periodic_msgs_at(front: list[dict[str, Any]], err: float, err_key: str) -> f
     return float(math.exp(np.interp(lx, xs[order], ys[order])))
 
 
+def periodic_err_at(points: list[dict[str, Any]], msgs: float, err_key: str) -> float | None:
+    """Periodic sampling's error for a budget of ``msgs`` per robot: log-log interpolation
+    along its curve in order of messages (every period, not only its best ones)."""
+    per = sorted((p for p in points if p["family"] == "periodic"),
+                 key=lambda p: p["msgs_per_robot"])
+    if not per:
+        return None
+    xs = np.log([p["msgs_per_robot"] for p in per])
+    if not xs.min() - 1e-12 <= math.log(msgs) <= xs.max() + 1e-12:
+        return None
+    ys = np.log([max(p[err_key], 1e-9) for p in per])
+    return float(math.exp(np.interp(math.log(msgs), xs, ys)))
+
+
 def compare(points: list[dict[str, Any]], err_key: str,
             default: dict[str, float]) -> dict[str, Any]:
     """How many times fewer messages the event trigger needs than periodic, at equal error."""
@@ -160,24 +174,35 @@ def compare(points: list[dict[str, Any]], err_key: str,
     rows = []
     for p in ev_front:
         m = periodic_msgs_at(per_front, p[err_key], err_key)
+        e = periodic_err_at(points, p["msgs_per_robot"], err_key)
         rows.append({"sigma": p["sigma"], "gamma": p["gamma"], "c0": p["c0"],
                      "err": p[err_key], "event_msgs": p["msgs_per_robot"],
-                     "periodic_msgs": m, "ratio": None if m is None else m / p["msgs_per_robot"]})
+                     "periodic_msgs": m, "ratio": None if m is None else m / p["msgs_per_robot"],
+                     "periodic_err_same_msgs": e,
+                     "err_ratio": None if e is None else e / max(p[err_key], 1e-9)})
     ratios = [r["ratio"] for r in rows if r["ratio"] is not None]
+    err_ratios = [r["err_ratio"] for r in rows if r["err_ratio"] is not None]
     dflt = next((p for p in ev if all(abs(p[k] - v) < 1e-12 for k, v in default.items())),
                 None)
     dflt_cmp = None
     if dflt is not None:
         m = periodic_msgs_at(per_front, dflt[err_key], err_key)
+        e = periodic_err_at(points, dflt["msgs_per_robot"], err_key)
         dflt_cmp = {"err": dflt[err_key], "event_msgs": dflt["msgs_per_robot"],
-                    "periodic_msgs": m, "ratio": None if m is None else m / dflt["msgs_per_robot"]}
+                    "periodic_msgs": m, "ratio": None if m is None else m / dflt["msgs_per_robot"],
+                    "periodic_err_same_msgs": e,
+                    "err_ratio": None if e is None else e / max(dflt[err_key], 1e-9)}
     return {"event_front": rows, "periodic_front": [
                 {"period": p["period"], "err": p[err_key], "msgs": p["msgs_per_robot"]}
                 for p in per_front],
             "ratio_min": min(ratios) if ratios else None,
             "ratio_median": float(np.median(ratios)) if ratios else None,
             "ratio_max": max(ratios) if ratios else None,
-            "n_compared": len(ratios), "n_front": len(rows), "default": dflt_cmp}
+            "n_compared": len(ratios), "n_front": len(rows), "default": dflt_cmp,
+            "err_ratio_median": float(np.median(err_ratios)) if err_ratios else None,
+            "err_ratio_min": min(err_ratios) if err_ratios else None,
+            "err_ratio_max": max(err_ratios) if err_ratios else None,
+            "n_err_compared": len(err_ratios)}
 
 
 def plot(data: dict[str, Any], path: Path) -> None:
@@ -283,8 +308,60 @@ def report(data: dict[str, Any]) -> str:
                          f"{dd['err']:.4f} m vs periodic {fmt(dd['periodic_msgs'], '.1f')} "
                          f"({fmt(dd['ratio'], '.2f')}×)")
             out.append(line)
+            line = (f"  - at equal messages, periodic's error (its curve over every period) is "
+                    f"{fmt(c.get('err_ratio_min'), '.2f')}× to "
+                    f"{fmt(c.get('err_ratio_max'), '.2f')}×"
+                    f" (median {fmt(c.get('err_ratio_median'), '.2f')}×) the event trigger's")
+            if dd is not None and dd.get("periodic_err_same_msgs") is not None:
+                line += (f"; scenario's σ, γ, c0: periodic {dd['periodic_err_same_msgs']:.4f} m "
+                         f"vs {dd['err']:.4f} m ({fmt(dd['err_ratio'], '.2f')}×)")
+            out.append(line)
         out.append("")
     return "\n".join(out)
+
+
+BRIEF_PERIODS = (0.5, 1.0, 1.5, 2.0, 3.0)
+BRIEF_EVENT = ((1.0, 0.2, 0.02), (0.1, 0.2, 0.005), (0.05, 0.1, 0.0))
+
+
+def brief(data: dict[str, Any]) -> str:
+    """One condensed table over every scenario (the BENCHMARKS.md one) and the ratios."""
+    rows, lines = [], []
+    for name, sd in data["scenarios"].items():
+        pts = sd["points"]
+        pick = [p for p in pts if p["family"] == "continuous"]
+        pick += sorted((p for p in pts if p["family"] == "periodic"
+                        and any(abs(p["period"] - t) < 1e-9 for t in BRIEF_PERIODS)),
+                       key=lambda p: p["period"])
+        for sig, gam, c0 in BRIEF_EVENT:
+            pick += [p for p in pts if p["family"] == "event" and p["sigma"] == sig
+                     and abs(p["gamma"] - min(gam, sd["gamma_bound"])) < 1e-12 and p["c0"] == c0]
+        d = sd["default_event"]
+        for p in pick:
+            if p["family"] == "event":
+                what = f"event σ={p['sigma']:g} γ={p['gamma']:g} c0={p['c0']:g}"
+                if all(abs(p[k] - v) < 1e-12 for k, v in d.items()):
+                    what += " (scenario's)"
+            elif p["family"] == "periodic":
+                what = f"periodic T={p['period']:g} s"
+            else:
+                what = "continuous"
+            rows.append([name, what, f"{p['msgs_per_robot']:.1f}", f"{100 * p['reduction']:.2f} %",
+                         f"{p['err_last10_m']:.4f}", f"{p['err_run_mean_m']:.4f}"])
+        for ek, label in (("err_last10_m", "last-10 % error"),
+                          ("err_run_mean_m", "whole-run mean error")):
+            c = compare(pts, ek, d)
+            dd = c["default"] or {}
+            lines.append(f"- {name}, {label}: at equal error periodic needs "
+                         f"{fmt(c['ratio_median'], '.2f')}× (median over the event front; "
+                         f"{fmt(c['ratio_min'], '.2f')}–{fmt(c['ratio_max'], '.2f')}×) the event "
+                         f"trigger's messages, {fmt(dd.get('ratio'), '.2f')}× at the scenario's "
+                         f"σ, γ, c0; at equal messages its error is "
+                         f"{fmt(c['err_ratio_median'], '.2f')}× (median), "
+                         f"{fmt(dd.get('err_ratio'), '.2f')}× at the scenario's σ, γ, c0")
+    table = md_table(["scenario", "run", "msgs/robot", "reduction", "RMS err last 10 % (m)",
+                      "mean err whole run (m)"], rows)
+    return table + "\n\n" + "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -300,6 +377,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-plot", action="store_true")
     ap.add_argument("--report", action="store_true",
                     help="print the tables (and redraw the figure) of the recorded result")
+    ap.add_argument("--brief", action="store_true",
+                    help="with --report: one condensed table over the scenarios")
     args = ap.parse_args(argv)
 
     grid = QUICK if args.quick else FULL
@@ -309,9 +388,12 @@ def main(argv: list[str] | None = None) -> int:
         "_noise" if args.noise else "")
     if args.report:
         data = json.loads((RESULTS / f"{out_name}.json").read_text())
+        for sd in data["scenarios"].values():     # recomputed: cheap, and follows the code
+            sd["compare"] = {ek: compare(sd["points"], ek, sd["default_event"])
+                             for ek in ("err_last10_m", "err_run_mean_m")}
         if not args.no_plot:
             plot(data, RESULTS / f"{out_name}.png")
-        print(report(data))
+        print(brief(data) if args.brief else report(data))
         return 0
     machine = machine_info()
     data: dict[str, Any] = {"bench": "frontier", "argv": sys.argv[1:], "grid": grid,

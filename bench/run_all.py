@@ -1,6 +1,6 @@
 """Run every benchmark in turn (``make bench``): results in ``bench/results/``.
 
-    .venv/bin/python bench/run_all.py            # all of them, ~35 min on 2 cores
+    .venv/bin/python bench/run_all.py            # all of them, ~30 min on 2 cores
     .venv/bin/python bench/run_all.py --quick    # in-process ones only, small (~1 min)
 
 One after the other, never two at once: the launched benchmarks measure real-time
