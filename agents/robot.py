@@ -148,6 +148,10 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
         subs = [session.liveliness().declare_subscriber(
             keys.alive_key(ns, "robot", a), liveness.callback, history=True)
             for a in ancestors]
+        # The leader's token too: when it goes together with the parent's, it is our own
+        # link to the router that is down (every remote token vanishes), not the parent.
+        subs.append(session.liveliness().declare_subscriber(
+            keys.alive_key(ns, "leader", leader_id), liveness.callback, history=True))
         subs += [session.declare_subscriber(keys.state_key(ns, c), inbox.handler("state"))
                  for c in ctrl.children]
 
@@ -211,6 +215,8 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
             p_hat = kf.x if kf is not None else None
             # -- a lost parent: follow the nearest live ancestor through the composed link
             target = next((a for a in ancestors if a not in lost), leader_id)
+            if leader_id in lost:
+                target = ctrl.parent_id     # cut off from the router: keep what we have
             if target == ctrl.nominal_parent_id and ctrl.parent_id != target and (
                     inbox.get("state", target) is None):
                 target = ctrl.parent_id     # back, but no fresh state from it yet

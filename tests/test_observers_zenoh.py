@@ -19,7 +19,7 @@ from swarm.bag import BagReader
 
 pytestmark = [pytest.mark.zenoh, pytest.mark.slow]
 
-DURATION = "24"   # simulated s of paper_pool: past the obstacle, formation settling
+DURATION = "31.8"  # simulated s: paper_pool's whole mission, 10 s of settling included
 
 
 def _run(tmp_path: Path, name: str, *extra: str) -> dict:
