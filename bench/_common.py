@@ -294,6 +294,20 @@ def write_temp_yaml(raw: dict[str, Any], tag: str) -> Path:
 # --------------------------------------------------------------------------------------
 # Launched runs
 # --------------------------------------------------------------------------------------
+def all_summaries(logdir: str | Path) -> dict[str, dict[str, Any]]:
+    """The last ``SUMMARY {...}`` line of every ``<name>.log`` of a launched run."""
+    out: dict[str, dict[str, Any]] = {}
+    for log in sorted(Path(logdir).glob("*.log")):
+        for line in reversed(log.read_text(errors="replace").splitlines()):
+            if line.startswith("SUMMARY "):
+                try:
+                    out[log.stem] = json.loads(line[len("SUMMARY "):])
+                except ValueError:
+                    pass
+                break
+    return out
+
+
 def robot_summaries(logdir: str | Path) -> dict[str, dict[str, Any]]:
     """The ``SUMMARY {...}`` line of every ``robotN.log`` of a launched run, by robot id."""
     out: dict[str, dict[str, Any]] = {}

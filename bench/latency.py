@@ -31,7 +31,16 @@ from pathlib import Path
 from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import RESULTS, launch, loadavg, machine_info, md_table, write_results
+from _common import (
+    RESULTS,
+    all_summaries,
+    launch,
+    loadavg,
+    machine_info,
+    md_table,
+    steady_usage,
+    write_results,
+)
 
 DEFAULT = ["paper_pool:continuous", "paper_pool:event", "paper_sim:continuous",
            "paper_sim:event"]
@@ -45,9 +54,15 @@ def one(scenario: str, trigger: str, seed: int, duration: float | None) -> dict[
         robots[rid] = {"latency": own.get("latency", {}), "missed_ticks": r["missed_ticks"],
                        "executed_ticks": r["executed_ticks"], "state_msgs": r["state_msgs"],
                        "cmd_msgs": r["cmd_msgs"], "fixes": own.get("fixes")}
+    epoch = all_summaries(s["logdir"]).get("physics", {}).get("epoch")
+    # steady state: from 2 s after the swarm's t = 0 to 1 s before its end (imports and
+    # session set-up excluded), from the script's own /proc samples
+    steady = (steady_usage(s["samples"], epoch + 2.0, epoch + s["duration_s"] - 1.0)
+              if epoch else {})
     return {"scenario": scenario, "trigger": trigger, "seed": seed,
             "duration_s": s["duration_s"], "tick_hz": s["tick_hz"], "wall_s": s["wall_s"],
-            "robots": robots, "processes": s["processes"], "wire": s["wire"],
+            "robots": robots, "processes": s["processes"], "steady": steady,
+            "wire": s["wire"],
             "collisions": s["collisions"], "deaths": s["deaths"],
             "loadavg_before": s["bench"]["loadavg_before"],
             "loadavg_after": s["bench"]["loadavg_after"], "logdir": s["logdir"]}
@@ -68,23 +83,27 @@ def report(data: dict[str, Any]) -> str:
             rows.append([tag, rid, *lat(L.get("parent_state", {})),
                          *lat(L.get("camera_frame_to_command", {})),
                          f"{r['missed_ticks']}/{r['executed_ticks']}"])
+        steady = run.get("steady", {})
         for name, p in run["processes"].items():
             if "cpu_s" not in p:
                 continue
-            wall = p.get("wall_s") or float("nan")
+            st = steady.get(name, {})
             # RSS 0: the last sample caught the process exiting (no VmRSS in /proc)
-            prow.append([tag, name, f"{p['cpu_s']:.2f}", f"{100 * p['cpu_s'] / wall:.1f} %",
-                         f"{p['rss_mb']:.0f}" if p["rss_mb"] else "–",
-                         f"{p['peak_rss_mb']:.0f}" if p["peak_rss_mb"] else "–"])
+            prow.append([tag, name, f"{p['cpu_s']:.2f}",
+                         f"{st['startup_cpu_s']:.2f}" if st else "–",
+                         f"{st['cpu_pct']:.1f} %" if st else "–",
+                         f"{p['peak_rss_mb']:.0f}" if p["peak_rss_mb"] else "–",
+                         f"{st['pss_mb']:.0f}" if st and st.get("pss_mb") else "–"])
     t1 = md_table(["run", "robot", "parent→child n", "p50 ms", "p99 ms", "max ms",
                    "frame→cmd n", "p50 ms", "p99 ms", "max ms", "missed ticks"], rows)
-    t2 = md_table(["run", "process", "CPU s", "CPU % of one core", "RSS MB", "peak RSS MB"],
-                  prow)
+    t2 = md_table(["run", "process", "CPU s, whole life", "CPU s at t = 2 s (start-up)",
+                   "CPU % of one core, steady", "peak RSS MB", "PSS MB"], prow)
     loads = "\n".join(f"- {r['scenario']} {r['trigger']}: {r['duration_s']:.1f} s at "
                       f"{r['tick_hz']:g} Hz, load {r['loadavg_before']} → {r['loadavg_after']}"
                       f", collisions {r['collisions']}, deaths {len(r['deaths'])}"
                       for r in data["runs"])
-    return f"{t1}\n\nCPU and memory per process (last /proc sample):\n\n{t2}\n\n{loads}"
+    return (f"{t1}\n\nCPU and memory per process (steady: from t = 2 s to 1 s before the "
+            f"end):\n\n{t2}\n\n{loads}")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -43,6 +43,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import (
     RESULTS,
+    all_summaries,
     build,
     launch,
     loadavg,
@@ -57,20 +58,6 @@ from _common import (
 )
 
 HOLD = 0.01     # largest fraction of skipped control ticks that still counts as real time
-
-
-def all_summaries(logdir: str | Path) -> dict[str, dict[str, Any]]:
-    """The last ``SUMMARY {...}`` line of every ``<name>.log`` of a launched run."""
-    out: dict[str, dict[str, Any]] = {}
-    for log in sorted(Path(logdir).glob("*.log")):
-        for line in reversed(log.read_text(errors="replace").splitlines()):
-            if line.startswith("SUMMARY "):
-                try:
-                    out[log.stem] = json.loads(line[len("SUMMARY "):])
-                except ValueError:
-                    pass
-                break
-    return out
 
 
 def one(n: int, steady_s: float, allowance_per_robot: float, seed: int) -> dict[str, Any]:
