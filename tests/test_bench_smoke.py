@@ -7,6 +7,7 @@ recorded ``bench/results/frontier_quick.json`` is not overwritten by CI.
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -16,7 +17,7 @@ RESULTS = ROOT / "bench" / "results"
 
 
 def test_frontier_quick_runs_and_reports_every_family() -> None:
-    name = "frontier_smoke_test"
+    name = f"frontier_smoke_test_{os.getpid()}"     # concurrent runs do not collide
     out = RESULTS / f"{name}.json"
     try:
         proc = subprocess.run(
