@@ -27,8 +27,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -41,7 +39,8 @@ try:
 except ImportError:                         # `python bench/bench_engine.py` from a checkout
     sys.path.insert(0, str(ROOT))
 
-import numpy as np  # noqa: E402
+
+from _common import _git, loadavg, machine_info  # noqa: E402
 
 from simulator.engine import Engine  # noqa: E402
 from swarm.scenario import Scenario, load_scenario  # noqa: E402
@@ -51,48 +50,15 @@ TREE_DURATION = {10: 42.0, 100: 20.0, 300: 10.0, 1000: 5.0}
 TREE_REPEAT = {10: 3, 100: 3, 300: 2, 1000: 2}
 
 
-def _cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "?"
-
-
-def _loadavg() -> list[float]:
-    try:
-        return [round(x, 2) for x in os.getloadavg()]
-    except OSError:
-        return []
-
-
-def _git(*args: str) -> str:
-    try:
-        return subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True,
-                              timeout=10).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        return ""
-
-
 def machine() -> dict[str, Any]:
-    """The conditions of the measurement."""
-    return {
-        "nproc": os.cpu_count(),
-        "cpu": _cpu_model(),
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "platform": platform.platform(),
-        "OPENBLAS_CORETYPE": os.environ.get("OPENBLAS_CORETYPE"),
-        "git": _git("rev-parse", "--short", "HEAD"),
-        "engine_module": sys.modules[Engine.__module__].__file__,
-        "engine_sources_modified": [
-            line[3:] for line in _git("status", "--porcelain", "--", "swarm", "simulator")
-            .splitlines() if line[:2].strip()],
-        "date": time.strftime("%Y-%m-%d %H:%M:%S %z"),
-        "loadavg_start": _loadavg(),
-    }
+    """The conditions of the measurement: the shared machine block, plus the engine's."""
+    info = machine_info()
+    info["OPENBLAS_CORETYPE"] = os.environ.get("OPENBLAS_CORETYPE")
+    info["engine_module"] = sys.modules[Engine.__module__].__file__
+    info["engine_sources_modified"] = [
+        line[3:] for line in _git("status", "--porcelain", "--", "swarm", "simulator")
+        .splitlines() if line[:2].strip()]
+    return info
 
 
 def measure(name: str, scenario: Scenario, duration: float, repeat: int,
@@ -182,7 +148,7 @@ def main(argv: list[str] | None = None) -> int:
             runs.append(measure(f"tree{n}", sc, min(duration, sc.duration_s), repeat, setup))
             print(f"tree{n}: {runs[-1]['sim_s_per_wall_s']:.2f}× real time, "
                   f"{runs[-1]['us_per_robot_tick']:.1f} µs per robot-tick", flush=True)
-    info["loadavg_end"] = _loadavg()
+    info["loadavg_end"] = loadavg()
     command = " ".join([Path(sys.executable).name, "bench/bench_engine.py",
                         *(argv if argv is not None else sys.argv[1:])])
     data = {"benchmark": "in-process engine speed (event trigger, no trace, no noise)",
