@@ -28,9 +28,11 @@ import threading
 import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import pytest
 
+from swarm.node import parse_summary_line
 from swarm.transport import free_tcp_port, wait_for_router
 
 PROCESS_TIMEOUT = 20.0  # s, default bound of every wait on a child process
@@ -136,6 +138,14 @@ class ManagedProcess:
         """Everything collected so far, for failure messages."""
         return ("--- stdout ---\n" + "\n".join(self.stdout_lines)
                 + "\n--- stderr ---\n" + "\n".join(self.stderr_lines))
+
+    def summary(self) -> dict[str, Any]:
+        """The process's last ``SUMMARY {...}`` line (the test fails if there is none)."""
+        for line in reversed(self.stdout_lines):
+            data = parse_summary_line(line)
+            if data is not None:
+                return data
+        pytest.fail(f"no SUMMARY line from {self.argv}:\n{self.output()}")
 
 
 class ProcessGroup:

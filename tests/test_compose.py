@@ -28,7 +28,6 @@ import pytest
 import yaml
 
 from swarm import compose
-from swarm.node import parse_summary_line
 from swarm.scenario import load_scenario
 from swarm.transport import free_tcp_port, wait_for_router
 
@@ -236,13 +235,6 @@ def check_converged(physics_summary: dict[str, Any], robot_ids: list[int]) -> No
         assert rms < 0.1, f"robot {rid}: rms error {rms:.3f} m over the last 10 %"
 
 
-def summary_of(proc) -> dict[str, Any]:
-    for line in reversed(proc.stdout_lines):
-        data = parse_summary_line(line)
-        if data is not None:
-            return data
-    pytest.fail(f"no SUMMARY line from {proc.argv}:\n{proc.output()}")
-
 
 @pytest.mark.zenoh
 @pytest.mark.slow
@@ -272,10 +264,10 @@ def test_compose_services_run_locally_and_converge(procs) -> None:
             assert started[name].popen.poll() in (None, 0), started[name].output()
     started["wire"].stop()
     assert started["wire"].popen.returncode == 0, started["wire"].output()
-    physics = summary_of(started["physics"])
+    physics = started["physics"].summary()
     robot_ids = [int(n[5:]) for n in workers if n.startswith("robot")]
     assert robot_ids == [1, 2]
     check_converged(physics, robot_ids)
     for rid in robot_ids:
-        robot = summary_of(started[f"robot{rid}"])
+        robot = started[f"robot{rid}"].summary()
         assert robot["state_msgs"] > 0 and robot["cmd_msgs"] > 0, robot

@@ -16,13 +16,11 @@ import json
 import time
 import uuid
 from pathlib import Path
-from typing import Any
 
 import pytest
 import zenoh
 
 from swarm import compose
-from swarm.node import parse_summary_line
 from swarm.transport import free_tcp_port, load_config, wait_for_router
 
 pytestmark = pytest.mark.zenoh
@@ -79,13 +77,6 @@ def test_routers_join_and_route(procs) -> None:
     wait_for_link(ep_b, ep_a)
 
 
-def summary_of(proc) -> dict[str, Any]:
-    for line in reversed(proc.stdout_lines):
-        data = parse_summary_line(line)
-        if data is not None:
-            return data
-    pytest.fail(f"no SUMMARY line from {proc.argv}:\n{proc.output()}")
-
 
 @pytest.mark.slow
 def test_swarm_split_over_two_routers_converges(procs, tmp_path: Path) -> None:
@@ -111,7 +102,7 @@ def test_swarm_split_over_two_routers_converges(procs, tmp_path: Path) -> None:
         rc = started[name].wait(timeout=max(1.0, deadline - time.monotonic()))
         assert rc == 0, f"{name} exited {rc}:\n{started[name].output()}"
     started["wire"].stop()
-    physics = summary_of(started["physics"])
+    physics = started["physics"].summary()
     assert physics["collisions"] == 0, physics
     for rid in (1, 2):
         rms = physics["robots"][str(rid)]["rms_error_last10pct_m"]
@@ -119,8 +110,8 @@ def test_swarm_split_over_two_routers_converges(procs, tmp_path: Path) -> None:
     # Traffic crossed the link both ways: the wire on B saw everything host A published,
     # and physics on A got robot 2's commands (it moved to its place, above).
     wire = json.loads(wire_json.read_text())
-    robot1 = summary_of(started["robot1"])
-    robot2 = summary_of(started["robot2"])
+    robot1 = started["robot1"].summary()
+    robot2 = started["robot2"].summary()
     assert wire["robots"]["1"]["state"]["msgs"] == robot1["state_msgs"] > 0
     assert wire["robots"]["1"]["cmd"]["msgs"] == robot1["cmd_msgs"] > 0
     assert wire["robots"]["2"]["cmd"]["msgs"] == robot2["cmd_msgs"] > 0

@@ -22,13 +22,11 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 import pytest
 import zenoh
 
 from swarm import compose, keys
-from swarm.node import parse_summary_line
 from swarm.scenario import load_scenario
 from swarm.transport import free_tcp_port, load_config
 
@@ -447,13 +445,6 @@ def test_tls_needs_a_client_certificate(tls_router: SecureRouter) -> None:
 # --------------------------------------------------------------------------------------
 # The whole swarm under the policy
 # --------------------------------------------------------------------------------------
-def summary_of(proc) -> dict[str, Any]:
-    for line in reversed(proc.stdout_lines):
-        data = parse_summary_line(line)
-        if data is not None:
-            return data
-    pytest.fail(f"no SUMMARY line from {proc.argv}:\n{proc.output()}")
-
 
 def run_secured_swarm(procs, router: SecureRouter, tmp_path: Path) -> None:
     dep = router.dep
@@ -478,7 +469,7 @@ def run_secured_swarm(procs, router: SecureRouter, tmp_path: Path) -> None:
         rc = started[name].wait(timeout=max(1.0, deadline - time.monotonic()))
         assert rc == 0, f"{name} exited {rc}:\n{started[name].output()}"
     started["wire"].stop()
-    physics = summary_of(started["physics"])
+    physics = started["physics"].summary()
     assert physics["collisions"] == 0, physics
     for rid in (1, 2):
         rms = physics["robots"][str(rid)]["rms_error_last10pct_m"]
@@ -487,17 +478,17 @@ def run_secured_swarm(procs, router: SecureRouter, tmp_path: Path) -> None:
     # listener saw (state and commands exactly; the 50 Hz truth within 1 %).
     wire = json.loads(wire_json.read_text())
     for rid in (1, 2):
-        own = summary_of(started[f"robot{rid}"])
+        own = started[f"robot{rid}"].summary()
         seen = wire["robots"][str(rid)]
         assert own["state_msgs"] > 0 and own["cmd_msgs"] > 0
         assert seen["state"]["msgs"] == own["state_msgs"], (rid, seen, own)
         assert seen["cmd"]["msgs"] == own["cmd_msgs"], (rid, seen, own)
         assert seen["telemetry"]["msgs"] == own["telemetry_msgs"], (rid, seen, own)
-    leader = summary_of(started["leader"])
+    leader = started["leader"].summary()
     assert wire["robots"]["3"]["state"]["msgs"] == leader["state_msgs"] > 0
     assert abs(wire["wire"]["truth"]["msgs"] - physics["truth_msgs"]) <= \
         0.01 * physics["truth_msgs"]
-    camera = summary_of(started["camera"])
+    camera = started["camera"].summary()
     assert wire["wire"]["camera"]["msgs"] > 0.9 * camera["fixes"] > 0
     assert physics["dropped"] == {}
 
