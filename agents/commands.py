@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from swarm.commands import (
+from swarm.ops.commands import (
     Subparsers,
     add_clock_args,
     add_zenoh_args,

@@ -1,6 +1,6 @@
 """The virtual leader's process: ``swarm leader SCENARIO``.
 
-It follows the scenario's reference trajectory (:mod:`swarm.leader`) and publishes its
+It follows the scenario's reference trajectory (:mod:`swarm.control.leader`) and publishes its
 state only when its velocity changes; between two such events its children extrapolate
 it exactly. A queryable answers late joiners with the latest state.
 """
@@ -14,14 +14,14 @@ from typing import Any
 
 import zenoh
 
-from swarm import keys
-from swarm.clock import TickSchedule
-from swarm.leader import LeaderController
-from swarm.messages import RobotState
-from swarm.node import LatestState, SeqCounter, resolve_clock, session_config, summary_line
-from swarm.router import handle_stop_signals
-from swarm.scenario import Scenario, load_scenario
-from swarm.transport import open_session
+from swarm.config.scenario import Scenario, load_scenario
+from swarm.control.leader import LeaderController
+from swarm.net import keys
+from swarm.net.clock import TickSchedule
+from swarm.net.messages import RobotState
+from swarm.net.node import LatestState, SeqCounter, resolve_clock, session_config, summary_line
+from swarm.net.transport import open_session
+from swarm.ops.router import handle_stop_signals
 
 __all__ = ["main", "run"]
 

@@ -1,11 +1,11 @@
 """One robot's process: ``swarm agent SCENARIO --id N``.
 
-The robot runs the same :class:`~swarm.controller.RobotController` as the in-process
+The robot runs the same :class:`~swarm.control.controller.RobotController` as the in-process
 engine. Around it, this shell does the I/O of a real robot:
 
 * localization: the overhead camera's fixes for this robot, each corrected for its
   latency with the robot's own commanded velocity, fused with the command in a
-  :class:`~swarm.estimator.PositionKalman` (predict every tick, update at every fix);
+  :class:`~swarm.control.estimator.PositionKalman` (predict every tick, update at every fix);
 * perception: the robots the camera reports within the sensing radius (the paper
   emulates onboard perception from the global view, section II-B);
 * neighbours: the last state its parent broadcast (and its children's, which law (14)
@@ -27,14 +27,15 @@ from typing import Any
 import numpy as np
 import zenoh
 
-from swarm import keys
-from swarm.clock import TickSchedule
-from swarm.controller import NeighbourState
-from swarm.estimator import PositionKalman
-from swarm.faults import LossInjector
-from swarm.linkage import wrap
-from swarm.messages import CameraFix, Command, RobotState, Telemetry
-from swarm.node import (
+from swarm.config.scenario import Scenario, load_scenario
+from swarm.control.controller import NeighbourState
+from swarm.control.estimator import PositionKalman
+from swarm.control.linkage import wrap
+from swarm.net import keys
+from swarm.net.clock import TickSchedule
+from swarm.net.faults import LossInjector
+from swarm.net.messages import CameraFix, Command, RobotState, Telemetry
+from swarm.net.node import (
     Inbox,
     LatestState,
     Liveness,
@@ -43,9 +44,8 @@ from swarm.node import (
     session_config,
     summary_line,
 )
-from swarm.router import handle_stop_signals
-from swarm.scenario import Scenario, load_scenario
-from swarm.transport import open_session
+from swarm.net.transport import open_session
+from swarm.ops.router import handle_stop_signals
 
 __all__ = ["LatencyStats", "main", "neighbour_state", "run"]
 

@@ -30,7 +30,7 @@ RESULTS = ROOT / "bench" / "results"
 if str(ROOT) not in sys.path:              # `python bench/x.py` from anywhere
     sys.path.insert(0, str(ROOT))
 
-from swarm.scenario import Scenario, parse_scenario  # noqa: E402
+from swarm.config.scenario import Scenario, parse_scenario  # noqa: E402
 
 
 # --------------------------------------------------------------------------------------
@@ -146,7 +146,7 @@ def md_table(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
 # --------------------------------------------------------------------------------------
 def raw_scenario(name: str) -> dict[str, Any]:
     """The YAML mapping of a shipped scenario (a fresh copy, free to edit)."""
-    path = ROOT / "swarm" / "scenarios" / f"{name}.yaml"
+    path = ROOT / "swarm" / "config" / "scenarios" / f"{name}.yaml"
     return yaml.safe_load(path.read_text(encoding="utf-8"))
 
 
@@ -165,17 +165,17 @@ def build(raw: dict[str, Any], source: str | None = None) -> Scenario:
 def tree_scenario(n_robots: int, seed: int = 0) -> tuple[dict[str, Any], str]:
     """A generated tree of ``n_robots``: ``(mapping, generator)``.
 
-    Uses ``swarm.generate.generate_tree`` when the package has it, else the fallback
+    Uses ``swarm.config.generate.generate_tree`` when the package has it, else the fallback
     :func:`fallback_tree` below (so the benchmarks do not depend on its arrival).
     """
     try:
-        from swarm.generate import generate_tree  # type: ignore[import-not-found]
+        from swarm.config.generate import generate_tree  # type: ignore[import-not-found]
     except ImportError:
         return fallback_tree(n_robots, seed), "bench._common.fallback_tree"
     tree = generate_tree(n_robots, seed)
     if isinstance(tree, Scenario):
-        return dict(tree.raw), "swarm.generate.generate_tree"
-    return copy.deepcopy(dict(tree)), "swarm.generate.generate_tree"
+        return dict(tree.raw), "swarm.config.generate.generate_tree"
+    return copy.deepcopy(dict(tree)), "swarm.config.generate.generate_tree"
 
 
 TURNS = [[0.0, 0.0, 0.0], [3.0, 0.0, 0.0], [5.0, 2.0, 0.0], [7.0, 2.0, 0.0], [9.0, 0.0, 0.0],
@@ -378,8 +378,8 @@ class Probe:
     def _run(self) -> None:
         import msgpack
 
-        from swarm import keys
-        from swarm.transport import load_config, open_session
+        from swarm.net import keys
+        from swarm.net.transport import load_config, open_session
 
         def recorder(rows: list[list[float]]) -> Any:
             def on_sample(sample: Any) -> None:
@@ -446,7 +446,7 @@ def launch(scenario: str | Path, *, trigger: str = "event", duration: float | No
         argv.append("--no-camera-noise")
     prober = None
     if probe:
-        from swarm.transport import free_tcp_port
+        from swarm.net.transport import free_tcp_port
 
         endpoint = f"tcp/127.0.0.1:{free_tcp_port()}"
         ns = f"bench{os.getpid()}x{int(time.time() * 1000) % 10**8}"

@@ -7,7 +7,7 @@ the best wall time is the figure (the others, and the CPU time, are kept in the 
 on a shared machine the spread says how loaded it was).
 
 Cases: ``paper_sim`` (3 robots at 100 Hz, its full 66.7 s mission) and generated trees
-(:func:`swarm.generate.generate_tree`, 20 Hz) of 10, 100, 300 and 1,000 robots, the
+(:func:`swarm.config.generate.generate_tree`, 20 Hz) of 10, 100, 300 and 1,000 robots, the
 larger ones over a shorter stretch of their 42 s mission.
 
     .venv/bin/python bench/bench_engine.py                 # ~1-2 min
@@ -43,7 +43,7 @@ except ImportError:                         # `python bench/bench_engine.py` fro
 from _common import _git, loadavg, machine_info  # noqa: E402
 
 from simulator.engine import Engine  # noqa: E402
-from swarm.scenario import Scenario, load_scenario  # noqa: E402
+from swarm.config.scenario import Scenario, load_scenario  # noqa: E402
 
 #: Simulated seconds per tree size (the trees' mission is 42 s; big ones run a stretch).
 TREE_DURATION = {10: 42.0, 100: 20.0, 300: 10.0, 1000: 5.0}
@@ -137,7 +137,7 @@ def main(argv: list[str] | None = None) -> int:
     runs.append(measure("paper_sim", paper, paper.duration_s, args.repeat or 5))
     print(f"paper_sim: {runs[-1]['sim_s_per_wall_s']:.1f}× real time", flush=True)
     if not args.no_trees:
-        from swarm.generate import generate_tree
+        from swarm.config.generate import generate_tree
 
         for n in args.sizes:
             t0 = time.perf_counter()

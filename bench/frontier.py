@@ -1,7 +1,7 @@
 """Savings frontier: formation error against messages, event trigger vs periodic vs continuous.
 
 For each scenario (``paper_sim``; ``tree20``, a generated tree of 20 robots
-(``swarm.generate.generate_tree(20, 0)``, straight leader path); ``tree20turn``, the same
+(``swarm.config.generate.generate_tree(20, 0)``, straight leader path); ``tree20turn``, the same
 tree with a leader path of four 45° turns), the in-process engine runs the whole mission
 for
 
@@ -54,7 +54,7 @@ from _common import (
     write_results,
 )
 
-from swarm.graph import gamma_bound
+from swarm.control.graph import gamma_bound
 
 FULL = {
     "sigma": [0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0],
@@ -407,7 +407,7 @@ def main(argv: list[str] | None = None) -> int:
             if turns:
                 raw, gen = with_turns(raw), f"{gen} + bench._common.with_turns"
         else:
-            raw, gen = raw_scenario(name), f"swarm/scenarios/{name}.yaml"
+            raw, gen = raw_scenario(name), f"swarm/config/scenarios/{name}.yaml"
         sc = build(raw)
         tasks = tasks_for(name, raw, grid, args.noise, args.seed)
         print(f"frontier: {name}: {len(tasks)} runs of {sc.duration_s:.1f} s "

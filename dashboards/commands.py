@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from swarm.commands import Subparsers, add_zenoh_args, lazy
+from swarm.ops.commands import Subparsers, add_zenoh_args, lazy
 
 
 def register_dashboard(sub: Subparsers) -> None:
-    from swarm.commands import positive_float
+    from swarm.ops.commands import positive_float
 
     p = sub.add_parser("dashboard", help="live terminal view of a running swarm (listen only)")
     add_zenoh_args(p)

@@ -14,9 +14,9 @@ Keeping out of the swarm's way
   Nothing the dashboard does can block the router or a publisher; a slow dashboard
   only loses samples of its own.
 * The UI thread drains the ring every frame: classify the key, count the payload
-  bytes (wire panel), then run the sample through a :class:`swarm.node.Inbox`
+  bytes (wire panel), then run the sample through a :class:`swarm.net.node.Inbox`
   callback (decode, validate, drop duplicates; bad messages are counted in its
-  :class:`~swarm.messages.DropCounter`, never raised) whose ``on_message`` is the
+  :class:`~swarm.net.messages.DropCounter`, never raised) whose ``on_message`` is the
   model's ``on_*`` method.
 * The liveliness callback is tiny (appends ``(key, alive)`` to a deque), as Zenoh runs
   every callback of a session on one FIFO (ZENOH-NOTES, slow callbacks).
@@ -44,10 +44,10 @@ from rich.live import Live
 
 from dashboards.model import DashboardModel
 from dashboards.render import render
-from swarm import keys
-from swarm.node import Inbox, session_config
-from swarm.scenario import Scenario, load_scenario
-from swarm.transport import handle_stop_signals, open_session
+from swarm.config.scenario import Scenario, load_scenario
+from swarm.net import keys
+from swarm.net.node import Inbox, session_config
+from swarm.net.transport import handle_stop_signals, open_session
 
 __all__ = ["DRAIN_MAX", "REFRESH_HZ", "RING_CAPACITY", "Feeder", "main", "run",
            "terminal_size"]

@@ -2,7 +2,7 @@
 
 :class:`DashboardModel` is fed the decoded, validated messages of one namespace (the
 process shell, :mod:`dashboards.live`, runs every sample through a
-:class:`swarm.node.Inbox` first, so bad messages never reach it) together with a clock
+:class:`swarm.net.node.Inbox` first, so bad messages never reach it) together with a clock
 value ``now`` (monotonic seconds, injected: tests pass plain numbers). From them it
 keeps what :mod:`dashboards.render` draws:
 
@@ -32,9 +32,9 @@ from collections import deque
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 
-from swarm.linkage import wrap
-from swarm.messages import CameraFix, RobotState, Telemetry, Truth
-from swarm.scenario import Scenario
+from swarm.config.scenario import Scenario
+from swarm.control.linkage import wrap
+from swarm.net.messages import CameraFix, RobotState, Telemetry, Truth
 
 __all__ = [
     "ALERT_TTL_S",
@@ -133,8 +133,8 @@ Vec3 = tuple[float, float, float]
 class RobotView:
     """What the dashboard knows of one robot (or of the virtual leader).
 
-    Attributes mirror the last :class:`~swarm.messages.Telemetry` (None until one
-    came), the last :class:`~swarm.messages.RobotState`, the last ground truth and
+    Attributes mirror the last :class:`~swarm.net.messages.Telemetry` (None until one
+    came), the last :class:`~swarm.net.messages.RobotState`, the last ground truth and
     camera fix, and the robot's liveliness.
     """
 
@@ -432,7 +432,7 @@ class DashboardModel:
             self.control_msgs += 1
 
     def on_drops(self, counts: Mapping[str, int]) -> None:
-        """The dashboard's own :class:`~swarm.messages.DropCounter` (``as_dict()``)."""
+        """The dashboard's own :class:`~swarm.net.messages.DropCounter` (``as_dict()``)."""
         self.drops = dict(counts)
 
     # -- queries ----------------------------------------------------------------------

@@ -1,7 +1,7 @@
 """``swarm report FILE [FILE2] --out DIR``: the paper's figures from a recording.
 
-Reads a recording of :mod:`swarm.bag` (from ``swarm record`` / ``swarm launch --record``
-or ``swarm simulate --record``), decodes every sample with :mod:`swarm.messages` and
+Reads a recording of :mod:`swarm.ops.bag` (from ``swarm record`` / ``swarm launch --record``
+or ``swarm simulate --record``), decodes every sample with :mod:`swarm.net.messages` and
 writes, with matplotlib's Agg renderer (no display needed):
 
 ======================== ==================================================================
@@ -34,7 +34,7 @@ Times are simulation times (the ``t`` field of the messages), so two recordings 
 whatever their wall-clock start. The four figures are drawn from the first recording.
 
 The scenario (obstacles, tank, nominal links, camera) is found, in this order, from
-``--scenario``, the header's name (:func:`swarm.scenario.load_scenario`), the header's
+``--scenario``, the header's name (:func:`swarm.config.scenario.load_scenario`), the header's
 embedded YAML, or the one shipped scenario whose leader and robot ids match the
 recording; without one the figures are drawn without obstacles.
 """
@@ -50,12 +50,12 @@ from typing import Any
 
 import numpy as np
 
-from swarm.bag import BagReader
+from swarm.config.scenario import Scenario, available_scenarios, load_scenario, parse_scenario
+from swarm.control.linkage import desired_edge, wrap
+from swarm.control.potential import Box, Sphere
 from swarm.errors import MessageError, ScenarioError, SwarmError
-from swarm.linkage import desired_edge, wrap
-from swarm.messages import CameraFix, Command, RobotState, Telemetry, Truth, decode
-from swarm.potential import Box, Sphere
-from swarm.scenario import Scenario, available_scenarios, load_scenario, parse_scenario
+from swarm.net.messages import CameraFix, Command, RobotState, Telemetry, Truth, decode
+from swarm.ops.bag import BagReader
 
 __all__ = [
     "FIGURES",

@@ -60,7 +60,7 @@ if [[ -e "$TLS/ca.pem" && "$FORCE" -eq 0 ]]; then
     echo "make-certs: $TLS/ca.pem exists (--force to issue a new CA and certificates)" >&2
     exit 1
 fi
-USERS="$("$PYTHON" -m swarm.compose users "$SCENARIO")"
+USERS="$("$PYTHON" -m swarm.ops.compose users "$SCENARIO")"
 WORK="$(mktemp -d)"
 trap 'rm -rf "$WORK"' EXIT
 

@@ -15,7 +15,7 @@
 #                                 -f DIR/docker-compose.secure.yml up)
 # Users: physics, camera, leader, robot<id> for each robot of SCENARIO (default
 # paper_pool), wire, dashboard, record. The access-control policy is generated from the
-# scenario (robot ids) by `python -m swarm.compose` (docs/DEPLOYMENT.md, "Security").
+# scenario (robot ids) by `python -m swarm.ops.compose` (docs/DEPLOYMENT.md, "Security").
 # --tls: run scripts/make-certs.sh DIR first; the configs then use TLS with mutual
 # authentication (DIR/tls/). --endpoint: connect endpoint written in the client configs
 # (default tcp/127.0.0.1:7447 or tls/127.0.0.1:7447; `--connect` on a command overrides
@@ -63,7 +63,7 @@ umask 077
 mkdir -p "$DIR/clients"
 chmod 700 "$DIR" "$DIR/clients"
 
-USERS="$("$PYTHON" -m swarm.compose users "$SCENARIO")"
+USERS="$("$PYTHON" -m swarm.ops.compose users "$SCENARIO")"
 DICT="$DIR/passwords.txt"
 if [[ -s "$DICT" && "$FORCE" -eq 0 ]]; then
     echo "make-credentials: keeping the passwords of $DICT (--force to rotate them)" >&2
@@ -77,5 +77,5 @@ else
 fi
 chmod 600 "$DICT"
 
-"$PYTHON" -m swarm.compose secure "$SCENARIO" --dir "$DIR" ${EXTRA[@]+"${EXTRA[@]}"}
+"$PYTHON" -m swarm.ops.compose secure "$SCENARIO" --dir "$DIR" ${EXTRA[@]+"${EXTRA[@]}"}
 echo "$DICT"

@@ -40,7 +40,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from swarm.camera_spec import CameraSpec
+from swarm.config.camera import CameraSpec
 
 __all__ = [
     "DICTIONARIES",

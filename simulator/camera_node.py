@@ -4,7 +4,7 @@ Each frame (at the camera's rate of simulated time) it takes the latest ground t
 from physics, renders the top-down view of the pool with OpenCV, degrades it (noise,
 blur), detects each robot's ArUco marker, maps the pixels to pool coordinates through
 the calibrated homography, adds the pressure sensor's depth, and publishes one
-:class:`~swarm.messages.CameraFix` per detected robot. Like the paper (section II-B) it
+:class:`~swarm.net.messages.CameraFix` per detected robot. Like the paper (section II-B) it
 also emulates each robot's onboard perception from the global view: the fix carries the
 robots and obstacles within the robot's sensing radius.
 """
@@ -20,13 +20,13 @@ import numpy as np
 import zenoh
 
 from simulator.camera import CameraModel, within
-from swarm import keys
-from swarm.clock import TickSchedule
-from swarm.messages import CameraFix, Truth
-from swarm.node import Inbox, SeqCounter, resolve_clock, session_config, summary_line
-from swarm.router import handle_stop_signals
-from swarm.scenario import Scenario, load_scenario
-from swarm.transport import open_session
+from swarm.config.scenario import Scenario, load_scenario
+from swarm.net import keys
+from swarm.net.clock import TickSchedule
+from swarm.net.messages import CameraFix, Truth
+from swarm.net.node import Inbox, SeqCounter, resolve_clock, session_config, summary_line
+from swarm.net.transport import open_session
+from swarm.ops.router import handle_stop_signals
 
 __all__ = ["main", "run"]
 

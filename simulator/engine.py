@@ -1,6 +1,6 @@
 """The in-process engine: a whole swarm stepped in lockstep, deterministic for a seed.
 
-Leader, every robot's :class:`~swarm.controller.RobotController` (the very code the
+Leader, every robot's :class:`~swarm.control.controller.RobotController` (the very code the
 robot processes run), the pool physics and an optional localization-noise model are
 stepped at the scenario's control tick. Broadcasts go through an in-memory "bus" of
 last states: robots are stepped parents first, so a robot sees the states its
@@ -29,12 +29,12 @@ from typing import Any
 import numpy as np
 
 from simulator.physics import VECTORIZE_FROM, build_physics, close_pairs
-from swarm.controller import NeighbourState, RobotController
-from swarm.estimator import PositionKalman
-from swarm.leader import LeaderController
-from swarm.linkage import desired_edge_xyz, link_state, wrap
-from swarm.scenario import Scenario, load_scenario
-from swarm.trigger import parse_policy
+from swarm.config.scenario import Scenario, load_scenario
+from swarm.control.controller import NeighbourState, RobotController
+from swarm.control.estimator import PositionKalman
+from swarm.control.leader import LeaderController
+from swarm.control.linkage import desired_edge_xyz, link_state, wrap
+from swarm.control.trigger import parse_policy
 
 __all__ = ["Engine", "RunResult", "run"]
 

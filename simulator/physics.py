@@ -26,8 +26,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from swarm.potential import Obstacle
-from swarm.scenario import Scenario
+from swarm.config.scenario import Scenario
+from swarm.control.potential import Obstacle
 
 __all__ = [
     "VECTORIZE_FROM",
@@ -138,7 +138,7 @@ class PoolPhysics:
     radii, max_speeds : sequence of float
         Per robot, m and m/s.
     obstacles : sequence of Obstacle
-        Static obstacles; tank walls are :class:`~swarm.potential.Plane` obstacles.
+        Static obstacles; tank walls are :class:`~swarm.control.potential.Plane` obstacles.
     actuator_tau : float
         Thruster lag, s (0 = ideal).
     current_mean, current_std, current_tau :

@@ -27,14 +27,14 @@ import numpy as np
 import zenoh
 
 from simulator.physics import build_physics
-from swarm import keys
-from swarm.clock import SimClock, TickSchedule
-from swarm.linkage import cumulative_angles, desired_edge
-from swarm.messages import POS_MAX, ClockInfo, Command, RobotState, Truth
-from swarm.node import Inbox, Liveness, SeqCounter, session_config, summary_line
-from swarm.router import handle_stop_signals
-from swarm.scenario import Scenario, load_scenario
-from swarm.transport import open_session
+from swarm.config.scenario import Scenario, load_scenario
+from swarm.control.linkage import cumulative_angles, desired_edge
+from swarm.net import keys
+from swarm.net.clock import SimClock, TickSchedule
+from swarm.net.messages import POS_MAX, ClockInfo, Command, RobotState, Truth
+from swarm.net.node import Inbox, Liveness, SeqCounter, session_config, summary_line
+from swarm.net.transport import open_session
+from swarm.ops.router import handle_stop_signals
 
 __all__ = ["FormationReferee", "main", "run"]
 

@@ -2,8 +2,8 @@
 
 The engine has no wire, so :func:`write_engine_bag` synthesizes what the Zenoh runtime
 would have published, from the engine's per-tick :class:`~simulator.engine.Trace`, as
-schema-valid :mod:`swarm.messages` under namespace ``"sim"``, in the format of
-:mod:`swarm.bag` (header ``source: "engine"``). ``t_rel`` is the simulation time (the
+schema-valid :mod:`swarm.net.messages` under namespace ``"sim"``, in the format of
+:mod:`swarm.ops.bag` (header ``source: "engine"``). ``t_rel`` is the simulation time (the
 run as if played at speed 1), so ``swarm replay`` plays it in real time.
 
 =========================== ================================= =======================
@@ -42,10 +42,10 @@ from typing import Any
 import numpy as np
 import yaml
 
-from swarm import keys
-from swarm.bag import BagWriter
-from swarm.messages import POS_MAX, RobotState, Telemetry, Truth
-from swarm.scenario import Scenario
+from swarm.config.scenario import Scenario
+from swarm.net import keys
+from swarm.net.messages import POS_MAX, RobotState, Telemetry, Truth
+from swarm.ops.bag import BagWriter
 
 __all__ = ["ENGINE_NS", "TELEMETRY_HZ", "write_engine_bag"]
 

@@ -32,8 +32,8 @@ from typing import Any
 
 import pytest
 
-from swarm.node import parse_summary_line
-from swarm.transport import free_tcp_port, wait_for_router
+from swarm.net.node import parse_summary_line
+from swarm.net.transport import free_tcp_port, wait_for_router
 
 PROCESS_TIMEOUT = 20.0  # s, default bound of every wait on a child process
 

@@ -1,4 +1,4 @@
-"""The recording format (swarm/bag.py) and engine recordings (simulator/recording.py)."""
+"""The recording format (swarm/ops/bag.py) and engine recordings (simulator/recording.py)."""
 
 from __future__ import annotations
 
@@ -10,10 +10,10 @@ from pathlib import Path
 import msgpack
 import pytest
 
-from swarm import keys
-from swarm.bag import FORMAT, VERSION, BagReader, BagWriter, class_counts, read_bag, rewrite_ns
 from swarm.errors import SwarmError
-from swarm.messages import RobotState, Telemetry, Truth, decode
+from swarm.net import keys
+from swarm.net.messages import RobotState, Telemetry, Truth, decode
+from swarm.ops.bag import FORMAT, VERSION, BagReader, BagWriter, class_counts, read_bag, rewrite_ns
 
 NS = "t1"
 

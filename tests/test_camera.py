@@ -1,4 +1,4 @@
-"""Tests of the camera configuration (swarm/camera_spec.py) and model (simulator/camera.py)."""
+"""Tests of the camera configuration (swarm/config/camera.py) and model (simulator/camera.py)."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from simulator.camera import (
     dictionary_for,
     within,
 )
-from swarm.camera_spec import CameraSpec
+from swarm.config.camera import CameraSpec
 from swarm.errors import ScenarioError
 
 WHERE = "pool.yaml: camera"

@@ -10,7 +10,7 @@ from typing import Any
 
 import pytest
 
-import swarm.scenario as scenario_mod
+import swarm.config.scenario as scenario_mod
 
 TIMEOUT = 120
 TOP_KEYS = {"scenario", "trigger", "duration_s", "tick_hz", "wall_s", "collisions",
@@ -64,7 +64,7 @@ def test_json_counts_are_consistent(summary: dict[str, Any]) -> None:
 
 
 def test_json_matches_scenario(summary: dict[str, Any]) -> None:
-    from swarm.scenario import load_scenario
+    from swarm.config.scenario import load_scenario
 
     sc = load_scenario(summary["scenario"])
     assert set(summary["robots"]) == {str(i) for i in sc.robot_ids}

@@ -27,9 +27,9 @@ import jsonschema
 import pytest
 import yaml
 
-from swarm import compose
-from swarm.scenario import load_scenario
-from swarm.transport import free_tcp_port, wait_for_router
+from swarm.config.scenario import load_scenario
+from swarm.net.transport import free_tcp_port, wait_for_router
+from swarm.ops import compose
 
 ROOT = Path(__file__).resolve().parents[1]
 SCHEMA = ROOT / "tests" / "data" / "compose-spec.json"
@@ -98,7 +98,7 @@ def test_other_scenarios_validate(scenario: str) -> None:
 
 
 def test_scenario_file_is_mounted(tmp_path: Path) -> None:
-    src = ROOT / "swarm" / "scenarios" / "paper_pool.yaml"
+    src = ROOT / "swarm" / "config" / "scenarios" / "paper_pool.yaml"
     own = tmp_path / "my_pool.yaml"
     own.write_text(src.read_text().replace("name: paper_pool", "name: my_pool"))
     doc = compose.compose_document(str(own))
@@ -173,15 +173,15 @@ def test_image_configs_parse_and_listen_in_a_container() -> None:
 
 
 def test_secure_router_templates_are_the_generator_output() -> None:
-    from swarm.compose import TlsFiles, router_config_text
+    from swarm.ops.compose import TlsFiles, router_config_text
 
     secure = ROOT / "broker_configs" / "secure"
     assert (secure / "router-secure.json5").read_text() == router_config_text("paper_pool"), (
-        "regenerate: python -m swarm.compose router-config > "
+        "regenerate: python -m swarm.ops.compose router-config > "
         "broker_configs/secure/router-secure.json5")
     tls = router_config_text("paper_pool", tls=TlsFiles(Path("/run/secrets/zenoh/tls")))
     assert (secure / "router-secure-tls.json5").read_text() == tls, (
-        "regenerate: python -m swarm.compose router-config --tls /run/secrets/zenoh/tls > "
+        "regenerate: python -m swarm.ops.compose router-config --tls /run/secrets/zenoh/tls > "
         "broker_configs/secure/router-secure-tls.json5")
 
 

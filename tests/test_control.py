@@ -7,20 +7,20 @@ import math
 import numpy as np
 import pytest
 
-from swarm.control import (
+from swarm.control.controller import NeighbourState, RobotController
+from swarm.control.graph import FormationGraph, Link
+from swarm.control.laws import (
     ControlParams,
     avoidance_control,
     cruise_control,
     project_tangential,
     saturate,
 )
-from swarm.controller import NeighbourState, RobotController
+from swarm.control.linkage import LinkSpec
+from swarm.control.pendulum import PendulumParams
+from swarm.control.potential import APFParams, Sphere
+from swarm.control.trigger import TriggerParams
 from swarm.errors import ConfigError
-from swarm.graph import FormationGraph, Link
-from swarm.linkage import LinkSpec
-from swarm.pendulum import PendulumParams
-from swarm.potential import APFParams, Sphere
-from swarm.trigger import TriggerParams
 
 K, OMEGA = 0.5, 0.3
 CP = ControlParams(k=K, omega=OMEGA, feedforward=True, max_speed=10.0)

@@ -13,8 +13,8 @@ from rich.console import Console
 from dashboards.live import Feeder
 from dashboards.model import TRAIL_LEN, DashboardModel, RateWindow
 from dashboards.render import render
-from swarm.messages import CameraFix, Command, RobotState, Telemetry, Truth
-from swarm.scenario import load_scenario
+from swarm.config.scenario import load_scenario
+from swarm.net.messages import CameraFix, Command, RobotState, Telemetry, Truth
 
 SIZES = [(80, 24), (120, 40)]
 

@@ -20,9 +20,9 @@ import zenoh
 from rich.console import Console
 
 from dashboards import live
-from swarm import keys
-from swarm.messages import Telemetry, Truth
-from swarm.transport import free_tcp_port, load_config, wait_for_router
+from swarm.net import keys
+from swarm.net.messages import Telemetry, Truth
+from swarm.net.transport import free_tcp_port, load_config, wait_for_router
 
 pytestmark = pytest.mark.zenoh
 

@@ -10,7 +10,7 @@ import pytest
 from scipy.linalg import expm
 
 from simulator.engine import Engine
-from swarm.scenario import load_scenario, parse_scenario
+from swarm.config.scenario import load_scenario, parse_scenario
 
 H = math.sqrt(0.5)
 # Desired edges of the section IV links, by hand (SPEC §2): 4→1, 1→2, 1→3.

@@ -1,4 +1,4 @@
-"""Tests of the robot's position Kalman filter (swarm/estimator.py)."""
+"""Tests of the robot's position Kalman filter (swarm/control/estimator.py)."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from simulator.camera import CameraModel
-from swarm.camera_spec import CameraSpec
-from swarm.estimator import PositionKalman, kf_predict, kf_update, measurement_cov
+from swarm.config.camera import CameraSpec
+from swarm.control.estimator import PositionKalman, kf_predict, kf_update, measurement_cov
 
 
 def test_object_and_function_forms_agree_to_1e_12():

@@ -19,10 +19,10 @@ import pytest
 import zenoh
 from launched import LaunchedSwarm
 
-from swarm import keys
 from swarm.errors import MessageError
-from swarm.messages import Command, RobotState, decode
-from swarm.transport import free_tcp_port
+from swarm.net import keys
+from swarm.net.messages import Command, RobotState, decode
+from swarm.net.transport import free_tcp_port
 
 pytestmark = [pytest.mark.zenoh, pytest.mark.slow]
 

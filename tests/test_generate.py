@@ -1,4 +1,4 @@
-"""Generated formation trees (swarm.generate): valid scenarios the engine runs cleanly."""
+"""Generated formation trees (swarm.config.generate): valid scenarios the engine runs cleanly."""
 
 from __future__ import annotations
 
@@ -11,12 +11,12 @@ import pytest
 import yaml
 
 from simulator.engine import Engine
-from swarm.generate import generate_tree
-from swarm.graph import gamma_bound
-from swarm.scenario import load_scenario
+from swarm.config.generate import generate_tree
+from swarm.config.scenario import load_scenario
+from swarm.control.graph import gamma_bound
 
 PAPER_SIM = yaml.safe_load(
-    (Path(__file__).resolve().parent.parent / "swarm" / "scenarios" / "paper_sim.yaml")
+    (Path(__file__).resolve().parent.parent / "swarm" / "config" / "scenarios" / "paper_sim.yaml")
     .read_text(encoding="utf-8"))
 
 

@@ -10,8 +10,8 @@ import re
 import numpy as np
 import pytest
 
+from swarm.control.graph import FormationGraph, Link, gamma_bound
 from swarm.errors import ConfigError, GraphError
-from swarm.graph import FormationGraph, Link, gamma_bound
 
 # Section IV: rows are robots 1, 2, 3, 4 (4 = virtual ASR); columns are links 4→1, 1→2, 1→3.
 D17 = np.array([

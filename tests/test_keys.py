@@ -7,9 +7,9 @@ import string
 
 import pytest
 
-from swarm import keys
 from swarm.errors import ConfigError
-from swarm.keys import KeyInfo
+from swarm.net import keys
+from swarm.net.keys import KeyInfo
 
 
 def test_builders_match_the_architecture_table():

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from swarm.graph import FormationGraph, Link
-from swarm.linkage import (
+from swarm.control.graph import FormationGraph, Link
+from swarm.control.linkage import (
     LinkSpec,
     cumulative_angles,
     desired_edge,

@@ -12,8 +12,8 @@ import msgpack
 import numpy as np
 import pytest
 
-from swarm import messages as m
 from swarm.errors import MessageError
+from swarm.net import messages as m
 
 
 def sample_messages() -> list[m.Message]:

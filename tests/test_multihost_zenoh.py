@@ -20,8 +20,8 @@ from pathlib import Path
 import pytest
 import zenoh
 
-from swarm import compose
-from swarm.transport import free_tcp_port, load_config, wait_for_router
+from swarm.net.transport import free_tcp_port, load_config, wait_for_router
+from swarm.ops import compose
 
 pytestmark = pytest.mark.zenoh
 

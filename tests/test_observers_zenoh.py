@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from swarm.bag import BagReader
+from swarm.ops.bag import BagReader
 
 pytestmark = [pytest.mark.zenoh, pytest.mark.slow]
 

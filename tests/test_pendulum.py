@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
+from swarm.control.linkage import wrap
+from swarm.control.pendulum import PendulumLink, PendulumParams, pendulum_rates
 from swarm.errors import ConfigError
-from swarm.linkage import wrap
-from swarm.pendulum import PendulumLink, PendulumParams, pendulum_rates
 
 DT = 0.01
 OMEGA = 0.5
@@ -19,7 +19,7 @@ ALPHA0, BETA0, D = 1.2, 0.3, 0.8
 
 
 def tangents(A: float, B: float) -> tuple[np.ndarray, np.ndarray]:
-    """t̂ = ∂ê/∂A normalized, ẑ = ∂ê/∂B, written out independently of swarm.linkage."""
+    """t̂ = ∂ê/∂A normalized, ẑ = ∂ê/∂B, written out independently of swarm.control.linkage."""
     return (np.array([-math.sin(A), math.cos(A), 0.0]),
             np.array([-math.sin(B) * math.cos(A), -math.sin(B) * math.sin(A), math.cos(B)]))
 

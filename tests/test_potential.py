@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
+from swarm.control.potential import APFParams, Box, Plane, Sphere, repulsion, repulsion_magnitude
 from swarm.errors import ConfigError
-from swarm.potential import APFParams, Box, Plane, Sphere, repulsion, repulsion_magnitude
 
 P = APFParams(eta=0.002, d0=0.05, d_r=0.5, d_sen=2.0, f_max=1.0, delta=0.1)
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from swarm.controller import NeighbourState
-from swarm.scenario import load_scenario
+from swarm.config.scenario import load_scenario
+from swarm.control.controller import NeighbourState
 
 
 def test_reattached_robot_keeps_its_place_in_the_formation() -> None:

@@ -15,10 +15,10 @@ from pathlib import Path
 
 import pytest
 
-from swarm import keys
-from swarm.bag import BagWriter, read_bag, rewrite_ns
-from swarm.messages import CameraFix, RobotState, Telemetry, Truth
-from swarm.node import parse_summary_line
+from swarm.net import keys
+from swarm.net.messages import CameraFix, RobotState, Telemetry, Truth
+from swarm.net.node import parse_summary_line
+from swarm.ops.bag import BagWriter, read_bag, rewrite_ns
 
 pytestmark = pytest.mark.zenoh
 

@@ -12,8 +12,8 @@ from dashboards.report import FIGURES, figure_comparison, load, write_report, wr
 from simulator.engine import Engine
 from simulator.recording import write_engine_bag
 from swarm.cli import main
+from swarm.config.scenario import load_scenario
 from swarm.errors import SwarmError
-from swarm.scenario import load_scenario
 
 MIN_STD = 15.0          # grey levels: a white page with a frame only is ~20 and has no colour
 MIN_COLOURS = 300       # distinct RGB values

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 import yaml
 
-import swarm.scenario as scenario_mod
+import swarm.config.scenario as scenario_mod
+from swarm.config.scenario import available_scenarios, load_scenario, parse_scenario
 from swarm.errors import ScenarioError
-from swarm.scenario import available_scenarios, load_scenario, parse_scenario
 
 SCENARIO_DIR = Path(scenario_mod.__file__).resolve().parent / "scenarios"
 SHIPPED = sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from simulator.engine import Engine
-from swarm.scenario import load_scenario
+from swarm.config.scenario import load_scenario
 
 
 @pytest.fixture(scope="module")

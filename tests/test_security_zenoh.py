@@ -26,9 +26,10 @@ from pathlib import Path
 import pytest
 import zenoh
 
-from swarm import compose, keys
-from swarm.scenario import load_scenario
-from swarm.transport import free_tcp_port, load_config
+from swarm.config.scenario import load_scenario
+from swarm.net import keys
+from swarm.net.transport import free_tcp_port, load_config
+from swarm.ops import compose
 
 pytestmark = pytest.mark.zenoh
 

@@ -12,10 +12,10 @@ from pathlib import Path
 import pytest
 import zenoh
 
-from swarm import keys, messages, transport
 from swarm.errors import ConfigError
-from swarm.router import READY_PREFIX, serve
-from swarm.wiremon import DATA_CLASSES, WireCounter, listen
+from swarm.net import keys, messages, transport
+from swarm.ops.router import READY_PREFIX, serve
+from swarm.ops.wire import DATA_CLASSES, WireCounter, listen
 
 pytestmark = pytest.mark.zenoh
 

@@ -7,8 +7,14 @@ import math
 import numpy as np
 import pytest
 
+from swarm.control.trigger import (
+    CommTrigger,
+    ModeTrigger,
+    TriggerParams,
+    comm_threshold,
+    parse_policy,
+)
 from swarm.errors import ConfigError
-from swarm.trigger import CommTrigger, ModeTrigger, TriggerParams, comm_threshold, parse_policy
 
 DT = 0.01
 

@@ -24,9 +24,9 @@ from collections.abc import Callable
 
 import zenoh
 
-from swarm.transport import config_endpoints, handle_stop_signals, load_config, open_session
+from swarm.net.transport import config_endpoints, handle_stop_signals, load_config, open_session
 
-# handle_stop_signals lives in swarm.transport; re-exported here for process shells.
+# handle_stop_signals lives in swarm.net.transport; re-exported here for process shells.
 __all__ = ["READY_PREFIX", "handle_stop_signals", "listening_endpoints", "run", "serve"]
 
 READY_PREFIX = "router listening on "

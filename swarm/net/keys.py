@@ -11,7 +11,7 @@ one router:
 - ``swarm/<ns>/sim/clock``: class ``clock``, a queryable answering ``ClockInfo``
 - ``swarm/<ns>/alive/<role>/<id>``: class ``alive``, liveliness tokens
 
-(payload schemas in :mod:`swarm.messages`).
+(payload schemas in :mod:`swarm.net.messages`).
 
 Every builder validates its arguments and raises :class:`swarm.errors.ConfigError`.
 The robot-keyed builders also accept the wildcard :data:`ANY` (``"*"``) in place of an
@@ -53,7 +53,7 @@ ANY = "*"
 """Wildcard accepted in place of a robot id (or an alive role / id) by the builders."""
 
 MAX_ROBOT_ID = 65535
-"""Largest robot id (ids are 0..65535, as in :mod:`swarm.messages`)."""
+"""Largest robot id (ids are 0..65535, as in :mod:`swarm.net.messages`)."""
 
 KeyClass = Literal["state", "cmd", "telemetry", "camera", "truth", "clock", "alive", "other"]
 

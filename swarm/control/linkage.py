@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swarm.graph import FormationGraph
+from swarm.control.graph import FormationGraph
 
 __all__ = [
     "LinkSpec",

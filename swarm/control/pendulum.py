@@ -8,7 +8,7 @@ the link back to its nominal angle once the obstacle is behind:
     β̇_l^d = (1 − ω) (F_i^o · ẑ_l) / (m d_l) − k_g · wrap(β_l^d − β_l^{d,0}).
 
 ``t̂_l`` is the in-plane direction perpendicular to the link, ``ẑ_l`` the out-of-plane
-one (:func:`swarm.linkage.edge_tangents`), ``I = m d_l²``. Deviation from the paper: (16)
+one (:func:`swarm.control.linkage.edge_tangents`), ``I = m d_l²``. Deviation from the paper: (16)
 integrates torque/inertia, which is a rate; this is its first-order (overdamped)
 reading, with the restoring term the paper describes in words but does not print.
 The deflection is bounded by ``max_deflection``.
@@ -20,8 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from swarm.control.linkage import edge_tangents_xyz, wrap
 from swarm.errors import ConfigError
-from swarm.linkage import edge_tangents_xyz, wrap
 
 __all__ = ["PendulumLink", "PendulumParams", "pendulum_rates"]
 

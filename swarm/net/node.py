@@ -27,11 +27,11 @@ from typing import Any
 
 import zenoh
 
-from swarm import keys
-from swarm.clock import SimClock
 from swarm.errors import ConfigError
-from swarm.faults import LossInjector
-from swarm.messages import (
+from swarm.net import keys
+from swarm.net.clock import SimClock
+from swarm.net.faults import LossInjector
+from swarm.net.messages import (
     DROP_STALE,
     ClockInfo,
     DropCounter,
@@ -40,7 +40,7 @@ from swarm.messages import (
     decode,
     decode_or_drop,
 )
-from swarm.transport import load_config
+from swarm.net.transport import load_config
 
 __all__ = [
     "SUMMARY_PREFIX",

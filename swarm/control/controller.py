@@ -27,11 +27,11 @@ from functools import cached_property
 
 import numpy as np
 
-from swarm.control import ControlParams, avoidance_control, cruise_control
-from swarm.linkage import LinkSpec, desired_edge_xyz, link_state, wrap
-from swarm.pendulum import PendulumLink, PendulumParams
-from swarm.potential import APFParams, Obstacle, Repulsion, repulsion_xyz
-from swarm.trigger import CommTrigger, ModeTrigger, Policy, TriggerParams
+from swarm.control.laws import ControlParams, avoidance_control, cruise_control
+from swarm.control.linkage import LinkSpec, desired_edge_xyz, link_state, wrap
+from swarm.control.pendulum import PendulumLink, PendulumParams
+from swarm.control.potential import APFParams, Obstacle, Repulsion, repulsion_xyz
+from swarm.control.trigger import CommTrigger, ModeTrigger, Policy, TriggerParams
 
 __all__ = ["Decision", "NeighbourState", "RobotController"]
 

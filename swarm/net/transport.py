@@ -16,7 +16,7 @@ before starting its clients.
 
 Notes
 -----
-The default configs are resolved as ``Path(__file__).parents[1] / "broker_configs"``,
+The default configs are resolved as ``Path(__file__).parents[2] / "broker_configs"``,
 i.e. beside the package in a source checkout (editable install, containers built from
 the repository). A wheel does not ship them: pass ``--config`` there;
 :func:`load_config` says so in its ConfigError.
@@ -54,7 +54,7 @@ __all__ = [
 
 Role = Literal["router", "client"]
 
-CONFIG_DIR = Path(__file__).resolve().parents[1] / "broker_configs"
+CONFIG_DIR = Path(__file__).resolve().parents[2] / "broker_configs"
 """Directory of the default Zenoh configs (``router.json5``, ``client.json5``)."""
 
 _ROLES = ("router", "client")

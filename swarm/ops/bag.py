@@ -21,7 +21,7 @@ it can be published again (:func:`run_replay`) or turned into figures
    ``t_rel`` is wall seconds since ``start_time`` (non-decreasing; for an ``engine``
    recording it is the simulation time, i.e. the run played at speed 1), ``key`` a
    concrete key under ``swarm/<ns>/``, ``payload`` the sample's bytes, unmodified
-   (normally one of the :mod:`swarm.messages` schemas; a recording does not decode
+   (normally one of the :mod:`swarm.net.messages` schemas; a recording does not decode
    them, so it also keeps what receivers would drop).
 
 The stream can be read with any msgpack library (``msgpack.Unpacker(f, raw=False)``).
@@ -33,7 +33,7 @@ line on stderr, flushed::
 
     record listening on swarm/<ns>/** -> FILE
 
-and at the end (``--duration``, SIGINT or SIGTERM) a :func:`swarm.node.summary_line`
+and at the end (``--duration``, SIGINT or SIGTERM) a :func:`swarm.net.node.summary_line`
 on stdout with the counts per key class. :func:`run_replay` prints
 ``replay publishing FILE -> swarm/<ns>/**`` on stderr when it starts and its own
 ``SUMMARY`` line at the end.
@@ -57,8 +57,8 @@ from typing import Any, BinaryIO, NamedTuple
 
 import msgpack
 
-from swarm import keys
 from swarm.errors import SwarmError
+from swarm.net import keys
 
 __all__ = [
     "FORMAT",
@@ -426,7 +426,7 @@ def read_bag(path: str | Path, *, allow_truncated: bool = False
 
 def class_counts(records: Any) -> dict[str, dict[str, int]]:
     """``{class: {"msgs", "bytes"}}`` of ``(t_rel, key, payload)`` records (key classes of
-    :func:`swarm.keys.parse`), classes in display order."""
+    :func:`swarm.net.keys.parse`), classes in display order."""
     counts: dict[str, list[int]] = {}
     cache: dict[str, str] = {}
     for _t, key, payload in records:
@@ -456,16 +456,16 @@ def _scenario_header(name: str | None) -> tuple[str, str | None]:
     """``(scenario, scenario_source)`` for ``--scenario NAME``: validated, YAML text kept.
 
     The name is kept as given (a shipped name or a path, what
-    :func:`swarm.scenario.load_scenario` accepts); the source is the file's text.
+    :func:`swarm.config.scenario.load_scenario` accepts); the source is the file's text.
     """
     if not name:
         return "", None
-    from swarm.scenario import load_scenario
+    from swarm.config.scenario import load_scenario, scenario_dir
 
     load_scenario(name)  # a clear ScenarioError before anything is recorded
     path = Path(name)
     if not (path.suffix in (".yaml", ".yml") or "/" in name):
-        path = Path(__file__).resolve().parent / "scenarios" / f"{name}.yaml"
+        path = scenario_dir() / f"{name}.yaml"
     try:
         return name, path.read_text(encoding="utf-8")
     except OSError:
@@ -507,7 +507,7 @@ def record(config: Any, ns: str, path: str | Path, *, duration: float | None = N
     """
     import zenoh
 
-    from swarm.transport import open_session
+    from swarm.net.transport import open_session
 
     if duration is None and stop_event is None:
         raise ValueError("record: give a duration or a stop_event")
@@ -594,8 +594,8 @@ def record(config: Any, ns: str, path: str | Path, *, duration: float | None = N
 
 def run_record(args: argparse.Namespace) -> int:
     """Handler of ``swarm record FILE [--connect E] [--ns NS] [--duration S] [--scenario N]``."""
-    from swarm.node import session_config, summary_line
-    from swarm.transport import handle_stop_signals
+    from swarm.net.node import session_config, summary_line
+    from swarm.net.transport import handle_stop_signals
 
     keys.validate_ns(args.ns)
     scenario, source = _scenario_header(getattr(args, "scenario", None))
@@ -653,7 +653,7 @@ def replay(config: Any, path: str | Path, *, ns: str | None = None, speed: float
     """
     import zenoh
 
-    from swarm.transport import open_session
+    from swarm.net.transport import open_session
 
     if not (speed > 0 and math.isfinite(speed)):
         raise ValueError(f"speed: expected a finite number > 0, got {speed!r}")
@@ -725,8 +725,8 @@ def run_replay(args: argparse.Namespace) -> int:
     command): the namespace chunk of each key is rewritten when it differs from the
     recording's.
     """
-    from swarm.node import session_config, summary_line
-    from swarm.transport import handle_stop_signals
+    from swarm.net.node import session_config, summary_line
+    from swarm.net.transport import handle_stop_signals
 
     keys.validate_ns(args.ns)
     config = session_config(args)

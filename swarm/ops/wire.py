@@ -3,7 +3,7 @@
 Like ``ros2 topic hz`` / ``bw``, but for a whole namespace: a client session
 subscribes to ``swarm/<ns>/**`` and counts messages and payload bytes per class
 (``state``, ``cmd``, ``telemetry``, ``camera``, ``truth``, ``other``; see
-:mod:`swarm.keys`) and per robot. It only listens, so it does not change the traffic
+:mod:`swarm.net.keys`) and per robot. It only listens, so it does not change the traffic
 it measures (the router forwards each sample once more, to it).
 
 Bytes are payload bytes (``len(sample.payload)``). The Zenoh framing adds about 11
@@ -42,8 +42,8 @@ from typing import Any
 
 import zenoh
 
-from swarm import keys
-from swarm.transport import handle_stop_signals, load_config, open_session
+from swarm.net import keys
+from swarm.net.transport import handle_stop_signals, load_config, open_session
 
 __all__ = [
     "DATA_CLASSES",

@@ -30,10 +30,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from swarm.config.scenario import Scenario, load_scenario
 from swarm.errors import SwarmError
-from swarm.node import parse_summary_line
-from swarm.scenario import Scenario, load_scenario
-from swarm.transport import free_tcp_port
+from swarm.net.node import parse_summary_line
+from swarm.net.transport import free_tcp_port
 
 __all__ = ["Child", "RestartPolicy", "Supervisor", "launch", "proc_usage", "run"]
 
@@ -450,7 +450,7 @@ def run(args: argparse.Namespace) -> int:
         raise SwarmError(f"--duration {args.duration:g} s is far beyond the mission "
                          f"({scenario.duration_s:.1f} s)")
     stop = threading.Event()
-    from swarm.router import handle_stop_signals
+    from swarm.ops.router import handle_stop_signals
 
     dashboard = not args.headless
     policy = RestartPolicy(args.restart, args.max_restarts, args.restart_backoff)

@@ -1,6 +1,6 @@
 """Scenario files: robots, links, obstacles, tank, gains, tick rate (YAML).
 
-A scenario is loaded by name (a file shipped in ``swarm/scenarios/``) or by path, and
+A scenario is loaded by name (a file shipped in ``swarm/config/scenarios/``) or by path, and
 validated in full on loading: every problem raises :class:`~swarm.errors.ScenarioError`
 naming the file and the field (``paper_sim.yaml: links[2].parent: ...``). Unknown keys
 are rejected, so a typo never silently falls back to a default.
@@ -21,16 +21,16 @@ from typing import Any
 import numpy as np
 import yaml
 
-from swarm.camera_spec import CameraSpec
-from swarm.control import ControlParams
-from swarm.controller import RobotController
+from swarm.config.camera import CameraSpec
+from swarm.control.controller import RobotController
+from swarm.control.graph import FormationGraph, Link, gamma_bound
+from swarm.control.laws import ControlParams
+from swarm.control.leader import ReferenceTrajectory
+from swarm.control.linkage import LinkSpec, desired_positions
+from swarm.control.pendulum import PendulumParams
+from swarm.control.potential import APFParams, Box, Obstacle, Plane, Sphere
+from swarm.control.trigger import TriggerParams, parse_policy
 from swarm.errors import ConfigError, GraphError, ScenarioError
-from swarm.graph import FormationGraph, Link, gamma_bound
-from swarm.leader import ReferenceTrajectory
-from swarm.linkage import LinkSpec, desired_positions
-from swarm.pendulum import PendulumParams
-from swarm.potential import APFParams, Box, Obstacle, Plane, Sphere
-from swarm.trigger import TriggerParams, parse_policy
 
 __all__ = [
     "LeaderSpec",
@@ -208,13 +208,13 @@ class Scenario:
 # --------------------------------------------------------------------------------------
 # Loading
 # --------------------------------------------------------------------------------------
-def _scenario_dir() -> Path:
+def scenario_dir() -> Path:
     return Path(__file__).resolve().parent / "scenarios"
 
 
 def available_scenarios() -> list[str]:
     """Names of the scenarios shipped with the package."""
-    return sorted(p.stem for p in _scenario_dir().glob("*.yaml"))
+    return sorted(p.stem for p in scenario_dir().glob("*.yaml"))
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
@@ -229,7 +229,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     path = Path(text_path)
     looks_like_path = path.suffix in (".yaml", ".yml") or "/" in text_path
     if not looks_like_path:
-        path = _scenario_dir() / f"{text_path}.yaml"
+        path = scenario_dir() / f"{text_path}.yaml"
         if not path.is_file():
             raise ScenarioError(text_path, f"no such scenario; shipped scenarios are "
                                 f"{available_scenarios()}, or give a path to a .yaml file")

@@ -108,7 +108,7 @@ def register_router(sub: Subparsers) -> None:
                    help="endpoint to listen on (repeatable; overrides the config)")
     p.add_argument("--connect", metavar="ENDPOINT", action="append", default=[],
                    help="another router to join (repeatable)")
-    p.set_defaults(func=lazy("swarm.router"))
+    p.set_defaults(func=lazy("swarm.ops.router"))
 
 
 def register_wire(sub: Subparsers) -> None:
@@ -118,7 +118,7 @@ def register_wire(sub: Subparsers) -> None:
                    help="seconds (default: until Ctrl-C)")
     p.add_argument("--json", metavar="FILE", help="write the summary as JSON")
     p.add_argument("--quiet", action="store_true", help="no live table, summary only")
-    p.set_defaults(func=lazy("swarm.wiremon"))
+    p.set_defaults(func=lazy("swarm.ops.wire"))
 
 
 def register_launch(sub: Subparsers) -> None:
@@ -147,7 +147,7 @@ def register_launch(sub: Subparsers) -> None:
                    help="robots re-publish their last state after S s of silence (0 = off)")
     p.add_argument("--drop-state", type=probability, default=0.0, metavar="P",
                    help="fault injection: robots drop incoming states with probability P")
-    p.set_defaults(func=lazy("swarm.launch"))
+    p.set_defaults(func=lazy("swarm.ops.launch"))
 
 
 def register_record(sub: Subparsers) -> None:
@@ -158,7 +158,7 @@ def register_record(sub: Subparsers) -> None:
                    help="seconds from the subscription (default: until Ctrl-C or SIGTERM)")
     p.add_argument("--scenario", default=None, metavar="NAME",
                    help="scenario name or YAML path, stored in the header (for swarm report)")
-    p.set_defaults(func=lazy("swarm.bag", "run_record"))
+    p.set_defaults(func=lazy("swarm.ops.bag", "run_record"))
 
 
 def register_replay(sub: Subparsers) -> None:
@@ -166,10 +166,10 @@ def register_replay(sub: Subparsers) -> None:
     p.add_argument("file")
     add_zenoh_args(p)
     p.add_argument("--speed", type=positive_float, default=1.0)
-    p.set_defaults(func=lazy("swarm.bag", "run_replay"))
+    p.set_defaults(func=lazy("swarm.ops.bag", "run_replay"))
 
 
 def register_compose(sub: Subparsers) -> None:
     p = sub.add_parser("compose", help="print a docker-compose.yml for a scenario")
     p.add_argument("scenario", nargs="?", default="paper_pool")
-    p.set_defaults(func=lazy("swarm.compose"))
+    p.set_defaults(func=lazy("swarm.ops.compose"))

@@ -1,0 +1,1 @@
+"""Configuration: scenario files, camera set-ups, generated formations."""

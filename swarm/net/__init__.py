@@ -1,0 +1,1 @@
+"""The wire: key space, message schemas, clock, Zenoh sessions and receive-side bookkeeping."""

@@ -1,0 +1,1 @@
+"""Operations: router, launcher/supervisor, compose generation, wire monitor, recording."""
