@@ -16,7 +16,7 @@ Keeping out of the swarm's way
 * The UI thread drains the ring every frame: classify the key, count the payload
   bytes (wire panel), then run the sample through a :class:`swarm.net.node.Inbox`
   callback (decode, validate, drop duplicates; bad messages are counted in its
-  :class:`~swarm.net.messages.DropCounter`, never raised) whose ``on_message`` is the
+  :class:`~swarm.net.receive.DropCounter`, never raised) whose ``on_message`` is the
   model's ``on_*`` method.
 * The liveliness callback is tiny (appends ``(key, alive)`` to a deque), as Zenoh runs
   every callback of a session on one FIFO (ZENOH-NOTES, slow callbacks).

@@ -432,7 +432,7 @@ class DashboardModel:
             self.control_msgs += 1
 
     def on_drops(self, counts: Mapping[str, int]) -> None:
-        """The dashboard's own :class:`~swarm.net.messages.DropCounter` (``as_dict()``)."""
+        """The dashboard's own :class:`~swarm.net.receive.DropCounter` (``as_dict()``)."""
         self.drops = dict(counts)
 
     # -- queries ----------------------------------------------------------------------

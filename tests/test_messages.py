@@ -14,6 +14,7 @@ import pytest
 
 from swarm.errors import MessageError
 from swarm.net import messages as m
+from swarm.net import receive as r
 
 
 def sample_messages() -> list[m.Message]:
@@ -384,7 +385,7 @@ def test_encode_decode_cost_is_small():
 # --------------------------------------------------------------------------- receivers
 
 def test_drop_counter():
-    drops = m.DropCounter()
+    drops = r.DropCounter()
     assert drops.total == 0 and drops.as_dict() == {}
     drops.count("state", m.DROP_STALE)
     drops.count("state", m.DROP_STALE, 2)
@@ -399,7 +400,7 @@ def test_drop_counter():
 
 
 def test_drop_counter_is_thread_safe():
-    drops = m.DropCounter()
+    drops = r.DropCounter()
 
     def work():
         for _ in range(5000):
@@ -414,19 +415,19 @@ def test_drop_counter_is_thread_safe():
 
 
 def test_decode_or_drop():
-    drops = m.DropCounter()
+    drops = r.DropCounter()
     good = payloads()[0]
-    assert m.decode_or_drop(good, "state", drops) == m.decode(good)
-    assert m.decode_or_drop(b"\xc1", "state", drops) is None
-    assert m.decode_or_drop(good, "cmd", drops) is None
-    assert m.decode_or_drop(b"", None, drops, klass="camera") is None
-    assert m.decode_or_drop(b"", None, drops) is None
+    assert r.decode_or_drop(good, "state", drops) == m.decode(good)
+    assert r.decode_or_drop(b"\xc1", "state", drops) is None
+    assert r.decode_or_drop(good, "cmd", drops) is None
+    assert r.decode_or_drop(b"", None, drops, klass="camera") is None
+    assert r.decode_or_drop(b"", None, drops) is None
     assert drops.as_dict() == {"camera.invalid": 1, "cmd.invalid": 1, "state.invalid": 1,
                                "unknown.invalid": 1}
 
 
 def test_seq_guard_drops_stale_and_duplicates():
-    guard = m.SeqGuard()
+    guard = r.SeqGuard()
     assert guard.last(1) is None
     assert guard.accept(1, 5)
     assert not guard.accept(1, 5)  # duplicate

@@ -31,15 +31,8 @@ from swarm.errors import ConfigError
 from swarm.net import keys
 from swarm.net.clock import SimClock
 from swarm.net.faults import LossInjector
-from swarm.net.messages import (
-    DROP_STALE,
-    ClockInfo,
-    DropCounter,
-    Message,
-    SeqGuard,
-    decode,
-    decode_or_drop,
-)
+from swarm.net.messages import DROP_STALE, ClockInfo, Message, decode
+from swarm.net.receive import DropCounter, SeqGuard, decode_or_drop
 from swarm.net.transport import load_config
 
 __all__ = [
