@@ -1,0 +1,92 @@
+"""The wire bytes are frozen: today's encoder writes what the msgpack encoder wrote.
+
+``tests/data/wire_v1.json`` holds the payloads that the hand-written msgpack encoder
+(before the schemas moved to msgspec) produced for the messages of :func:`fixed_messages`,
+as hex. Each is compared byte for byte with today's ``encode()``, and decodes back to the
+same message, so a recording or a peer of the old build interoperates with this one.
+
+Kills: a reordered field or map key (``"k"`` before ``"v"``), a float sent as float32 or
+as an int, an int in a wider format, a renamed wire field (``Truth.v`` as ``"v"``), the
+defaulted Telemetry fields omitted from the map.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from swarm.net import messages as m
+
+FIXTURES = Path(__file__).parent / "data" / "wire_v1.json"
+
+
+def fixed_messages() -> dict[str, m.Message]:
+    """Named messages covering every kind, edge values and normalised inputs."""
+    n = 30
+    return {
+        "state": m.RobotState(id=3, seq=12, t=1.25, p=(1.0, -2.0, 3.5), u=(0.1, 0.2, -0.3),
+                              A=0.5, B=-0.25, mode=1, events=4),
+        "state_edges": m.RobotState(id=65535, seq=2**63 - 1, t=-1e7, p=(1e4, -1e4, -0.0),
+                                    u=(50.0, -50.0, 0.0), A=-1e300, B=1e300, mode=0,
+                                    events=2**32),
+        "state_numpy": m.RobotState(id=np.int64(7), seq=np.uint32(300), t=np.float64(2.5),
+                                    p=np.array([1, 2, 3]), u=np.zeros(3), A=0, B=1,
+                                    mode=0, events=np.int16(-0 + 128)),
+        "cmd": m.Command(id=1, seq=70000, t=0.0, u=(0.0, 0.0, 1.0)),
+        "camera": m.CameraFix(id=1, seq=9, t=0.5, p=(0.0, 1.0, 2.0), std=(0.01, 0.01, 0.02),
+                              near=[(2, 1.0, 2.0, 3.0), (5, -1.0, 0.0, 0.5)],
+                              obstacles=["rock", "wall", "\u00e9t\u00e9"]),
+        "camera_bare": m.CameraFix(id=0, seq=0, t=0, p=(0, 0, 0), std=(0, 0, 0)),
+        "truth": m.Truth(seq=7, t=0.01, ids=[0, 1, 2], p=[(0, 0, 0), (1, 1, 1), (2, 2, 2)],
+                         v=[(0.0, 0.0, 0.0), (0.5, 0.0, 0.0), (0.0, -0.5, 0.0)], contacts=1,
+                         min_clearance=0.25),
+        "truth_empty": m.Truth(seq=0, t=0.0, ids=[], p=[], v=[], contacts=0,
+                               min_clearance=m.POS_MAX),
+        "truth_30": m.Truth(seq=1000, t=10.0, ids=np.arange(n), p=np.arange(3.0 * n).reshape(n, 3),
+                            v=np.full((n, 3), 0.25), contacts=3, min_clearance=-0.01),
+        "telemetry": m.Telemetry(id=2, seq=5, t=3.0, mode=0, ticks=300, events=12,
+                                 avoidance_ticks=0, updates=10, state_msgs=12, cmd_msgs=3,
+                                 err=0.05, link=(0.1, -0.2, 1.5), link_d=(0.1, -0.2, 1.4),
+                                 p_hat=(1.0, 2.0, 0.0), p_des=(1.1, 2.0, 0.0), kf_std=0.02,
+                                 dropped={"state.stale": 2, "camera.invalid": 1},
+                                 missed_ticks=1, last_event_t=2.9),
+        "telemetry_defaults": m.Telemetry(id=1, seq=0, t=0.0, mode=1, ticks=0, events=0,
+                                          avoidance_ticks=0, updates=0, state_msgs=0,
+                                          cmd_msgs=0, err=0.0, link=(0, 0, 1),
+                                          link_d=(0, 0, 1), p_hat=(0, 0, 0),
+                                          p_des=(0, 0, 0), kf_std=0.0),
+        "clock": m.ClockInfo(epoch=1.7e9, speed=4.0),
+        "clock_slow": m.ClockInfo(epoch=0.0, speed=1e-6),
+    }
+
+
+def write_fixtures() -> None:  # pragma: no cover - run once, with the old encoder
+    FIXTURES.write_text(json.dumps({name: msg.encode().hex()
+                                    for name, msg in fixed_messages().items()}, indent=1)
+                        + "\n")
+
+
+def _fixtures() -> dict[str, str]:
+    return json.loads(FIXTURES.read_text())
+
+
+def test_fixture_set_is_complete():
+    """Kills: a fixture file that silently lost entries (the loop below would pass)."""
+    assert set(_fixtures()) == set(fixed_messages())
+    assert {type(msg).KIND for msg in fixed_messages().values()} == set(m.KINDS)
+
+
+@pytest.mark.parametrize("name", sorted(fixed_messages()))
+def test_encode_is_byte_identical_to_the_old_encoder(name):
+    """Kills: any change of the bytes on the wire for an unchanged message."""
+    msg = fixed_messages()[name]
+    old = bytes.fromhex(_fixtures()[name])
+    assert msg.encode() == old
+    assert m.decode(old, type(msg).KIND) == msg
+
+
+if __name__ == "__main__":  # pragma: no cover
+    write_fixtures()
