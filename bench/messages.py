@@ -20,9 +20,9 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import machine_info, md_table, write_results  # noqa: E402
+from _common import machine_info, md_table, write_results
 
-from swarm.net import messages as m  # noqa: E402
+from swarm.net import messages as m
 
 
 def builders() -> dict[str, Any]:

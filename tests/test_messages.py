@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import random
 import threading
 import time
 
 import msgpack
+import msgspec
 import numpy as np
 import pytest
 
@@ -88,7 +88,7 @@ def test_decoded_vectors_are_tuples_of_float():
 
 def test_messages_are_frozen():
     msg = sample_messages()[0]
-    with pytest.raises(dataclasses.FrozenInstanceError):
+    with pytest.raises(AttributeError):  # msgspec: "immutable type"
         msg.seq = 5  # type: ignore[misc]
     tel = sample_messages()[7]
     with pytest.raises(TypeError):
@@ -175,14 +175,14 @@ def test_invalid_fields_raise_on_construction_and_decode(field, value, match):
     lambda: m.ClockInfo(epoch=-1.0, speed=1.0),
     lambda: m.ClockInfo(epoch=1.7e9, speed=0.0),
     lambda: m.ClockInfo(epoch=1.7e9, speed=math.nan),
-    lambda: dataclasses.replace(sample_messages()[7], err=-0.1),
-    lambda: dataclasses.replace(sample_messages()[7], link=(0.0, 0.0, -1.0)),
-    lambda: dataclasses.replace(sample_messages()[7], kf_std=math.nan),
-    lambda: dataclasses.replace(sample_messages()[7], dropped={"x": -1}),
-    lambda: dataclasses.replace(sample_messages()[7], dropped={3: 1}),
-    lambda: dataclasses.replace(sample_messages()[7], dropped={"x" * 65: 1}),
-    lambda: dataclasses.replace(sample_messages()[7], dropped=[("x", 1)]),
-    lambda: dataclasses.replace(sample_messages()[7], mode=-1),
+    lambda: msgspec.structs.replace(sample_messages()[7], err=-0.1),
+    lambda: msgspec.structs.replace(sample_messages()[7], link=(0.0, 0.0, -1.0)),
+    lambda: msgspec.structs.replace(sample_messages()[7], kf_std=math.nan),
+    lambda: msgspec.structs.replace(sample_messages()[7], dropped={"x": -1}),
+    lambda: msgspec.structs.replace(sample_messages()[7], dropped={3: 1}),
+    lambda: msgspec.structs.replace(sample_messages()[7], dropped={"x" * 65: 1}),
+    lambda: msgspec.structs.replace(sample_messages()[7], dropped=[("x", 1)]),
+    lambda: msgspec.structs.replace(sample_messages()[7], mode=-1),
 ])
 def test_invalid_messages_of_other_kinds(build):
     with pytest.raises(MessageError):
@@ -356,11 +356,11 @@ def test_fuzz_only_message_errors():
 def test_random_values_in_every_field_never_escape_as_other_errors():
     rng = random.Random(7)
     for msg in sample_messages():
-        names = [f.name for f in dataclasses.fields(msg)]
+        names = list(msg.__struct_fields__)
         for _ in range(300):
             changes = {rng.choice(names): _random_obj(rng) for _ in range(rng.randint(1, 2))}
             try:
-                built = dataclasses.replace(msg, **changes)
+                built = msgspec.structs.replace(msg, **changes)
             except MessageError:
                 continue
             assert m.decode(built.encode()) == built
@@ -395,7 +395,7 @@ def test_drop_counter():
     assert drops.as_dict() == {"camera.invalid": 1, "state.stale": 3}
     assert drops.by_class() == {"state": 3, "camera": 1}
     assert drops.by_reason() == {"stale": 3, "invalid": 1}
-    tel = dataclasses.replace(sample_messages()[7], dropped=drops.as_dict())
+    tel = msgspec.structs.replace(sample_messages()[7], dropped=drops.as_dict())
     assert m.decode(tel.encode()).dropped == drops.as_dict()
 
 

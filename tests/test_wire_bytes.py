@@ -90,3 +90,27 @@ def test_encode_is_byte_identical_to_the_old_encoder(name):
 
 if __name__ == "__main__":  # pragma: no cover
     write_fixtures()
+
+
+OLD_BAG = Path(__file__).parent / "data" / "paper_sim_v1.bag"
+
+
+def test_an_old_recording_decodes_and_re_encodes_to_its_bytes():
+    """A recording made by the old encoder (``swarm simulate paper_sim --duration 1
+    --record``, before msgspec): every payload decodes, and re-encodes to the very bytes
+    recorded. Read with plain msgpack (header, then ``(t, key, payload)`` records), so the
+    test does not depend on the recorder's own reader.
+
+    Kills: a decoder stricter than the old one, or an encoder that differs on real data.
+    """
+    import msgpack
+
+    with OLD_BAG.open("rb") as f:
+        records = list(msgpack.Unpacker(f, raw=False))
+    assert records[0]["format"] == "swarm-bag" and records[0]["version"] == 1
+    kinds: dict[str, int] = {}
+    for _t, _key, payload in records[1:]:
+        msg = m.decode(payload)
+        assert msg.encode() == payload
+        kinds[msg.KIND] = kinds.get(msg.KIND, 0) + 1
+    assert kinds["truth"] == 100 and kinds["state"] >= 3 and kinds["telemetry"] >= 3

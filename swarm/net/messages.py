@@ -2,7 +2,7 @@
 
 Every message is a msgpack map carrying the schema version ``"v"``
 (:data:`SCHEMA_VERSION`) and its kind ``"k"``, then the fields of one of the frozen
-dataclasses below, under their attribute names:
+``msgspec.Struct`` classes below, under their attribute names:
 
 =========== ========= ================================================================
 class       ``k``     fields
@@ -21,11 +21,29 @@ ClockInfo   clock     epoch, speed
 Vectors travel as msgpack arrays of float64 and are tuples of ``float`` in Python
 (numpy arrays and ints are accepted by the constructors and converted).
 
-Validation happens in the constructors, so a sender cannot build (or encode) what a
-receiver would reject, and :func:`decode` is the same validation applied to the bytes:
-whatever the payload (truncated msgpack, wrong types, missing or extra fields, NaN or
+The schema is declared once, as msgspec types: each class is a
+``msgspec.Struct(frozen=True, tag_field="k", tag=<kind>, forbid_unknown_fields=True)``
+whose fields carry their ranges as ``Annotated[..., msgspec.Meta(ge=..., le=...,
+max_length=...)]``; msgspec checks them in C. Two things are added by hand, and both
+keep the wire format of the first (hand-written) encoder byte for byte
+(``tests/test_wire_bytes.py`` compares against that encoder's saved output and an old
+recording):
+
+- the ``"v"`` entry. msgspec writes the tag first (``{"k", <fields>}``); the old maps
+  start with ``"v"``, so :meth:`encode` swaps msgspec's map header for one with one more
+  entry followed by ``"v": 1``. :func:`decode` reads the map untyped, checks and removes
+  ``"v"``, checks the kind and that every field is present (no defaults on the wire),
+  then converts it with ``msgspec.convert``.
+- validation on construction. A Struct's ``__init__`` does not check types; the
+  ``__post_init__`` hook converts the arguments through the same schema (numpy arrays
+  and scalars become tuples and Python numbers first), so a sender cannot build (or
+  encode) what a receiver would reject.
+
+Whatever the payload (truncated msgpack, wrong types, missing or extra fields, NaN or
 infinite numbers, out-of-range values, more than :data:`MAX_PAYLOAD` bytes, an unknown
-version or kind), it raises :class:`swarm.errors.MessageError` and nothing else.
+version or kind), :func:`decode` raises :class:`swarm.errors.MessageError` and nothing
+else, naming the field (``state.p[1]: expected a finite number, got nan``). Use
+``msgspec.structs.replace`` (which validates) to change a field of a message.
 
 Ranges (SI units): position components ``|x| <= POS_MAX`` (1e4 m), velocity components
 ``|u| <= VEL_MAX`` (50 m/s), ids ``0..MAX_ID`` (65535), ``0 <= seq <= MAX_COUNT``,
@@ -56,13 +74,14 @@ from __future__ import annotations
 
 import math
 import numbers
+import re
 import threading
-from collections.abc import Callable, Iterable, Mapping
-from dataclasses import dataclass, field, fields
+from collections.abc import Iterable, Mapping
 from types import MappingProxyType
-from typing import Any, ClassVar, Union
+from typing import Annotated, Any, ClassVar, Union, get_args, get_origin
 
-import msgpack
+import msgspec
+from msgspec import Meta
 
 from swarm.errors import MessageError
 
@@ -105,184 +124,105 @@ _SPEED_MIN, _SPEED_MAX = 1.0e-6, 1.0e6  # simulated s per wall s
 _MAX_NAME = 128  # characters of an obstacle name
 _MAX_DROP_KEY = 64  # characters of a Telemetry.dropped key
 _MAX_DROP_ENTRIES = 256
+_MAX_ROBOTS = 4096  # Truth / CameraFix list bound (the payload limit binds first)
 
 DROP_INVALID = "invalid"
 """DropCounter reason: the payload failed :func:`decode`."""
 DROP_STALE = "stale"
 """DropCounter reason: :meth:`SeqGuard.accept` refused the sequence number."""
 
-_Check = Callable[[Any, str], Any]
+
+# ---------------------------------------------------------------------------
+# constrained field types (msgspec checks them in C, on decode and on construction)
+# ---------------------------------------------------------------------------
+
+Id = Annotated[int, Meta(ge=0, le=MAX_ID)]
+Count = Annotated[int, Meta(ge=0, le=MAX_COUNT)]
+Mode = Annotated[int, Meta(ge=0, le=1)]
+Time = Annotated[float, Meta(ge=-T_MAX, le=T_MAX)]
+Finite = Annotated[float, Meta(ge=-_FMAX, le=_FMAX)]
+NonNeg = Annotated[float, Meta(ge=0.0, le=_FMAX)]
+Pos = Annotated[float, Meta(ge=-POS_MAX, le=POS_MAX)]
+Vel = Annotated[float, Meta(ge=-VEL_MAX, le=VEL_MAX)]
+Std = Annotated[float, Meta(ge=0.0, le=_STD_MAX)]
+Pos3 = tuple[Pos, Pos, Pos]
+Vel3 = tuple[Vel, Vel, Vel]
+Std3 = tuple[Std, Std, Std]
+Fin3 = tuple[Finite, Finite, Finite]
+Near = tuple[Id, Pos, Pos, Pos]
+Name = Annotated[str, Meta(min_length=1, max_length=_MAX_NAME)]
+DropKey = Annotated[str, Meta(min_length=1, max_length=_MAX_DROP_KEY)]
+Vec3 = tuple[float, float, float]
 
 
 # ---------------------------------------------------------------------------
-# field checkers: check(value, name) -> normalised value, or raise MessageError
+# the base class: validation on construction, encode()
 # ---------------------------------------------------------------------------
+
+_local = threading.local()  # .trusted: msgspec itself is building the message
+
 
 def _tname(x: object) -> str:
     return type(x).__name__
 
 
-def _as_int(x: Any, name: str) -> int:
-    # Slow path: numpy integers and other Integral types (never bool).
-    if isinstance(x, bool) or not isinstance(x, numbers.Integral):
-        raise MessageError(f"{name}: expected an int, got {_tname(x)}")
-    return int(x)
-
-
-def _as_float(x: Any, name: str) -> float:
-    # Slow path: ints, numpy floats, other Real types (never bool).
-    if isinstance(x, bool) or not isinstance(x, numbers.Real):
-        raise MessageError(f"{name}: expected a number, got {_tname(x)}")
-    try:
-        return float(x)
-    except (OverflowError, ValueError, TypeError):
-        raise MessageError(f"{name}: number out of range: {x!r}") from None
-
-
-def _int_check(lo: int, hi: int) -> _Check:
-    def check(x: Any, name: str) -> int:
-        if type(x) is not int:
-            x = _as_int(x, name)
-        if not lo <= x <= hi:
-            raise MessageError(f"{name}: expected {lo}..{hi}, got {x}")
+def _plain(x: Any) -> Any:
+    """Constructor arguments as msgspec converts them: numpy arrays and scalars to
+    lists and Python numbers, other integral / real numbers to int / float, mappings to
+    dicts, other iterables (not strings) to lists. Anything else is left for msgspec to
+    reject with a message naming the field."""
+    t = type(x)
+    if t is float or t is int or t is str:
         return x
-
-    check.fast = f"(type({{v}}) is int and {lo!r} <= {{v}} <= {hi!r})"  # type: ignore[attr-defined]
-    return check
-
-
-def _range_error(name: str, x: float, lo: float, hi: float) -> MessageError:
-    if not math.isfinite(x):
-        return MessageError(f"{name}: expected a finite number, got {x!r}")
-    return MessageError(f"{name}: expected {lo:g}..{hi:g}, got {x!r}")
-
-
-def _float_check(lo: float, hi: float) -> _Check:
-    def check(x: Any, name: str) -> float:
-        if type(x) is not float:
-            x = _as_float(x, name)
-        if not lo <= x <= hi:  # also false for NaN
-            raise _range_error(name, x, lo, hi)
+    if t is tuple or t is list:
+        for e in x:
+            te = type(e)
+            if te is not float and te is not int:
+                return [_plain(e) for e in x]
+        return x  # already plain numbers (the hot path)
+    if isinstance(x, (bool, str, bytes, bytearray)) or x is None:
         return x
-
-    check.fast = f"(type({{v}}) is float and {lo!r} <= {{v}} <= {hi!r})"  # type: ignore[attr-defined]
-    return check
-
-
-def _as_tuple(x: Any, name: str, what: str) -> tuple[Any, ...]:
-    if type(x) is tuple:
-        return x
-    if isinstance(x, (str, bytes, bytearray, Mapping)) or not isinstance(x, Iterable):
-        raise MessageError(f"{name}: expected {what}, got {_tname(x)}")
-    try:
-        tolist = getattr(x, "tolist", None)  # numpy arrays: fast, and plain floats
-        return tuple(tolist() if callable(tolist) else x)
-    except Exception as exc:  # a broken iterable
-        raise MessageError(f"{name}: expected {what}, got {_tname(x)} ({exc})") from None
-
-
-def _vec3_check(lo: float, hi: float) -> _Check:
-    one = _float_check(lo, hi)
-
-    def check(x: Any, name: str) -> tuple[float, float, float]:
-        x = _as_tuple(x, name, "3 numbers")
-        if len(x) != 3:
-            raise MessageError(f"{name}: expected 3 numbers, got {len(x)}")
-        a, b, c = x
-        if (type(a) is float and type(b) is float and type(c) is float
-                and lo <= a <= hi and lo <= b <= hi and lo <= c <= hi):
-            return x  # fast path: already a tuple of valid floats
-        return (one(a, f"{name}[0]"), one(b, f"{name}[1]"), one(c, f"{name}[2]"))
-
-    elem = " and ".join(
-        f"type({{v}}[{i}]) is float and {lo!r} <= {{v}}[{i}] <= {hi!r}" for i in range(3)
-    )
-    check.fast = f"(type({{v}}) is tuple and len({{v}}) == 3 and {elem})"  # type: ignore[attr-defined]
-    return check
+    tolist = getattr(x, "tolist", None)  # numpy arrays and scalars
+    if callable(tolist):
+        return tolist()
+    if isinstance(x, Mapping):
+        return {_plain(k): _plain(v) for k, v in x.items()}
+    if isinstance(x, numbers.Integral):
+        return int(x)
+    if isinstance(x, numbers.Real):
+        try:
+            return float(x)
+        except (OverflowError, ValueError, TypeError):
+            return x
+    if isinstance(x, Iterable):
+        try:
+            return [_plain(e) for e in x]
+        except Exception:  # a broken iterable: msgspec rejects it by type
+            return x
+    return x
 
 
-def _seq_check(item: _Check, max_len: int, what: str) -> _Check:
-    def check(x: Any, name: str) -> tuple[Any, ...]:
-        x = _as_tuple(x, name, f"a list of {what}")
-        if len(x) > max_len:
-            raise MessageError(f"{name}: expected at most {max_len} items, got {len(x)}")
-        return tuple([item(e, f"{name}[{i}]") for i, e in enumerate(x)])
-
-    return check
-
-
-def _str_check(max_len: int) -> _Check:
-    def check(x: Any, name: str) -> str:
-        if type(x) is not str:
-            raise MessageError(f"{name}: expected a string, got {_tname(x)}")
-        if not 0 < len(x) <= max_len:
-            raise MessageError(f"{name}: expected 1..{max_len} characters, got {len(x)}")
-        return x
-
-    return check
-
-
-_id = _int_check(0, MAX_ID)
-_count = _int_check(0, MAX_COUNT)
-_mode = _int_check(0, 1)
-_time = _float_check(-T_MAX, T_MAX)
-_finite = _float_check(-_FMAX, _FMAX)
-_nonneg = _float_check(0.0, _FMAX)
-_pos3 = _vec3_check(-POS_MAX, POS_MAX)
-_vel3 = _vec3_check(-VEL_MAX, VEL_MAX)
-_std3 = _vec3_check(0.0, _STD_MAX)
-_fin3 = _vec3_check(-_FMAX, _FMAX)
-_pos1 = _float_check(-POS_MAX, POS_MAX)
-
-
-def _near_item(x: Any, name: str) -> tuple[int, float, float, float]:
-    x = _as_tuple(x, name, "(id, x, y, z)")
-    if len(x) != 4:
-        raise MessageError(f"{name}: expected (id, x, y, z), got {len(x)} items")
-    return (_id(x[0], f"{name}.id"), _pos1(x[1], f"{name}.x"),
-            _pos1(x[2], f"{name}.y"), _pos1(x[3], f"{name}.z"))
-
-
-def _dropped(x: Any, name: str) -> Mapping[str, int]:
-    if not isinstance(x, Mapping):
-        raise MessageError(f"{name}: expected a map of str to int, got {_tname(x)}")
-    if len(x) > _MAX_DROP_ENTRIES:
-        raise MessageError(f"{name}: expected at most {_MAX_DROP_ENTRIES} entries, got {len(x)}")
-    key = _str_check(_MAX_DROP_KEY)
-    out = {key(k, f"{name} key"): _count(v, f"{name}[{k!r}]") for k, v in x.items()}
-    return MappingProxyType(out)
-
-
-_MAX_ROBOTS = 4096  # Truth / CameraFix list bound (the payload limit binds first)
-
-
-# ---------------------------------------------------------------------------
-# message classes
-# ---------------------------------------------------------------------------
-
-class _Message:
+class _Message(msgspec.Struct, frozen=True, tag_field="k", forbid_unknown_fields=True):
     """Common behaviour: validation on construction, :meth:`encode`."""
 
-    __slots__ = ()
     KIND: ClassVar[str]
-    _SPEC: ClassVar[tuple[tuple[str, str, _Check], ...]]  # (attribute, "kind.attr", check)
-    _WIRESET: ClassVar[frozenset[str]]  # field names on the wire
-    _FROM_WIRE: ClassVar[dict[str, str] | None]  # wire name -> attribute, where they differ
+    _PREFIX: ClassVar[bytes]  # map header (fields + 2) and the "v" entry
+    _SKIP: ClassVar[int]  # bytes of msgspec's own map header (fields + 1)
+    _WIRESET: ClassVar[frozenset[str]]  # keys of the wire map but "v"
 
     def __post_init__(self) -> None:
-        if self._fast_ok():
+        if getattr(_local, "trusted", False):
+            self._check_more()  # msgspec checked the fields; the cross-field rules
             return
-        setter = object.__setattr__
-        for attr, qual, check in self._SPEC:
-            value = getattr(self, attr)
-            checked = check(value, qual)
-            if checked is not value:
-                setter(self, attr, checked)
-        self._check_more()
-
-    def _fast_ok(self) -> bool:
-        """True if every field is already valid and normalised (generated by _finish)."""
-        return False
+        # Built by user code: msgspec's __init__ does not check, so convert the values
+        # through the schema (as a decoder would) and keep the normalised result.
+        cls = type(self)
+        values = dict(zip(self.__struct_encode_fields__,
+                          map(_plain, msgspec.structs.astuple(self))))
+        checked = _convert(cls, values)
+        setter = msgspec.structs.force_setattr
+        for name, new in zip(self.__struct_fields__, msgspec.structs.astuple(checked)):
+            setter(self, name, new)
 
     def _check_more(self) -> None:
         """Cross-field checks (none by default)."""
@@ -301,78 +241,130 @@ class _Message:
             If the encoding is larger than :data:`MAX_PAYLOAD` (e.g. too many items in
             a list).
         """
-        data = _packer().pack(self._to_map())
+        # msgspec writes {"k", <fields>}; the map gets one more entry, "v", in front.
+        data = self._PREFIX + _ENCODER.encode(self)[self._SKIP:]
         if len(data) > MAX_PAYLOAD:
             raise MessageError(
                 f"{self.KIND}: encoded size {len(data)} bytes exceeds MAX_PAYLOAD={MAX_PAYLOAD}"
             )
         return data
 
-    def _to_map(self) -> dict[str, Any]:
-        """``{"v", "k", <fields>}`` (generated by _finish)."""
-        raise NotImplementedError
+
+def _finish(cls: type[_Message]) -> None:
+    """Attach the wire constants of a message class (once msgspec has built it)."""
+    tag = cls.__struct_config__.tag
+    names = cls.__struct_encode_fields__
+    if not isinstance(tag, str) or {"v", "k"} & set(names):  # pragma: no cover
+        raise RuntimeError(f"{cls.__name__}: needs a tag, and no wire name v / k: {names}")
+    cls.KIND = tag
+    cls._PREFIX = _map_header(len(names) + 2) + b"\xa1v" + bytes([SCHEMA_VERSION])
+    cls._SKIP = len(_map_header(len(names) + 1))
+    cls._WIRESET = frozenset(names) | {"k"}
 
 
-def _pack_default(obj: Any) -> Any:
+def _map_header(n: int) -> bytes:
+    """The msgpack header of a map of ``n`` entries (fixmap or map16)."""
+    return bytes([0x80 | n]) if n < 16 else b"\xde" + n.to_bytes(2, "big")
+
+
+def _enc_hook(obj: Any) -> Any:
     if isinstance(obj, MappingProxyType):
         return dict(obj)
     raise TypeError(f"cannot serialise {_tname(obj)}")
 
 
-_local = threading.local()
+_ENCODER = msgspec.msgpack.Encoder(enc_hook=_enc_hook)
+_DECODER = msgspec.msgpack.Decoder()  # untyped: the envelope is checked by hand first
 
 
-def _packer() -> msgpack.Packer:
-    # One Packer per thread (a Packer is not thread-safe; packb builds one per call).
+def _convert(cls: type[_Message], values: dict[str, Any]) -> Any:
+    """``msgspec.convert`` into ``cls``, with msgspec's error turned into MessageError."""
+    before = getattr(_local, "trusted", False)
+    _local.trusted = True
     try:
-        return _local.packer
-    except AttributeError:
-        _local.packer = msgpack.Packer(use_bin_type=True, default=_pack_default)
-        return _local.packer
+        return msgspec.convert(values, cls)
+    except msgspec.ValidationError as exc:
+        raise _field_error(cls, str(exc), values) from None
+    finally:
+        _local.trusted = before
 
 
-def _finish(
-    cls: type[_Message], kind: str, checks: dict[str, _Check], wire: dict[str, str] | None = None
-) -> None:
-    """Attach the schema to a message class.
+# ---------------------------------------------------------------------------
+# error messages: what was expected, what was found, which field
+# ---------------------------------------------------------------------------
 
-    ``checks`` maps each attribute to its checker; ``wire`` renames attributes on the
-    wire where an attribute would collide with ``"v"`` / ``"k"`` (``Truth.v``).
-    """
-    names = [f.name for f in fields(cls)]  # type: ignore[arg-type]
-    if sorted(names) != sorted(checks):
-        raise RuntimeError(f"{cls.__name__}: checks {sorted(checks)} != fields {sorted(names)}")
-    wire = wire or {}
-    wire_names = [wire.get(n, n) for n in names]
-    if {"v", "k"} & set(wire_names) or len(set(wire_names)) != len(names):
-        raise RuntimeError(f"{cls.__name__}: wire names {wire_names} collide")
-    cls.KIND = kind
-    cls._SPEC = tuple((n, f"{kind}.{n}", checks[n]) for n in names)
-    cls._WIRESET = frozenset(wire_names)
-    cls._FROM_WIRE = {w: n for n, w in zip(names, wire_names) if w != n} or None
-    # Generated code, as dataclasses generate __init__: _to_map builds the wire map in
-    # one dict display; _fast_ok, when every field has a one-line test (ints, floats,
-    # 3-vectors) and there is no cross-field check, accepts already-normalised values
-    # in one boolean expression. Anything else takes the slow path, which normalises
-    # and names the failing field.
-    items = ", ".join(f"{w!r}: self.{n}" for n, w in zip(names, wire_names))
-    code = f"def _to_map(self):\n    return {{'v': {SCHEMA_VERSION}, 'k': {kind!r}, {items}}}\n"
-    templates = [getattr(checks[n], "fast", None) for n in names]
-    if all(templates) and cls._check_more is _Message._check_more:
-        body = " and ".join(t.format(v=f"self.{n}") for t, n in zip(templates, names))
-        code += f"def _fast_ok(self):\n    return {body}\n"
-    namespace: dict[str, Any] = {}
-    exec(code, {}, namespace)  # trusted: built from the field names and bounds above
-    for name, func in namespace.items():
-        func.__qualname__ = f"{cls.__name__}.{name}"
-        setattr(cls, name, func)
+_PATH = re.compile(r"^(?P<what>.*?) - at (?:`key` in )?`\$(?P<path>[^`]*)`$")
+_STEP = re.compile(r"\.(\w+)|\[(\d+)\]")
 
 
-Vec3 = tuple[float, float, float]
+def _unwrap(tp: Any) -> tuple[Any, Meta | None]:
+    if get_origin(tp) is Annotated:
+        base, *extra = get_args(tp)
+        return base, next((e for e in extra if isinstance(e, Meta)), None)
+    return tp, None
 
 
-@dataclass(frozen=True, slots=True)
-class RobotState(_Message):
+def _field_error(cls: type[_Message], text: str, values: Mapping[str, Any]) -> MessageError:
+    match = _PATH.match(text)
+    if match is None:  # not about one field
+        return MessageError(f"{cls.KIND}: {text}")
+    steps = [(a, int(b)) if b else (a, None) for a, b in _STEP.findall(match["path"])]
+    if not steps or steps[0][0] not in cls.__struct_encode_fields__:  # e.g. "$.k"
+        return MessageError(f"{cls.KIND}{match['path']}: {match['what']}")
+    wire = steps[0][0]
+    info = next(f for f in msgspec.structs.fields(cls) if f.encode_name == wire)
+    where, tp, value = f"{cls.KIND}.{info.name}", info.type, values.get(wire)
+    for _, index in steps[1:]:
+        base, _ = _unwrap(tp)
+        args = get_args(base)
+        if index is None or not args or not isinstance(value, (list, tuple)):
+            break
+        tp = args[0] if len(args) == 2 and args[1] is Ellipsis else args[min(index, len(args) - 1)]
+        value = value[index] if index < len(value) else None
+        where += f"[{index}]"
+    if "`key` in" in text:
+        return MessageError(f"{where} key: {match['what'].lower()}")
+    return MessageError(f"{where}: {_expected(tp, value, match['what'])}")
+
+
+def _expected(tp: Any, x: Any, fallback: str) -> str:
+    """What ``tp`` expects and what ``x`` is, in the words of the old messages."""
+    base, meta = _unwrap(tp)
+    lo, hi = (meta.ge, meta.le) if meta is not None else (None, None)
+    if base is float:
+        if isinstance(x, bool) or not isinstance(x, (int, float)):
+            return f"expected a number, got {_tname(x)}"
+        if not math.isfinite(x):
+            return f"expected a finite number, got {x!r}"
+        return f"expected {lo:g}..{hi:g}, got {x!r}"
+    if base is int:
+        if type(x) is not int:
+            return f"expected an int, got {_tname(x)}"
+        return f"expected {lo}..{hi}, got {x}"
+    if base is str:
+        if type(x) is not str:
+            return f"expected a string, got {_tname(x)}"
+        return f"expected 1..{meta.max_length if meta else '?'} characters, got {len(x)}"
+    args = get_args(base)
+    if get_origin(base) is tuple and args and args[-1] is not Ellipsis:
+        what = {3: "3 numbers", 4: "(id, x, y, z)"}.get(len(args), f"{len(args)} items")
+        if not isinstance(x, (list, tuple)):
+            return f"expected {what}, got {_tname(x)}"
+        return f"expected {what}, got {len(x)} items"
+    if get_origin(base) in (tuple, dict):
+        limit = meta.max_length if meta is not None else None
+        what = "a map of str to int" if get_origin(base) is dict else "a list"
+        if not isinstance(x, (dict if get_origin(base) is dict else (list, tuple))):
+            return f"expected {what}, got {_tname(x)}"
+        return f"expected {what} of at most {limit} items, got {len(x)}"
+    return fallback[:1].lower() + fallback[1:]  # pragma: no cover - every field type is above
+
+
+# ---------------------------------------------------------------------------
+# message classes
+# ---------------------------------------------------------------------------
+
+class RobotState(_Message, frozen=True, tag="state"):
     """A robot's (or the leader's) broadcast state, published at its trigger events.
 
     Attributes
@@ -394,27 +386,29 @@ class RobotState(_Message):
         0 cruise, 1 avoidance.
     events : int
         Number of communication events so far.
+
+    Examples
+    --------
+    >>> s = RobotState(id=1, seq=0, t=0.5, p=(1, 2, 0), u=(0.1, 0, 0), A=0, B=0,
+    ...                mode=0, events=1)
+    >>> s.p, len(s.encode())
+    ((1.0, 2.0, 0.0), 128)
+    >>> decode(s.encode(), "state") == s
+    True
     """
 
-    id: int
-    seq: int
-    t: float
-    p: Vec3
-    u: Vec3
-    A: float
-    B: float
-    mode: int
-    events: int
+    id: Id
+    seq: Count
+    t: Time
+    p: Pos3
+    u: Vel3
+    A: Finite
+    B: Finite
+    mode: Mode
+    events: Count
 
 
-_finish(RobotState, "state", {
-    "id": _id, "seq": _count, "t": _time, "p": _pos3, "u": _vel3,
-    "A": _finite, "B": _finite, "mode": _mode, "events": _count,
-})
-
-
-@dataclass(frozen=True, slots=True)
-class Command(_Message):
+class Command(_Message, frozen=True, tag="cmd"):
     """A robot's commanded velocity, published when its control changes.
 
     Attributes
@@ -427,17 +421,13 @@ class Command(_Message):
         Commanded velocity (m/s).
     """
 
-    id: int
-    seq: int
-    t: float
-    u: Vec3
+    id: Id
+    seq: Count
+    t: Time
+    u: Vel3
 
 
-_finish(Command, "cmd", {"id": _id, "seq": _count, "t": _time, "u": _vel3})
-
-
-@dataclass(frozen=True, slots=True)
-class CameraFix(_Message):
+class CameraFix(_Message, frozen=True, tag="camera"):
     """The overhead camera's fix of one robot, every frame.
 
     Attributes
@@ -457,24 +447,16 @@ class CameraFix(_Message):
         Names of the scenario obstacles within the sensing radius.
     """
 
-    id: int
-    seq: int
-    t: float
-    p: Vec3
-    std: Vec3
-    near: tuple[tuple[int, float, float, float], ...] = ()
-    obstacles: tuple[str, ...] = ()
+    id: Id
+    seq: Count
+    t: Time
+    p: Pos3
+    std: Std3
+    near: Annotated[tuple[Near, ...], Meta(max_length=_MAX_ROBOTS)] = ()
+    obstacles: Annotated[tuple[Name, ...], Meta(max_length=_MAX_ROBOTS)] = ()
 
 
-_finish(CameraFix, "camera", {
-    "id": _id, "seq": _count, "t": _time, "p": _pos3, "std": _std3,
-    "near": _seq_check(_near_item, _MAX_ROBOTS, "(id, x, y, z)"),
-    "obstacles": _seq_check(_str_check(_MAX_NAME), _MAX_ROBOTS, "names"),
-})
-
-
-@dataclass(frozen=True, slots=True)
-class Truth(_Message):
+class Truth(_Message, frozen=True, tag="truth"):
     """Physics' ground truth, every physics step.
 
     Attributes
@@ -497,13 +479,13 @@ class Truth(_Message):
         there is no pair).
     """
 
-    seq: int
-    t: float
-    ids: tuple[int, ...]
-    p: tuple[Vec3, ...]
-    v: tuple[Vec3, ...]
-    contacts: int
-    min_clearance: float
+    seq: Count
+    t: Time
+    ids: Annotated[tuple[Id, ...], Meta(max_length=_MAX_ROBOTS)]
+    p: Annotated[tuple[Pos3, ...], Meta(max_length=_MAX_ROBOTS)]
+    v: Annotated[tuple[Vel3, ...], Meta(max_length=_MAX_ROBOTS)] = msgspec.field(name="vel")
+    contacts: Count = msgspec.field()
+    min_clearance: Pos = msgspec.field()
 
     def _check_more(self) -> None:
         n = len(self.ids)
@@ -515,17 +497,7 @@ class Truth(_Message):
             raise MessageError(f"truth.ids: expected unique ids, got {list(self.ids)}")
 
 
-_finish(Truth, "truth", {
-    "seq": _count, "t": _time,
-    "ids": _seq_check(_id, _MAX_ROBOTS, "ids"),
-    "p": _seq_check(_pos3, _MAX_ROBOTS, "positions"),
-    "v": _seq_check(_vel3, _MAX_ROBOTS, "velocities"),
-    "contacts": _count, "min_clearance": _pos1,
-}, wire={"v": "vel"})
-
-
-@dataclass(frozen=True, slots=True)
-class Telemetry(_Message):
+class Telemetry(_Message, frozen=True, tag="telemetry"):
     """A robot's low-rate diagnostics (5 Hz).
 
     Attributes
@@ -538,8 +510,8 @@ class Telemetry(_Message):
         0 cruise, 1 avoidance.
     ticks, events, avoidance_ticks, updates, state_msgs, cmd_msgs : int
         Counters since start: control ticks, communication events, ticks spent in
-        avoidance, control updates (events + avoidance ticks, SPEC §9), states and
-        commands sent.
+        avoidance, control updates (events + avoidance ticks, docs/MATH.md §9), states
+        and commands sent.
     err : float
         Link error (m), >= 0.
     link : tuple of 3 float
@@ -561,44 +533,37 @@ class Telemetry(_Message):
         Simulation time (s) of the last communication event.
     """
 
-    id: int
-    seq: int
-    t: float
-    mode: int
-    ticks: int
-    events: int
-    avoidance_ticks: int
-    updates: int
-    state_msgs: int
-    cmd_msgs: int
-    err: float
-    link: Vec3
-    link_d: Vec3
-    p_hat: Vec3
-    p_des: Vec3
-    kf_std: float
-    dropped: Mapping[str, int] = field(default_factory=dict)
-    missed_ticks: int = 0
-    last_event_t: float = 0.0
+    id: Id
+    seq: Count
+    t: Time
+    mode: Mode
+    ticks: Count
+    events: Count
+    avoidance_ticks: Count
+    updates: Count
+    state_msgs: Count
+    cmd_msgs: Count
+    err: NonNeg
+    link: Fin3
+    link_d: Fin3
+    p_hat: Pos3
+    p_des: Pos3
+    kf_std: NonNeg
+    dropped: Annotated[Mapping[DropKey, Count], Meta(max_length=_MAX_DROP_ENTRIES)] = (
+        msgspec.field(default_factory=dict))
+    missed_ticks: Count = 0
+    last_event_t: Time = 0.0
 
     def _check_more(self) -> None:
         for attr in ("link", "link_d"):
             d = getattr(self, attr)[2]
             if d < 0.0:
                 raise MessageError(f"telemetry.{attr}[2]: expected a distance >= 0, got {d!r}")
+        if type(self.dropped) is not MappingProxyType:
+            msgspec.structs.force_setattr(self, "dropped", MappingProxyType(dict(self.dropped)))
 
 
-_finish(Telemetry, "telemetry", {
-    "id": _id, "seq": _count, "t": _time, "mode": _mode,
-    "ticks": _count, "events": _count, "avoidance_ticks": _count, "updates": _count,
-    "state_msgs": _count, "cmd_msgs": _count, "err": _nonneg,
-    "link": _fin3, "link_d": _fin3, "p_hat": _pos3, "p_des": _pos3,
-    "kf_std": _nonneg, "dropped": _dropped, "missed_ticks": _count, "last_event_t": _time,
-})
-
-
-@dataclass(frozen=True, slots=True)
-class ClockInfo(_Message):
+class ClockInfo(_Message, frozen=True, tag="clock"):
     """The shared clock: simulation time ``t = (time.time() - epoch) * speed``.
 
     Attributes
@@ -609,17 +574,14 @@ class ClockInfo(_Message):
         Simulated seconds per wall second, 1e-6..1e6.
     """
 
-    epoch: float
-    speed: float
-
-
-_finish(ClockInfo, "clock", {
-    "epoch": _float_check(0.0, _EPOCH_MAX),
-    "speed": _float_check(_SPEED_MIN, _SPEED_MAX),
-})
+    epoch: Annotated[float, Meta(ge=0.0, le=_EPOCH_MAX)]
+    speed: Annotated[float, Meta(ge=_SPEED_MIN, le=_SPEED_MAX)]
 
 
 Message = Union[RobotState, Command, CameraFix, Truth, Telemetry, ClockInfo]  # noqa: UP007
+
+for _cls in (RobotState, Command, CameraFix, Truth, Telemetry, ClockInfo):
+    _finish(_cls)
 
 KINDS: Mapping[str, type[_Message]] = MappingProxyType({
     cls.KIND: cls for cls in (RobotState, Command, CameraFix, Truth, Telemetry, ClockInfo)
@@ -651,6 +613,15 @@ def decode(payload: Any, expected_kind: str | None = None) -> Message:
     MessageError
         For any invalid payload, and nothing else, whatever the bytes; also when
         ``expected_kind`` is not a known kind.
+
+    Examples
+    --------
+    >>> decode(ClockInfo(epoch=1.7e9, speed=2.0).encode())
+    ClockInfo(epoch=1700000000.0, speed=2.0)
+    >>> decode(b"\\x81\\xa1v\\x02")
+    Traceback (most recent call last):
+    ...
+    swarm.errors.MessageError: unsupported schema version 2 (expected 1)
     """
     if expected_kind is not None and expected_kind not in KINDS:
         raise MessageError(f"expected_kind: expected one of {sorted(KINDS)}, got {expected_kind!r}")
@@ -670,28 +641,26 @@ def decode(payload: Any, expected_kind: str | None = None) -> Message:
     if size == 0:
         raise MessageError("empty payload")
     try:
-        obj = msgpack.unpackb(payload, raw=False, use_list=False, strict_map_key=True)
-    except Exception as exc:  # ExtraData, FormatError, StackError, ValueError, Unicode...
+        obj = _DECODER.decode(payload)
+    except Exception as exc:  # DecodeError (malformed, truncated, trailing), recursion...
         raise MessageError(f"invalid msgpack ({_tname(exc)}: {exc})") from None
     if type(obj) is not dict:
         raise MessageError(f"expected a msgpack map, got {_tname(obj)}")
     version = obj.pop("v", None)
     if type(version) is not int or version != SCHEMA_VERSION:
         raise MessageError(f"unsupported schema version {version!r} (expected {SCHEMA_VERSION})")
-    kind = obj.pop("k", None)
+    kind = obj.get("k")
     cls = KINDS.get(kind) if type(kind) is str else None
     if cls is None:
         raise MessageError(f"unknown kind {kind!r} (expected one of {sorted(KINDS)})")
     if expected_kind is not None and kind != expected_kind:
         raise MessageError(f"expected kind {expected_kind!r}, got {kind!r}")
-    if obj.keys() != cls._WIRESET:
+    if obj.keys() != cls._WIRESET:  # every field present (defaults are not used on the wire)
         missing = sorted(cls._WIRESET - obj.keys())
         extra = sorted(map(repr, obj.keys() - cls._WIRESET))
         raise MessageError(f"{kind}: missing fields {missing}, unexpected fields {extra}")
-    if cls._FROM_WIRE:
-        obj = {cls._FROM_WIRE.get(w, w): value for w, value in obj.items()}
     try:
-        return cls(**obj)  # type: ignore[return-value]
+        return _convert(cls, obj)  # type: ignore[no-any-return]
     except MessageError:
         raise
     except Exception as exc:  # defensive: validation should have caught everything
