@@ -19,14 +19,18 @@ Example scenario section (every key optional)::
 from __future__ import annotations
 
 import dataclasses
-import math
+import typing
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Annotated, Any
 
+import msgspec
+from msgspec import Meta
+
+from swarm.config.validate import Finite, NonNegative, Positive, convert
 from swarm.errors import ScenarioError
 
-__all__ = ["MIN_MARKER_PX", "CameraSpec"]
+__all__ = ["MIN_MARKER_PX", "CameraSection", "CameraSpec"]
 
 #: Smallest marker side in pixels the detector is trusted with: a 4x4 ArUco marker
 #: has 6 cells across (4 data + 2 border), and it needs about 2 px per cell.
@@ -87,30 +91,29 @@ class CameraSpec:
     :meth:`from_mapping` also checks the keys and types of a scenario section.
     """
 
-    rate_hz: float = 10.0  # frames / s
-    px_per_m: float = 120.0  # px / m
-    view_m: tuple[float, float] = (4.4, 3.6)  # (width, height), m
+    rate_hz: Positive = 10.0  # frames / s
+    px_per_m: Positive = 120.0  # px / m
+    view_m: tuple[Positive, Positive] = (4.4, 3.6)  # (width, height), m
     follow: bool = False
-    center: tuple[float, float] = (0.0, 0.0)  # (x, y), m
-    recenter_m: float = 1.0  # m
-    marker_m: float = 0.3  # m
-    tilt: float = 0.03  # dimensionless
-    pixel_noise: float = 6.0  # grey levels (std)
-    blur_px: float = 0.8  # px (Gaussian sigma)
-    miss_prob: float = 0.03  # probability per robot per frame
-    depth_std_m: float = 0.01  # m (std)
-    fix_std_m: float = 0.01  # m (std)
+    center: tuple[Finite, Finite] = (0.0, 0.0)  # (x, y), m
+    recenter_m: NonNegative = 1.0  # m
+    marker_m: Positive = 0.3  # m
+    tilt: Annotated[float, Meta(ge=0.0, le=_MAX_TILT)] = 0.03  # dimensionless
+    pixel_noise: NonNegative = 6.0  # grey levels (std)
+    blur_px: NonNegative = 0.8  # px (Gaussian sigma)
+    miss_prob: Annotated[float, Meta(ge=0.0, le=1.0)] = 0.03  # probability per robot per frame
+    depth_std_m: NonNegative = 0.01  # m (std)
+    fix_std_m: Positive = 0.01  # m (std)
 
     def __post_init__(self) -> None:
-        _validate({f.name: getattr(self, f.name) for f in dataclasses.fields(self)}, "CameraSpec")
-        # Normalise (lists from YAML or callers -> tuples, ints -> floats) so a spec
-        # is hashable and compares equal however it was written.
+        # The declared types (ranges included) are checked by msgspec through the
+        # derived CameraSection; its result is normalised (lists -> tuples, ints ->
+        # floats), so a spec is hashable and compares equal however it was written.
+        values = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        checked = convert(values, CameraSection, "CameraSpec")
         for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            if f.name in ("view_m", "center"):
-                object.__setattr__(self, f.name, (float(value[0]), float(value[1])))
-            elif f.name != "follow":
-                object.__setattr__(self, f.name, float(value))
+            object.__setattr__(self, f.name, getattr(checked, f.name))
+        _check_geometry(self, "CameraSpec")
 
     # ------------------------------------------------------------------ derived
     @property
@@ -163,104 +166,15 @@ class CameraSpec:
         ScenarioError
             On an unknown key, a value of the wrong type, or a value out of range.
         """
-        if not isinstance(data, Mapping):
-            raise ScenarioError(where, f"expected a mapping, got {_kind(data)}")
-        names = [f.name for f in dataclasses.fields(cls)]
-        kwargs: dict[str, Any] = {}
-        for key, value in data.items():
-            if key not in names:
-                raise ScenarioError(
-                    f"{where}.{key}",
-                    f"unknown key; expected one of {', '.join(names)}, got {key!r}",
-                )
-            field_where = f"{where}.{key}"
-            if key == "follow":
-                if not isinstance(value, bool):
-                    raise ScenarioError(field_where, f"expected true or false, got {_kind(value)}")
-                kwargs[key] = value
-            elif key in ("view_m", "center"):
-                kwargs[key] = _pair(value, field_where)
-            else:
-                kwargs[key] = _number(value, field_where)
-        values = {f.name: f.default for f in dataclasses.fields(cls)}
-        values.update(kwargs)
-        _validate(values, where)
-        return cls(**values)
+        checked = convert(data, CameraSection, where)
+        _check_geometry(checked, where)
+        return cls(**msgspec.structs.asdict(checked))
 
 
-def _kind(value: object) -> str:
-    """A short description of a value for error messages: ``'str "abc"'``."""
-    text = repr(value)
-    if len(text) > 40:
-        text = text[:37] + "..."
-    return f"{type(value).__name__} {text}"
-
-
-def _number(value: object, where: str) -> float:
-    """A finite real number (bool rejected), as float."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ScenarioError(where, f"expected a number, got {_kind(value)}")
-    number = float(value)
-    if not math.isfinite(number):
-        raise ScenarioError(where, f"expected a finite number, got {value!r}")
-    return number
-
-
-def _pair(value: object, where: str) -> tuple[float, float]:
-    """A sequence of exactly two finite numbers, as a tuple of floats."""
-    if isinstance(value, (str, bytes, Mapping)) or not hasattr(value, "__len__"):
-        raise ScenarioError(where, f"expected a list of 2 numbers, got {_kind(value)}")
-    items = list(value)  # type: ignore[call-overload]
-    if len(items) != 2:
-        raise ScenarioError(where, f"expected a list of 2 numbers, got {len(items)} items")
-    return (_number(items[0], f"{where}[0]"), _number(items[1], f"{where}[1]"))
-
-
-def _validate(values: Mapping[str, Any], where: str) -> None:
-    """Check every field value's type and range; raise ScenarioError naming the field."""
-
-    def num(name: str) -> float:
-        return _number(values[name], f"{where}.{name}")
-
-    def positive(name: str) -> float:
-        value = num(name)
-        if value <= 0.0:
-            raise ScenarioError(f"{where}.{name}", f"expected a number > 0, got {value:g}")
-        return value
-
-    def non_negative(name: str) -> float:
-        value = num(name)
-        if value < 0.0:
-            raise ScenarioError(f"{where}.{name}", f"expected a number >= 0, got {value:g}")
-        return value
-
-    positive("rate_hz")
-    px_per_m = positive("px_per_m")
-    view = _pair(values["view_m"], f"{where}.view_m")
-    for k, side in enumerate(view):
-        if side <= 0.0:
-            raise ScenarioError(f"{where}.view_m[{k}]", f"expected a number > 0, got {side:g}")
-    follow = values["follow"]
-    if not isinstance(follow, bool):
-        raise ScenarioError(f"{where}.follow", f"expected true or false, got {_kind(follow)}")
-    _pair(values["center"], f"{where}.center")
-    non_negative("recenter_m")
-    marker = positive("marker_m")
-    tilt = num("tilt")
-    if not 0.0 <= tilt <= _MAX_TILT:
-        raise ScenarioError(f"{where}.tilt", f"expected a number in [0, {_MAX_TILT}], got {tilt:g}")
-    non_negative("pixel_noise")
-    non_negative("blur_px")
-    miss = num("miss_prob")
-    if not 0.0 <= miss <= 1.0:
-        raise ScenarioError(
-            f"{where}.miss_prob", f"expected a probability in [0, 1], got {miss:g}"
-        )
-    non_negative("depth_std_m")
-    positive("fix_std_m")
-
-    # Cross-field checks: the image must be of sane size, the marker resolvable and
-    # the marker (with its quiet border of one cell on each side) must fit in the view.
+def _check_geometry(spec: Any, where: str) -> None:
+    """Cross-field checks: the image must be of sane size, the marker resolvable, and the
+    marker (with its quiet border of one cell on each side) must fit in the view."""
+    view, px_per_m, marker = spec.view_m, spec.px_per_m, spec.marker_m
     for k, side in enumerate(view):
         px = round(side * px_per_m)
         if not 16 <= px <= _MAX_IMAGE_PX:
@@ -280,3 +194,17 @@ def _validate(values: Mapping[str, Any], where: str) -> None:
             f"expected the marker with its quiet border to fit in the view"
             f" ({min(view):g} m), got {marker * 8 / 6:g} m",
         )
+
+
+def _section() -> type[msgspec.Struct]:
+    """The ``camera:`` section as a msgspec Struct: CameraSpec's fields, declared types
+    (ranges) and defaults, unknown keys rejected. Derived, so they are written once."""
+    hints = typing.get_type_hints(CameraSpec, include_extras=True)
+    return msgspec.defstruct(
+        "CameraSection",
+        [(f.name, hints[f.name], f.default) for f in dataclasses.fields(CameraSpec)],
+        kw_only=True, frozen=True, forbid_unknown_fields=True, module=__name__)
+
+
+CameraSection = _section()
+"""The ``camera:`` section of a scenario file (derived from :class:`CameraSpec`)."""

@@ -2,8 +2,10 @@
 
 A scenario is loaded by name (a file shipped in ``swarm/config/scenarios/``) or by path, and
 validated in full on loading: every problem raises :class:`~swarm.errors.ScenarioError`
-naming the file and the field (``paper_sim.yaml: links[2].parent: ...``). Unknown keys
-are rejected, so a typo never silently falls back to a default.
+naming the file and the field (``paper_sim.yaml.links[2].parent: ...``). Unknown keys
+are rejected, so a typo never silently falls back to a default. The format (types,
+ranges, defaults) is declared once, in :mod:`swarm.config.schema`; this module adds the
+rules that involve several fields and builds the :class:`Scenario`.
 
 Angles may be written as numbers (rad) or as strings ``"5pi/4"``, ``"-pi/2"``,
 ``"225deg"``.
@@ -11,17 +13,18 @@ Angles may be written as numbers (rad) or as strings ``"5pi/4"``, ``"-pi/2"``,
 
 from __future__ import annotations
 
-import math
-import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+import msgspec
 import numpy as np
 import yaml
 
+from swarm.config import schema
 from swarm.config.camera import CameraSpec
+from swarm.config.validate import convert, drop_nulls, parse_angle
 from swarm.control.controller import RobotController
 from swarm.control.graph import FormationGraph, Link, gamma_bound
 from swarm.control.laws import ControlParams
@@ -84,13 +87,20 @@ class PhysicsSpec:
         Correlation time of the fluctuation, s.
     rate_hz : float
         Step rate of the physics process, Hz (the engine steps at the control tick).
+        A scenario that does not give it gets
+        :func:`swarm.config.schema.physics_rate_hz` of its tick.
+
+    Notes
+    -----
+    No defaults here: :mod:`swarm.config.schema` holds them (one place), and only
+    :func:`parse_scenario` builds this.
     """
 
-    actuator_tau: float = 0.1
-    current_mean: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    current_std: float = 0.0
-    current_tau: float = 5.0
-    rate_hz: float = 100.0
+    actuator_tau: float
+    current_mean: tuple[float, float, float]
+    current_std: float
+    current_tau: float
+    rate_hz: float
 
 
 @dataclass(frozen=True)
@@ -107,12 +117,16 @@ class LocalizationSpec:
         Fix rate, Hz.
     q : float
         Kalman process-noise density, m²/s.
+
+    Notes
+    -----
+    Defaults: :class:`swarm.config.schema.LocalizationSection` (one place).
     """
 
-    std_m: float = 0.01
-    depth_std_m: float = 0.01
-    rate_hz: float = 10.0
-    q: float = 0.002
+    std_m: float
+    depth_std_m: float
+    rate_hz: float
+    q: float
 
 
 @dataclass(frozen=True)
@@ -247,116 +261,6 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     return parse_scenario(data, source=where)
 
 
-_PI_RE = re.compile(r"^\s*([+-]?(?:\d+\.?\d*|\.\d+)?)\s*\*?\s*pi\s*(?:/\s*(\d+\.?\d*))?\s*$")
-_DEG_RE = re.compile(r"^\s*([+-]?\d+\.?\d*)\s*deg\s*$")
-
-
-class _Reader:
-    """Reads one mapping of the scenario, tracking the field path for error messages."""
-
-    def __init__(self, data: Any, where: str) -> None:
-        if not isinstance(data, Mapping):
-            raise ScenarioError(where, f"expected a mapping, got {type(data).__name__}")
-        self.data = data
-        self.where = where
-        self.used: set[str] = set()
-
-    def at(self, key: str) -> str:
-        return f"{self.where}.{key}"
-
-    def has(self, key: str) -> bool:
-        return key in self.data and self.data[key] is not None
-
-    def raw(self, key: str, default: Any = ..., required: bool = False) -> Any:
-        self.used.add(key)
-        if key not in self.data or self.data[key] is None:
-            if required or default is ...:
-                raise ScenarioError(self.at(key), "missing (required)")
-            return default
-        return self.data[key]
-
-    def num(self, key: str, default: Any = ..., *, lo: float | None = None,
-            hi: float | None = None, strict_lo: bool = False, angle: bool = False) -> float:
-        value = self.raw(key, default)
-        where = self.at(key)
-        x = _as_angle(value, where) if angle else _as_float(value, where)
-        if lo is not None and (x < lo or (strict_lo and x == lo)):
-            op = ">" if strict_lo else ">="
-            raise ScenarioError(where, f"expected {op} {lo}, got {value!r}")
-        if hi is not None and x > hi:
-            raise ScenarioError(where, f"expected <= {hi}, got {value!r}")
-        return x
-
-    def integer(self, key: str, default: Any = ...) -> int:
-        value = self.raw(key, default)
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ScenarioError(self.at(key), f"expected an integer, got {value!r}")
-        return value
-
-    def boolean(self, key: str, default: Any = ...) -> bool:
-        value = self.raw(key, default)
-        if not isinstance(value, bool):
-            raise ScenarioError(self.at(key), f"expected true or false, got {value!r}")
-        return value
-
-    def text(self, key: str, default: Any = ...) -> str:
-        value = self.raw(key, default)
-        if not isinstance(value, str):
-            raise ScenarioError(self.at(key), f"expected a string, got {value!r}")
-        return value
-
-    def vec3(self, key: str, default: Any = ...) -> tuple[float, float, float]:
-        return _as_vec3(self.raw(key, default), self.at(key))
-
-    def seq(self, key: str, default: Any = ...) -> list[Any]:
-        value = self.raw(key, default)
-        if not isinstance(value, list):
-            raise ScenarioError(self.at(key), f"expected a list, got {type(value).__name__}")
-        return value
-
-    def sub(self, key: str) -> _Reader:
-        return _Reader(self.raw(key, {}), self.at(key))
-
-    def done(self) -> None:
-        unknown = sorted(set(map(str, self.data)) - self.used)
-        if unknown:
-            raise ScenarioError(self.at(unknown[0]),
-                                f"unknown field; expected one of {sorted(self.used)}")
-
-
-def _as_float(value: Any, where: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ScenarioError(where, f"expected a number, got {value!r}")
-    x = float(value)
-    if not math.isfinite(x):
-        raise ScenarioError(where, f"expected a finite number, got {value!r}")
-    return x
-
-
-def _as_angle(value: Any, where: str) -> float:
-    if isinstance(value, str):
-        m = _PI_RE.match(value)
-        if m:
-            coef = m.group(1)
-            c = 1.0 if coef in ("", "+") else -1.0 if coef == "-" else float(coef)
-            den = float(m.group(2)) if m.group(2) else 1.0
-            if den == 0.0:
-                raise ScenarioError(where, f"expected a non-zero denominator, got {value!r}")
-            return c * math.pi / den
-        m = _DEG_RE.match(value)
-        if m:
-            return math.radians(float(m.group(1)))
-        raise ScenarioError(where, f"expected an angle in rad, 'Npi/M' or 'Ndeg', got {value!r}")
-    return _as_float(value, where)
-
-
-def _as_vec3(value: Any, where: str) -> tuple[float, float, float]:
-    if not isinstance(value, (list, tuple)) or len(value) != 3:
-        raise ScenarioError(where, f"expected [x, y, z], got {value!r}")
-    x, y, z = (_as_float(v, f"{where}[{k}]") for k, v in enumerate(value))
-    return (x, y, z)
-
-
 def _tank_planes(lo: Sequence[float], hi: Sequence[float]) -> list[Obstacle]:
     return [
         Plane("wall_x-", (lo[0], 0.0, 0.0), (1.0, 0.0, 0.0)),
@@ -368,28 +272,18 @@ def _tank_planes(lo: Sequence[float], hi: Sequence[float]) -> list[Obstacle]:
     ]
 
 
-def _obstacle(data: Any, where: str) -> Obstacle:
-    r = _Reader(data, where)
-    name = r.text("name")
-    kind = r.text("type")
-    ob: Obstacle
-    if kind == "sphere":
-        ob = Sphere(name, r.vec3("center"), r.num("radius", lo=0.0, strict_lo=True))
-    elif kind == "box":
-        lo, hi = r.vec3("lo"), r.vec3("hi")
-        if any(a >= b for a, b in zip(lo, hi)):
-            raise ScenarioError(r.at("hi"), f"expected hi > lo in every axis, got lo={lo} "
-                                f"hi={hi}")
-        ob = Box(name, lo, hi)
-    elif kind == "plane":
-        try:
-            ob = Plane(name, r.vec3("point"), r.vec3("normal"))
-        except ConfigError as exc:
-            raise ScenarioError(r.at("normal"), str(exc)) from None
-    else:
-        raise ScenarioError(r.at("type"), f"expected sphere, box or plane, got {kind!r}")
-    r.done()
-    return ob
+def _obstacle(entry: schema.ObstacleEntry, where: str) -> Obstacle:
+    if isinstance(entry, schema.SphereEntry):
+        return Sphere(entry.name, entry.center, entry.radius)
+    if isinstance(entry, schema.BoxEntry):
+        if any(a >= b for a, b in zip(entry.lo, entry.hi)):
+            raise ScenarioError(f"{where}.hi", f"expected hi > lo in every axis, got "
+                                f"lo={entry.lo} hi={entry.hi}")
+        return Box(entry.name, entry.lo, entry.hi)
+    try:
+        return Plane(entry.name, entry.point, entry.normal)
+    except ConfigError as exc:
+        raise ScenarioError(f"{where}.normal", str(exc)) from None
 
 
 def _params(cls: Any, where: str, **kwargs: Any) -> Any:
@@ -401,94 +295,28 @@ def _params(cls: Any, where: str, **kwargs: Any) -> Any:
 
 
 def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
-    """Validate a scenario mapping (as loaded from YAML) and build a :class:`Scenario`."""
-    top = _Reader(data, source)
-    where = source
-    name = top.text("name")
-    description = top.text("description", "")
-    tick_hz = top.num("tick_hz", lo=0.0, strict_lo=True)
-    settle_s = top.num("settle_s", 10.0, lo=0.0)
-    planar = top.boolean("planar", False)
+    """Validate a scenario mapping (as loaded from YAML) and build a :class:`Scenario`.
 
-    defaults = top.sub("robot_defaults")
-    radius0 = defaults.num("radius", 0.15, lo=0.0, strict_lo=True)
-    vmax0 = defaults.num("max_speed", 0.6, lo=0.0, strict_lo=True)
-    defaults.done()
-
-    robots: list[RobotSpec] = []
-    for k, item in enumerate(top.seq("robots")):
-        r = _Reader(item, f"{source}.robots[{k}]")
-        robots.append(RobotSpec(
-            id=r.integer("id"), initial=r.vec3("initial"),
-            radius=r.num("radius", radius0, lo=0.0, strict_lo=True),
-            max_speed=r.num("max_speed", vmax0, lo=0.0, strict_lo=True)))
-        r.done()
-    if not robots:
-        raise ScenarioError(f"{source}.robots", "expected at least one robot")
+    Raises
+    ------
+    ScenarioError
+        Naming ``source`` and the field: first anything :class:`schema.ScenarioFile`
+        declares (types, ranges, required and unknown fields), then the rules that
+        involve several fields.
+    """
+    f = convert(drop_nulls(data), schema.ScenarioFile, source)
+    robots = _robots(f, source)
     ids = [r.id for r in robots]
-    for i in ids:
-        if ids.count(i) > 1:
-            raise ScenarioError(f"{source}.robots", f"robot id {i} appears twice")
-        if not 0 <= i <= 65535:
-            raise ScenarioError(f"{source}.robots", f"robot id {i} outside 0..65535")
-
-    if not top.has("leader"):
-        raise ScenarioError(f"{source}.leader", "missing (required): the virtual leader and "
-                            "its trajectory")
-    lr = top.sub("leader")
-    leader_id = lr.integer("id")
-    if not 0 <= leader_id <= 65535:
-        raise ScenarioError(lr.at("id"), f"expected an id in 0..65535, got {leader_id}")
-    if leader_id in ids:
-        raise ScenarioError(lr.at("id"), f"the leader's id {leader_id} is also a robot's")
-    if not lr.has("waypoints"):
-        raise ScenarioError(lr.at("waypoints"), "missing (required): the leader's trajectory")
-    waypoints = tuple(_as_vec3(w, f"{lr.where}.waypoints[{k}]")
-                      for k, w in enumerate(lr.seq("waypoints")))
-    if not waypoints:
-        raise ScenarioError(lr.at("waypoints"), "expected at least one waypoint")
-    speed = lr.num("speed", lo=0.0, strict_lo=True)
-    slowest = min(r.max_speed for r in robots)
-    if speed > slowest:
-        raise ScenarioError(lr.at("speed"), f"expected <= the robots' max_speed {slowest} "
-                            f"(they could not keep up), got {speed}")
-    leader = LeaderSpec(leader_id, waypoints, speed, lr.num("start_s", 0.0, lo=0.0))
-    lr.done()
-
-    link_ends: list[Link] = []
-    link_specs: list[LinkSpec] = []
-    all_ids = [leader_id, *ids]
-    for k, item in enumerate(top.seq("links")):
-        r = _Reader(item, f"{source}.links[{k}]")
-        parent, child = r.integer("parent"), r.integer("child")
-        for key, rid in (("parent", parent), ("child", child)):
-            if rid not in all_ids:
-                raise ScenarioError(r.at(key), f"unknown robot {rid}; robots are {ids} "
-                                    f"and the leader {leader_id}")
-        if child == leader_id:
-            raise ScenarioError(r.at("child"), f"the leader {leader_id} cannot be a child")
-        link_ends.append(Link(parent, child))
-        link_specs.append(LinkSpec(r.num("alpha", angle=True), r.num("beta", 0.0, angle=True),
-                                   r.num("d", lo=0.0, strict_lo=True)))
-        r.done()
-    try:
-        graph = FormationGraph(all_ids, link_ends)
-    except GraphError as exc:
-        raise ScenarioError(f"{source}.links", str(exc)) from None
-    if graph.root != leader_id:
-        raise ScenarioError(f"{source}.links", f"the root of the tree is robot {graph.root}, "
-                            f"expected the leader {leader_id}")
-
-    obstacles: list[Obstacle] = [
-        _obstacle(item, f"{source}.obstacles[{k}]")
-        for k, item in enumerate(top.seq("obstacles", []))
-    ]
+    leader = _leader(f, source, robots)
+    link_ends, link_specs, graph = _links(f, source, leader.id, ids)
+    obstacles = [_obstacle(o, f"{source}.obstacles[{k}]") for k, o in enumerate(f.obstacles)]
     names = [o.name for o in obstacles]
+    for n in names:
+        if names.count(n) > 1:
+            raise ScenarioError(f"{source}.obstacles", f"obstacle name {n!r} appears twice")
     tank = None
-    if top.has("tank"):
-        tr = top.sub("tank")
-        lo, hi = tr.vec3("lo"), tr.vec3("hi")
-        tr.done()
+    if f.tank is not None:
+        lo, hi = f.tank.lo, f.tank.hi
         if any(a >= b for a, b in zip(lo, hi)):
             raise ScenarioError(f"{source}.tank", f"expected hi > lo in every axis, got "
                                 f"lo={lo} hi={hi}")
@@ -499,53 +327,85 @@ def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
                    for a in range(3)):
                 raise ScenarioError(f"{source}.robots", f"robot {r_.id} starts outside the "
                                     f"tank at {list(r_.initial)}")
-    for n in names:
-        if names.count(n) > 1:
-            raise ScenarioError(f"{source}.obstacles", f"obstacle name {n!r} appears twice")
-
-    cr = top.sub("control")
-    control = _params(ControlParams, cr.where, k=cr.num("k"), omega=cr.num("omega"),
-                      feedforward=cr.boolean("feedforward", True), max_speed=slowest)
-    cr.done()
-    ar = top.sub("apf")
-    apf = _params(APFParams, ar.where, eta=ar.num("eta"), d0=ar.num("d0"),
-                  d_r=ar.num("d_r"), d_sen=ar.num("d_sen"), f_max=ar.num("f_max"),
-                  delta=ar.num("delta"))
-    ar.done()
-    gr = top.sub("trigger")
-    trigger = _params(TriggerParams, gr.where, sigma=gr.num("sigma"), gamma=gr.num("gamma"),
-                      c0=gr.num("c0", 0.0), reset_on_cruise=gr.boolean("reset_on_cruise", True),
-                      min_interval=gr.num("min_interval", 0.0))
-    gr.done()
+    slowest = min(r.max_speed for r in robots)
+    control = _params(ControlParams, f"{source}.control", k=f.control.k,
+                      omega=f.control.omega, feedforward=f.control.feedforward,
+                      max_speed=slowest)
+    apf = _params(APFParams, f"{source}.apf", **msgspec.structs.asdict(f.apf))
+    trigger = _params(TriggerParams, f"{source}.trigger", **msgspec.structs.asdict(f.trigger))
     bound = gamma_bound(graph.laplacian())
     if trigger.gamma > bound + 1e-12:
-        raise ScenarioError(gr.at("gamma"), f"expected <= {bound:g} (min Re λ(L) / 2, eq. (10)),"
-                            f" got {trigger.gamma:g}")
-    pr = top.sub("pendulum")
-    pendulum = _params(PendulumParams, pr.where, enabled=pr.boolean("enabled", True),
-                       m=pr.num("m", 1.0), k_g=pr.num("k_g", 0.5),
-                       max_deflection=pr.num("max_deflection", 0.8))
-    pr.done()
-    yr = top.sub("physics")
-    cur = yr.sub("current")
+        raise ScenarioError(f"{source}.trigger.gamma", f"expected <= {bound:g} (min Re λ(L) "
+                            f"/ 2, eq. (10)), got {trigger.gamma:g}")
+    pendulum = _params(PendulumParams, f"{source}.pendulum",
+                       **msgspec.structs.asdict(f.pendulum))
+    ph = f.physics
     physics = PhysicsSpec(
-        actuator_tau=yr.num("actuator_tau", 0.1, lo=0.0),
-        current_mean=cur.vec3("mean", (0.0, 0.0, 0.0)),
-        current_std=cur.num("std", 0.0, lo=0.0),
-        current_tau=cur.num("tau", 5.0, lo=0.0, strict_lo=True),
-        rate_hz=yr.num("rate_hz", max(tick_hz, 50.0), lo=0.0, strict_lo=True))
-    cur.done()
-    yr.done()
-    zr = top.sub("localization")
-    localization = LocalizationSpec(
-        std_m=zr.num("std_m", 0.01, lo=0.0), depth_std_m=zr.num("depth_std_m", 0.01, lo=0.0),
-        rate_hz=zr.num("rate_hz", 10.0, lo=0.0, strict_lo=True), q=zr.num("q", 0.002, lo=0.0))
-    zr.done()
-    camera = CameraSpec.from_mapping(top.raw("camera", {}), f"{source}.camera")
-    top.done()
+        actuator_tau=ph.actuator_tau, current_mean=ph.current.mean,
+        current_std=ph.current.std, current_tau=ph.current.tau,
+        rate_hz=schema.physics_rate_hz(f.tick_hz, ph.rate_hz))
+    localization = LocalizationSpec(**msgspec.structs.asdict(f.localization))
+    camera_values = msgspec.structs.asdict(f.camera)
+    camera = CameraSpec.from_mapping(camera_values, f"{source}.camera")
     return Scenario(
-        name=name, description=description, source=where, tick_hz=tick_hz, settle_s=settle_s,
-        planar=planar, robots=tuple(robots), leader=leader, link_ends=tuple(link_ends),
-        links=tuple(link_specs), graph=graph, obstacles=tuple(obstacles), tank=tank,
-        control=control, apf=apf, trigger=trigger, pendulum=pendulum, physics=physics,
-        localization=localization, camera=camera, raw=dict(data))
+        name=f.name, description=f.description, source=source, tick_hz=f.tick_hz,
+        settle_s=f.settle_s, planar=f.planar, robots=tuple(robots), leader=leader,
+        link_ends=tuple(link_ends), links=tuple(link_specs), graph=graph,
+        obstacles=tuple(obstacles), tank=tank, control=control, apf=apf, trigger=trigger,
+        pendulum=pendulum, physics=physics, localization=localization, camera=camera,
+        raw=dict(data))
+
+
+def _robots(f: schema.ScenarioFile, source: str) -> list[RobotSpec]:
+    defaults = f.robot_defaults
+    robots = [RobotSpec(
+        id=r.id, initial=r.initial,
+        radius=r.radius if r.radius is not None else defaults.radius,
+        max_speed=r.max_speed if r.max_speed is not None else defaults.max_speed)
+        for r in f.robots]
+    if not robots:
+        raise ScenarioError(f"{source}.robots", "expected at least one robot")
+    ids = [r.id for r in robots]
+    for i in ids:
+        if ids.count(i) > 1:
+            raise ScenarioError(f"{source}.robots", f"robot id {i} appears twice")
+    return robots
+
+
+def _leader(f: schema.ScenarioFile, source: str, robots: Sequence[RobotSpec]) -> LeaderSpec:
+    lr, where = f.leader, f"{source}.leader"
+    if lr.id in [r.id for r in robots]:
+        raise ScenarioError(f"{where}.id", f"the leader's id {lr.id} is also a robot's")
+    if not lr.waypoints:
+        raise ScenarioError(f"{where}.waypoints", "expected at least one waypoint, got none")
+    slowest = min(r.max_speed for r in robots)
+    if lr.speed > slowest:
+        raise ScenarioError(f"{where}.speed", f"expected <= the robots' max_speed {slowest} "
+                            f"(they could not keep up), got {lr.speed}")
+    return LeaderSpec(lr.id, tuple(lr.waypoints), lr.speed, lr.start_s)
+
+
+def _links(f: schema.ScenarioFile, source: str, leader_id: int, ids: list[int],
+           ) -> tuple[list[Link], list[LinkSpec], FormationGraph]:
+    link_ends: list[Link] = []
+    link_specs: list[LinkSpec] = []
+    all_ids = [leader_id, *ids]
+    for k, entry in enumerate(f.links):
+        where = f"{source}.links[{k}]"
+        for key, rid in (("parent", entry.parent), ("child", entry.child)):
+            if rid not in all_ids:
+                raise ScenarioError(f"{where}.{key}", f"unknown robot {rid}; robots are {ids} "
+                                    f"and the leader {leader_id}")
+        if entry.child == leader_id:
+            raise ScenarioError(f"{where}.child", f"the leader {leader_id} cannot be a child")
+        link_ends.append(Link(entry.parent, entry.child))
+        link_specs.append(LinkSpec(parse_angle(entry.alpha, f"{where}.alpha"),
+                                   parse_angle(entry.beta, f"{where}.beta"), entry.d))
+    try:
+        graph = FormationGraph(all_ids, link_ends)
+    except GraphError as exc:
+        raise ScenarioError(f"{source}.links", str(exc)) from None
+    if graph.root != leader_id:
+        raise ScenarioError(f"{source}.links", f"the root of the tree is robot {graph.root}, "
+                            f"expected the leader {leader_id}")
+    return link_ends, link_specs, graph

@@ -1,0 +1,248 @@
+"""The scenario file format, declared once: msgspec Structs, defaults, JSON Schema.
+
+Every section of a scenario YAML file is a frozen ``msgspec.Struct`` below with
+``forbid_unknown_fields`` (a typo is an error, never a silent default), its field types
+carrying their ranges (``Annotated[float, Meta(gt=0)]``), and its defaults. A default is
+written once: here for the file's own fields, or in the runtime class the section fills
+where that class has one (the control gains in ``swarm.control``, :class:`CameraSpec`),
+which the declarations below read. :func:`swarm.config.scenario.parse_scenario` checks a
+file against :class:`ScenarioFile` (types, ranges, required and unknown fields), then
+checks what involves several fields (the tree, ids, the tank, the trigger bound) and
+builds the :class:`~swarm.config.scenario.Scenario`.
+
+Why msgspec and not pydantic v2: the wire schemas (``swarm.net.messages``) are msgspec
+already, so one library validates both the bytes and the files; it adds no second
+dependency (pydantic-core is a 2 MB compiled extension and pydantic adds ~0.3 s to
+every process's import, which every robot, camera and physics process would pay);
+and it generates the JSON Schema (:func:`json_schema`) from the same declarations.
+pydantic would report every error of a file at once where msgspec stops at the first;
+the loader reported one before too, so nothing is lost.
+
+The generated schema is shipped as ``docs/scenario.schema.json`` (editors validate YAML
+with it, e.g. ``# yaml-language-server: $schema=...``); regenerate it with::
+
+    python -m swarm.config.schema > docs/scenario.schema.json
+
+and a test checks that the shipped file is the generated one. The schema cannot say two
+things the loader does: ``key: null`` is read as "not given", and the cross-field rules
+above.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Annotated, Any, Union
+
+import msgspec
+from msgspec import Meta
+
+from swarm.config.camera import CameraSection
+from swarm.config.validate import Angle, Finite, NonNegative, Positive, Vec3
+from swarm.control.laws import ControlParams
+from swarm.control.pendulum import PendulumParams
+from swarm.control.trigger import TriggerParams
+
+__all__ = [
+    "PHYSICS_MIN_RATE_HZ",
+    "ScenarioFile",
+    "json_schema",
+    "physics_rate_hz",
+]
+
+Id = Annotated[int, Meta(ge=0, le=65535)]
+"""A robot id (the wire schema's range, ``swarm.net.messages.MAX_ID``)."""
+
+PHYSICS_MIN_RATE_HZ = 50.0
+"""Slowest default step rate of the physics process, Hz (see :func:`physics_rate_hz`)."""
+
+
+def physics_rate_hz(tick_hz: float, given: float | None = None) -> float:
+    """The physics process's step rate: ``physics.rate_hz`` if given, else the control
+    tick but at least :data:`PHYSICS_MIN_RATE_HZ` (so a slow tick still gets contact
+    resolution fine enough).
+
+    >>> physics_rate_hz(20.0), physics_rate_hz(100.0), physics_rate_hz(20.0, 30.0)
+    (50.0, 100.0, 30.0)
+    """
+    return float(given) if given is not None else max(float(tick_hz), PHYSICS_MIN_RATE_HZ)
+
+
+class _Section(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
+    """A mapping of the file: unknown keys rejected, fields by name."""
+
+
+class RobotDefaults(_Section, frozen=True, kw_only=True):
+    """``robot_defaults:``: what a robot entry leaves out."""
+
+    radius: Positive = 0.15
+    max_speed: Positive = 0.6
+
+
+class RobotEntry(_Section, frozen=True, kw_only=True):
+    """One entry of ``robots:``; radius and max_speed default to ``robot_defaults``."""
+
+    id: Id
+    initial: Vec3
+    radius: Positive | None = None
+    max_speed: Positive | None = None
+
+
+class LeaderSection(_Section, frozen=True, kw_only=True):
+    """``leader:``: the virtual leader's id and its reference trajectory."""
+
+    id: Id
+    waypoints: list[Vec3]
+    speed: Positive
+    start_s: NonNegative = 0.0
+
+
+class LinkEntry(_Section, frozen=True, kw_only=True):
+    """One entry of ``links:``: parent, child and the desired link (alpha, beta, d)."""
+
+    parent: int
+    child: int
+    alpha: Angle
+    beta: Angle = 0.0
+    d: Positive
+
+
+class _Obstacle(_Section, frozen=True, kw_only=True, tag_field="type"):
+    name: str
+
+
+class SphereEntry(_Obstacle, frozen=True, kw_only=True, tag="sphere"):
+    """``{type: sphere, name, center, radius}``."""
+
+    center: Vec3
+    radius: Positive
+
+
+class BoxEntry(_Obstacle, frozen=True, kw_only=True, tag="box"):
+    """``{type: box, name, lo, hi}`` (axis-aligned)."""
+
+    lo: Vec3
+    hi: Vec3
+
+
+class PlaneEntry(_Obstacle, frozen=True, kw_only=True, tag="plane"):
+    """``{type: plane, name, point, normal}``: the half-space the normal points into is free."""
+
+    point: Vec3
+    normal: Vec3
+
+
+ObstacleEntry = Union[SphereEntry, BoxEntry, PlaneEntry]  # noqa: UP007
+
+
+class TankSection(_Section, frozen=True, kw_only=True):
+    """``tank:``: the box the robots swim in (six walls)."""
+
+    lo: Vec3
+    hi: Vec3
+
+
+class ControlSection(_Section, frozen=True, kw_only=True):
+    """``control:``: gains of the formation control law (ranges: ``ControlParams``)."""
+
+    k: Finite
+    omega: Finite
+    feedforward: bool = ControlParams.feedforward
+
+
+class APFSection(_Section, frozen=True, kw_only=True):
+    """``apf:``: the artificial potential field (ranges: ``APFParams``)."""
+
+    eta: Finite
+    d0: Finite
+    d_r: Finite
+    d_sen: Finite
+    f_max: Finite
+    delta: Finite
+
+
+class TriggerSection(_Section, frozen=True, kw_only=True):
+    """``trigger:``: the communication trigger (ranges: ``TriggerParams``)."""
+
+    sigma: Finite
+    gamma: Finite
+    c0: Finite = TriggerParams.c0
+    reset_on_cruise: bool = TriggerParams.reset_on_cruise
+    min_interval: Finite = TriggerParams.min_interval
+
+
+class PendulumSection(_Section, frozen=True, kw_only=True):
+    """``pendulum:``: the virtual-pendulum link adaptation (ranges: ``PendulumParams``)."""
+
+    enabled: bool = PendulumParams.enabled
+    m: Finite = PendulumParams.m
+    k_g: Finite = PendulumParams.k_g
+    max_deflection: Finite = PendulumParams.max_deflection
+
+
+class CurrentSection(_Section, frozen=True, kw_only=True):
+    """``physics.current:``: mean water current and its Ornstein–Uhlenbeck fluctuation."""
+
+    mean: Vec3 = (0.0, 0.0, 0.0)
+    std: NonNegative = 0.0
+    tau: Positive = 5.0
+
+
+class PhysicsSection(_Section, frozen=True, kw_only=True):
+    """``physics:``: actuator lag, step rate (default :func:`physics_rate_hz`), current."""
+
+    actuator_tau: NonNegative = 0.1
+    rate_hz: Positive | None = None
+    current: CurrentSection = msgspec.field(default_factory=CurrentSection)
+
+
+class LocalizationSection(_Section, frozen=True, kw_only=True):
+    """``localization:``: the engine's localization-noise model."""
+
+    std_m: NonNegative = 0.01
+    depth_std_m: NonNegative = 0.01
+    rate_hz: Positive = 10.0
+    q: NonNegative = 0.002
+
+
+class ScenarioFile(_Section, frozen=True, kw_only=True):
+    """A whole scenario file, as written."""
+
+    name: str
+    description: str = ""
+    tick_hz: Positive
+    settle_s: NonNegative = 10.0
+    planar: bool = False
+    robot_defaults: RobotDefaults = msgspec.field(default_factory=RobotDefaults)
+    robots: list[RobotEntry]
+    leader: LeaderSection
+    links: list[LinkEntry]
+    obstacles: list[ObstacleEntry] = msgspec.field(default_factory=list)
+    tank: TankSection | None = None
+    control: ControlSection
+    apf: APFSection
+    trigger: TriggerSection
+    pendulum: PendulumSection = msgspec.field(default_factory=PendulumSection)
+    physics: PhysicsSection = msgspec.field(default_factory=PhysicsSection)
+    localization: LocalizationSection = msgspec.field(default_factory=LocalizationSection)
+    camera: CameraSection = msgspec.field(default_factory=CameraSection)  # type: ignore[valid-type]
+
+
+def json_schema() -> dict[str, Any]:
+    """The JSON Schema (draft 2020-12) of a scenario file, generated from the Structs."""
+    schema = msgspec.json.schema(ScenarioFile)
+    return {
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "title": "swarm scenario",
+        "description": "A scenario file of the swarm runtime (swarm/config/schema.py; "
+                       "docs/SCENARIOS.md). `key: null` means the key is not given.",
+        **schema,
+    }
+
+
+def json_schema_text() -> str:
+    """:func:`json_schema` as the text shipped in ``docs/scenario.schema.json``."""
+    return json.dumps(json_schema(), indent=2, sort_keys=True, ensure_ascii=False) + "\n"
+
+
+if __name__ == "__main__":  # pragma: no cover - python -m swarm.config.schema
+    print(json_schema_text(), end="")
