@@ -190,7 +190,7 @@ class Scenario:
         return {c: self.link_of(c).d for c in self.graph.children(robot_id)}
 
     def desired_offsets(self) -> Mapping[int, np.ndarray]:
-        """Nominal desired positions relative to the leader (SPEC §2)."""
+        """Nominal desired positions relative to the leader (docs/MATH.md §2)."""
         return desired_positions(self.graph, self.links)
 
     def controller(self, robot_id: int, trigger: str = "event") -> RobotController:
