@@ -1,5 +1,6 @@
 # make demo : install, then run a local swarm with its live dashboard (router embedded)
-# make test : install with test dependencies, then run ruff and the whole test suite
+# make test : install with test dependencies, then run ruff, mypy (pure core), the docstrings'
+#             examples (doctest) and the whole test suite
 PYTHON ?= python3
 VENV   ?= .venv
 BIN     = $(VENV)/bin
@@ -25,6 +26,8 @@ lint: install-test
 
 test: install-test
 	$(BIN)/ruff check .
+	$(BIN)/mypy
+	$(BIN)/python -m pytest -q -p no:cacheprovider --doctest-modules swarm simulator agents dashboards
 	$(BIN)/python -m pytest -q -p no:cacheprovider
 
 bench: install-test

@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import numpy.typing as npt
 from filterpy.kalman import KalmanFilter
 
 __all__ = ["PositionKalman", "kf_predict", "kf_update", "measurement_cov"]
@@ -104,7 +105,7 @@ def measurement_cov(R: object) -> np.ndarray:
     )
 
 
-def _initial_cov(P0: object) -> np.ndarray:
+def _initial_cov(P0: float | npt.ArrayLike) -> np.ndarray:
     if np.ndim(P0) == 0:
         # P = P0 I  (P0 a variance in m²)
         return _scalar(P0, "P0", "m²", positive=True) * _I

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from swarm.control.vectors import Vec3Like
 from swarm.errors import ConfigError
 
 __all__ = [
@@ -88,12 +89,12 @@ def _saturate_xyz(x: float, y: float, z: float, max_speed: float) -> Vec3:
     return x, y, z
 
 
-def project_tangential(force: np.ndarray, link: np.ndarray) -> np.ndarray:
+def project_tangential(force: Vec3Like, link: Vec3Like) -> np.ndarray:
     """``P_l F = (I − n_l n_lᵀ) F`` with ``n_l = link/‖link‖`` (eq. (13))."""
     return np.array(_project_tangential_xyz(force, link))
 
 
-def _project_tangential_xyz(force: Sequence[float], link: Sequence[float]) -> Vec3:
+def _project_tangential_xyz(force: Vec3Like, link: Vec3Like) -> Vec3:
     """:func:`project_tangential` on plain floats."""
     fx, fy, fz = force
     lx, ly, lz = link
@@ -105,7 +106,7 @@ def _project_tangential_xyz(force: Sequence[float], link: Sequence[float]) -> Ve
     return fx - lx * c, fy - ly * c, fz - lz * c
 
 
-def cruise_control(v_ff: np.ndarray, delta_e_hat: np.ndarray, params: ControlParams) -> np.ndarray:
+def cruise_control(v_ff: Vec3Like, delta_e_hat: Vec3Like, params: ControlParams) -> np.ndarray:
     """Cruise-mode control (12): ``u = v_ff − k Δê_l`` (incoming link), saturated.
 
     Parameters
@@ -121,11 +122,11 @@ def cruise_control(v_ff: np.ndarray, delta_e_hat: np.ndarray, params: ControlPar
 
 
 def avoidance_control(
-    v_ff: np.ndarray,
-    delta_e_in: np.ndarray,
-    delta_e_children: Sequence[np.ndarray],
-    force: np.ndarray,
-    link: np.ndarray,
+    v_ff: Vec3Like,
+    delta_e_in: Vec3Like,
+    delta_e_children: Sequence[Vec3Like],
+    force: Vec3Like,
+    link: Vec3Like,
     params: ControlParams,
 ) -> np.ndarray:
     """Avoidance-mode control (13)–(14), saturated.

@@ -49,7 +49,8 @@ class ReferenceTrajectory:
         self._seg_len = seg
         self._t_knots = self.start_s + np.concatenate([[0.0], np.cumsum(seg) / self.speed])
         # Plain-float copies for the per-tick evaluation (no small numpy arrays there).
-        self._pts = [tuple(float(v) for v in q) for q in pts]
+        self._pts: list[tuple[float, float, float]] = [
+            (float(q[0]), float(q[1]), float(q[2])) for q in pts]
         self._len = [float(v) for v in seg]
         self._knots = [float(v) for v in self._t_knots]
 
@@ -128,7 +129,7 @@ class LeaderController:
         publish = sent is None or (math.fabs(ux - sent[0]) > 1e-12
                                    or math.fabs(uy - sent[1]) > 1e-12
                                    or math.fabs(uz - sent[2]) > 1e-12)
-        u = np.array((ux, uy, uz)) if publish else sent
+        u = sent if sent is not None and not publish else np.array((ux, uy, uz))
         if publish:
             self.u_sent = u
             self.events += 1

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarm.control.linkage import edge_tangents_xyz, wrap
+from swarm.control.vectors import Vec3Like
 from swarm.errors import ConfigError
 
 __all__ = ["PendulumLink", "PendulumParams", "pendulum_rates"]
@@ -57,7 +58,7 @@ class PendulumParams:
 
 
 def pendulum_rates(
-    force: np.ndarray,
+    force: Vec3Like,
     A: float,
     B: float,
     d: float,
@@ -117,7 +118,7 @@ class PendulumLink:
         """``(α^d − α^{d,0}, β^d − β^{d,0})``, rad."""
         return self.alpha_d - self.alpha0, self.beta_d - self.beta0
 
-    def step(self, dt: float, force: np.ndarray, A_parent: float, B_parent: float,
+    def step(self, dt: float, force: Vec3Like, A_parent: float, B_parent: float,
              omega: float) -> None:
         """Integrate the adaptation law over one tick ``dt`` (explicit Euler).
 

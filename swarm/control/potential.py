@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from swarm.control.vectors import Vec3Like
 from swarm.errors import ConfigError
 
 __all__ = [
@@ -217,7 +218,7 @@ def repulsion(
     p: np.ndarray,
     radius: float,
     obstacles: Iterable[Obstacle],
-    neighbours: Sequence[tuple[str, np.ndarray, float]],
+    neighbours: Sequence[tuple[str, Vec3Like, float]],
     params: APFParams,
 ) -> Repulsion:
     """Total repulsion ``F_i^o`` on a robot, eq. (7) (SPEC §4).
@@ -245,7 +246,7 @@ def repulsion_xyz(
     z: float,
     radius: float,
     obstacles: Iterable[Obstacle],
-    neighbours: Sequence[tuple[str, Sequence[float], float]],
+    neighbours: Sequence[tuple[str, Vec3Like, float]],
     params: APFParams,
 ) -> tuple[float, float, float, int, float, tuple[str, ...]]:
     """:func:`repulsion` on plain floats (the controller's hot path).

@@ -24,6 +24,7 @@ from typing import Literal
 
 import numpy as np
 
+from swarm.control.vectors import Vec3Like
 from swarm.errors import ConfigError
 
 __all__ = [
@@ -157,7 +158,7 @@ class CommTrigger:
         self.t_event = -math.inf
         self.events = 0
 
-    def due(self, t: float, delta_e: np.ndarray, t_s: float, tick: float) -> bool:
+    def due(self, t: float, delta_e: Vec3Like, t_s: float, tick: float) -> bool:
         """True when an event must occur at time t (cruise mode).
 
         Parameters
@@ -184,7 +185,7 @@ class CommTrigger:
         ref = t_s if self.params.reset_on_cruise else 0.0
         return eps >= comm_threshold(t, ref, self.params)
 
-    def fire(self, t: float, delta_e: np.ndarray) -> None:
+    def fire(self, t: float, delta_e: Vec3Like) -> None:
         """Record an event: ``Δê_l := Δe_l``."""
         self.delta_e_hat = np.array(delta_e, dtype=float)
         self.t_event = t

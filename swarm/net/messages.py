@@ -660,7 +660,7 @@ def decode(payload: Any, expected_kind: str | None = None) -> Message:
         extra = sorted(map(repr, obj.keys() - cls._WIRESET))
         raise MessageError(f"{kind}: missing fields {missing}, unexpected fields {extra}")
     try:
-        return _convert(cls, obj)  # type: ignore[no-any-return]
+        return _convert(cls, obj)
     except MessageError:
         raise
     except Exception as exc:  # defensive: validation should have caught everything
