@@ -55,19 +55,30 @@ Receivers pair :func:`decode` with a :class:`DropCounter` (what was dropped, why
 
 Notes
 -----
-Cost on the hot path, measured on the development machine (2 cores, CPython 3.11.7,
-msgpack 1.1 C extension, ``timeit`` best of 3 x 100 000; ±30 % with other processes
-running), for a :class:`RobotState` of plain floats:
+Cost per message kind, before (the hand-written checkers and ``exec``-generated fast
+path on msgpack-python) and after (msgspec 0.23), in µs per call: ``bench/messages.py``,
+``timeit`` best of 5 × 10 000, the two versions run alternately twice on the 2-core
+development machine under a load average of about 10 (other jobs running; compare the
+ratios, not the absolute figures), lower of the two runs. A Truth and a CameraFix as a
+30-robot swarm sends them; results in ``bench/results/messages{_before,}.json``.
 
-- construction (validation included): ≈ 5 µs (≈ 11 µs from numpy arrays);
-- ``encode()``: ≈ 2.6 µs, 130 bytes;
-- ``decode()``: ≈ 10 µs (of which msgpack ``unpackb`` ≈ 3 µs);
-- construct + encode + decode: ≈ 19 µs (bare ``packb`` + ``unpackb`` of the same map:
-  ≈ 5 µs). ``tests/test_messages.py::test_encode_decode_cost_is_small`` prints it.
+=========== ===== ================= ================ =================
+kind        bytes construct         ``encode()``     ``decode()``
+=========== ===== ================= ================ =================
+state       130   3.4 → 9.8         2.0 → 0.8        8.2 → 6.3
+cmd         62    2.3 → 6.8         1.4 → 0.3        5.9 → 6.0
+camera      262   19.7 → 19.0       6.0 → 0.9        16.4 → 10.2
+truth       1792  78.0 → 45.3       22.9 → 1.8       152.4 → 30.3
+telemetry   332   24.8 → 19.1       6.2 → 3.0        35.7 → 12.0
+clock       42    1.0 → 5.1         0.6 → 0.2        4.3 → 3.5
+=========== ===== ================= ================ =================
 
-A :class:`Truth` of 30 robots (1.8 kB) decodes in ≈ 90 µs. Valid, already-normalised
-values take one generated boolean expression (``_fast_ok``); anything else goes through
-per-field checkers, which convert and name the failing field.
+Encoding is 2–12× faster and decoding up to 5× (large messages); constructing a small
+message is 2–5× slower (a few µs), because msgspec's ``__init__`` does not validate and
+``__post_init__`` converts the values a second time through the schema; the old code
+had a one-expression check for already-valid floats. At the rates messages are built
+(a state per event, telemetry at 5 Hz, a truth per physics step) this is noise; the
+physics process, which builds and sends the largest messages, got faster.
 """
 
 from __future__ import annotations
