@@ -65,18 +65,19 @@ ratios, not the absolute figures), lower of the two runs. A Truth and a CameraFi
 =========== ===== ================= ================ =================
 kind        bytes construct         ``encode()``     ``decode()``
 =========== ===== ================= ================ =================
-state       130   3.4 → 9.8         2.0 → 0.8        8.2 → 6.3
-cmd         62    2.3 → 6.8         1.4 → 0.3        5.9 → 6.0
-camera      262   19.7 → 19.0       6.0 → 0.9        16.4 → 10.2
-truth       1792  78.0 → 45.3       22.9 → 1.8       152.4 → 30.3
-telemetry   332   24.8 → 19.1       6.2 → 3.0        35.7 → 12.0
-clock       42    1.0 → 5.1         0.6 → 0.2        4.3 → 3.5
+state       130   2.2 → 5.3         1.7 → 0.3        6.4 → 3.9
+cmd         62    1.5 → 3.9         0.9 → 0.2        4.6 → 3.3
+camera      262   19.2 → 12.5       3.0 → 0.6        13.8 → 6.3
+truth       1792  52.7 → 30.5       10.0 → 2.5       67.6 → 19.6
+telemetry   332   17.5 → 12.5       5.1 → 1.5        23.6 → 6.7
+clock       42    0.9 → 2.4         0.5 → 0.3        2.9 → 2.1
 =========== ===== ================= ================ =================
 
-Encoding is 2–12× faster and decoding up to 5× (large messages); constructing a small
-message is 2–5× slower (a few µs), because msgspec's ``__init__`` does not validate and
-``__post_init__`` converts the values a second time through the schema; the old code
-had a one-expression check for already-valid floats. At the rates messages are built
+Encoding is 3–6× faster, decoding 1.4–3.5×, constructing a large message 1.4–1.7×;
+constructing a small one is 2.5× slower (about 3 µs more), because msgspec's
+``__init__`` does not validate and ``__post_init__`` converts the values once more
+through the schema, where the old code had a one-expression check for already-valid
+floats. At the rates messages are built
 (a state per event, telemetry at 5 Hz, a truth per physics step) this is noise; the
 physics process, which builds and sends the largest messages, got faster.
 """
@@ -227,13 +228,17 @@ class _Message(msgspec.Struct, frozen=True, tag_field="k", forbid_unknown_fields
             return
         # Built by user code: msgspec's __init__ does not check, so convert the values
         # through the schema (as a decoder would) and keep the normalised result.
-        cls = type(self)
-        values = dict(zip(self.__struct_encode_fields__,
-                          map(_plain, msgspec.structs.astuple(self))))
-        checked = _convert(cls, values)
+        given = msgspec.structs.astuple(self)
+        values = {}
+        for wire, x in zip(self.__struct_encode_fields__, given):
+            t = type(x)
+            values[wire] = x if t is float or t is int or t is str else _plain(x)
+        checked = _convert(type(self), values)
         setter = msgspec.structs.force_setattr
-        for name, new in zip(self.__struct_fields__, msgspec.structs.astuple(checked)):
-            setter(self, name, new)
+        for name, old, new in zip(self.__struct_fields__, given,
+                                  msgspec.structs.astuple(checked)):
+            if new is not old:  # a rebuilt tuple, an int made float...
+                setter(self, name, new)
 
     def _check_more(self) -> None:
         """Cross-field checks (none by default)."""
