@@ -96,3 +96,15 @@ def test_null_means_not_given():
     data["tick_hz"] = None
     with pytest.raises(ScenarioError, match=r"x\.yaml\.tick_hz: missing"):
         parse_scenario(data, "x.yaml")
+
+
+@pytest.mark.parametrize("n", [1, 12])
+def test_generated_trees_validate_against_the_schema(n):
+    """``swarm generate``'s scenarios are written as YAML too. Kills: a generator that
+    emits a key or a value type the format (and so an editor) does not accept."""
+    from swarm.config.generate import generate_tree
+
+    raw = dict(generate_tree(n, seed=3).raw)
+    validator = jsonschema.Draft202012Validator(json.loads(SHIPPED.read_text()))
+    data = json.loads(json.dumps(raw))  # as a YAML/JSON file would hold it
+    assert [e.message for e in validator.iter_errors(data)] == []
