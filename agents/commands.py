@@ -4,8 +4,7 @@ from __future__ import annotations
 
 from swarm.ops.commands import (
     Subparsers,
-    add_clock_args,
-    add_zenoh_args,
+    add_process_args,
     lazy,
     non_negative_float,
     probability,
@@ -15,12 +14,9 @@ from swarm.ops.commands import (
 
 def register_agent(sub: Subparsers) -> None:
     p = sub.add_parser("agent", help="one robot's process: estimator, triggers, controller")
-    p.add_argument("scenario")
+    add_process_args(p)
     p.add_argument("--id", required=True, type=int, help="robot id in the scenario")
-    add_zenoh_args(p)
-    add_clock_args(p)
     p.add_argument("--trigger", type=trigger_spec, default="event")
-    p.add_argument("--duration", type=float, default=None)
     p.add_argument("--keepalive", type=non_negative_float, default=0.0, metavar="S",
                    help="re-publish the last state after S simulated s of silence (0 = off)")
     p.add_argument("--drop-state", type=probability, default=0.0, metavar="P",
@@ -31,8 +27,5 @@ def register_agent(sub: Subparsers) -> None:
 
 def register_leader(sub: Subparsers) -> None:
     p = sub.add_parser("leader", help="the virtual leader's process")
-    p.add_argument("scenario")
-    add_zenoh_args(p)
-    add_clock_args(p)
-    p.add_argument("--duration", type=float, default=None)
+    add_process_args(p)
     p.set_defaults(func=lazy("agents.leader"))

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import math
 import threading
+from contextlib import ExitStack
 from typing import Any
 
 import zenoh
@@ -23,43 +24,75 @@ from swarm.net.node import LatestState, SeqCounter, resolve_clock, session_confi
 from swarm.net.transport import open_session
 from swarm.ops.router import handle_stop_signals
 
-__all__ = ["main", "run"]
+__all__ = ["LeaderProcess", "main", "run"]
+
+
+class LeaderProcess:
+    """The virtual leader's process: :meth:`declare`, :meth:`tick`, :meth:`summary`."""
+
+    def __init__(self, scenario: Scenario, *, ns: str = "default") -> None:
+        self.scenario = scenario
+        self.ns = ns
+        self.lid = scenario.leader.id
+        self.leader = LeaderController(scenario.leader.trajectory())
+        self.dt = scenario.tick
+        self.seq = SeqCounter()
+        self.latest = LatestState(keys.state_key(ns, self.lid))
+        self.sent = 0
+        self.pub: zenoh.Publisher | None = None
+        self.sched: TickSchedule | None = None
+
+    def declare(self, session: zenoh.Session, stack: ExitStack) -> None:
+        """Declare the state publisher, its queryable and the liveliness token into ``stack``."""
+        key = keys.state_key(self.ns, self.lid)
+        self.pub = stack.enter_context(session.declare_publisher(key))
+        stack.enter_context(session.declare_queryable(key, self.latest.answer))
+        stack.enter_context(session.liveliness().declare_token(
+            keys.alive_key(self.ns, "leader", self.lid)))
+
+    def tick(self, t: float) -> None:
+        """Step the trajectory; publish the state at a velocity change."""
+        d = self.leader.step(t)
+        if not d.publish:
+            return
+        assert self.pub is not None
+        payload = RobotState(self.lid, self.seq(), t, tuple(d.p), tuple(d.u), 0.0, 0.0, 0,
+                             self.leader.events).encode()
+        self.pub.put(payload)
+        self.latest.set(payload)
+        self.sent += 1
+
+    def run(self, conf: zenoh.Config, end_t: float, *, epoch: float | None = None,
+            speed: float | None = None, stop: threading.Event | None = None
+            ) -> dict[str, Any]:
+        """Tick until ``end_t`` (simulated s) or ``stop``; return :meth:`summary`."""
+        stop = stop or threading.Event()
+        with ExitStack() as stack:
+            session = stack.enter_context(open_session(conf))
+            self.declare(session, stack)
+            clock = resolve_clock(session, self.ns, epoch, speed, stop=stop)
+            self.sched = TickSchedule(clock, self.dt,
+                                      start_tick=max(0, math.ceil(clock.now() / self.dt)))
+            while True:
+                t = self.sched.next(stop)
+                if t is None or t >= end_t:
+                    break
+                self.tick(t)
+        return self.summary()
+
+    def summary(self) -> dict[str, Any]:
+        """The leader's summary (the ``SUMMARY`` line's fields)."""
+        return {"ticks": self.leader.ticks, "events": self.leader.events,
+                "state_msgs": self.sent,
+                "missed_ticks": self.sched.missed if self.sched is not None else 0}
 
 
 def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
          epoch: float | None = None, speed: float | None = None,
          duration: float | None = None, stop: threading.Event | None = None) -> dict[str, Any]:
     """Run the leader until ``duration`` (simulated s) or ``stop``; return its summary."""
-    stop = stop or threading.Event()
-    lid = scenario.leader.id
-    leader = LeaderController(scenario.leader.trajectory())
-    dt = scenario.tick
     end_t = scenario.duration_s if duration is None else duration
-    seq = SeqCounter()
-    latest = LatestState(keys.state_key(ns, lid))
-    sent = 0
-    with open_session(conf) as session:
-        pub = session.declare_publisher(keys.state_key(ns, lid))
-
-        queryable = session.declare_queryable(keys.state_key(ns, lid), latest.answer)
-        token = session.liveliness().declare_token(keys.alive_key(ns, "leader", lid))
-        clock = resolve_clock(session, ns, epoch, speed, stop=stop)
-        sched = TickSchedule(clock, dt, start_tick=max(0, math.ceil(clock.now() / dt)))
-        while True:
-            t = sched.next(stop)
-            if t is None or t >= end_t:
-                break
-            d = leader.step(t)
-            if d.publish:
-                payload = RobotState(lid, seq(), t, tuple(d.p), tuple(d.u), 0.0, 0.0, 0,
-                                     leader.events).encode()
-                pub.put(payload)
-                latest.set(payload)
-                sent += 1
-        token.undeclare()
-        queryable.undeclare()
-    return {"ticks": leader.ticks, "events": leader.events, "state_msgs": sent,
-            "missed_ticks": sched.missed}
+    return LeaderProcess(scenario, ns=ns).run(conf, end_t, epoch=epoch, speed=speed, stop=stop)
 
 
 def run(args: argparse.Namespace) -> int:

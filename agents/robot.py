@@ -22,17 +22,20 @@ import math
 import threading
 import time
 from collections import deque
-from typing import Any
+from contextlib import ExitStack
+from dataclasses import asdict, dataclass
+from typing import Any, NamedTuple
 
 import numpy as np
 import zenoh
 
 from swarm.config.scenario import Scenario, load_scenario
-from swarm.control.controller import NeighbourState
+from swarm.control.controller import Decision, NeighbourState
 from swarm.control.estimator import PositionKalman
+from swarm.control.follow import ancestors_of, choose_target, skipped
 from swarm.control.linkage import wrap
 from swarm.net import keys
-from swarm.net.clock import TickSchedule
+from swarm.net.clock import SimClock, TickSchedule
 from swarm.net.faults import LossInjector
 from swarm.net.messages import CameraFix, Command, RobotState, Telemetry
 from swarm.net.node import (
@@ -47,7 +50,8 @@ from swarm.net.node import (
 from swarm.net.transport import open_session
 from swarm.ops.router import handle_stop_signals
 
-__all__ = ["LatencyStats", "main", "neighbour_state", "run"]
+__all__ = ["LatencyStats", "Localization", "RobotCounts", "RobotProcess", "main",
+           "neighbour_state", "run"]
 
 TELEMETRY_HZ = 5.0  # Hz of simulated time
 REJOIN_M = 0.1      # m: a (re)started robot has joined once its link error is below this
@@ -70,6 +74,26 @@ class LatencyStats:
                 "p99_ms": float(np.percentile(a, 99)), "max_ms": float(a[-1])}
 
 
+@dataclass
+class RobotCounts:
+    """What a robot sent and saw, for its summary."""
+
+    state_msgs: int = 0       # states published (events, avoidance ticks, keep-alives)
+    cmd_msgs: int = 0         # actuation commands published
+    telemetry_msgs: int = 0
+    fixes: int = 0            # camera fixes fused
+    keepalive_msgs: int = 0   # of state_msgs, the keep-alives
+    waiting_ticks: int = 0    # ticks not localized, or without a parent state
+
+
+class Localization(NamedTuple):
+    """One tick's localization: the estimate and what the camera saw around the robot."""
+
+    p_hat: np.ndarray | None          # Kalman estimate (None until the first fix)
+    near: tuple                       # (id, x, y, z) of the robots within sensing radius
+    frame_t: float | None             # truth instant of this tick's last fix, if any
+
+
 def neighbour_state(msg: RobotState) -> NeighbourState:
     """The controller's view of a decoded ``RobotState``."""
     return NeighbourState(msg.id, msg.t, np.array(msg.p), np.array(msg.u), msg.A, msg.B,
@@ -82,6 +106,284 @@ def fetch_latest(session: zenoh.Session, key: str, inbox: Inbox, timeout: float 
     for reply in session.get(key, timeout=timeout):
         if reply.ok is not None:
             handler(reply.ok)
+
+
+class RobotProcess:
+    """One robot's process: the controller with its inputs and outputs on Zenoh.
+
+    Build it, then :meth:`run`; one method per concern: :meth:`declare` (every Zenoh
+    declaration, in the caller's ``ExitStack``), :meth:`localize`, :meth:`choose_parent`,
+    :meth:`neighbours`, :meth:`tick`, :meth:`publish_state`, :meth:`publish_command`,
+    :meth:`publish_telemetry` and :meth:`summary`. See :func:`main` for the parameters.
+    """
+
+    def __init__(self, scenario: Scenario, robot_id: int, *, ns: str = "default",
+                 trigger: str = "event", keepalive_s: float = 0.0,
+                 loss: LossInjector | None = None) -> None:
+        self.scenario = scenario
+        self.robot_id = robot_id
+        self.ns = ns
+        self.keepalive_s = keepalive_s
+        self.loss = loss
+        self.ctrl = scenario.controller(robot_id, trigger)
+        self.spec = scenario.robot(robot_id)
+        self.radius = {r.id: r.radius for r in scenario.robots}
+        self.dt = scenario.tick
+        self.inbox = Inbox(loss=loss)
+        # One contiguous sequence per key, so a receiver can tell a lost sample from a gap.
+        self.state_seq, self.cmd_seq, self.tel_seq = SeqCounter(), SeqCounter(), SeqCounter()
+        self.counts = RobotCounts()
+        self.served = LatestState(keys.state_key(ns, robot_id))   # for late joiners' queries
+        self.triggering: set[str] = set()
+        self.robot_names = {f"robot{i}" for i in scenario.robot_ids}
+        # Latencies, measured against the shared clock: a parent's state from its publish
+        # tick to our reception, and a camera frame (truth instant) to our command.
+        self.state_latency = LatencyStats()
+        self.frame_latency = LatencyStats()
+        self.last_parent_t: float | None = None
+        # Ancestors up to (not including) the leader, parent first: whom to follow if
+        # the parent's process is gone (its liveliness token disappears).
+        self.leader_id = scenario.leader.id
+        self.ancestors = ancestors_of(scenario.graph, robot_id)
+        self.liveness = Liveness()
+        self.reattachments: list[dict[str, Any]] = []
+        # Set by declare() / run():
+        self.session: zenoh.Session | None = None
+        self.follow_subs: ExitStack | None = None
+        self.state_subs: set[int] = set()
+        self.pub_state: zenoh.Publisher | None = None
+        self.pub_cmd: zenoh.Publisher | None = None
+        self.pub_tel: zenoh.Publisher | None = None
+        self.clock: SimClock | None = None
+        self.sched: TickSchedule | None = None
+        self.first_tick = 0
+        # Loop state:
+        self.kf: PositionKalman | None = None
+        self.u_prev = np.zeros(3)
+        self.next_tel = 0.0
+        self.last_event: tuple | None = None   # fields of the last state sent at an event
+        self.last_event_t = self.last_sent_t = -1.0
+        self.rejoined_t: float | None = None
+
+    # -- Zenoh --------------------------------------------------------------------------
+    def _on_parent_state(self, msg: Any) -> None:
+        if self.clock is not None and msg.t != self.last_parent_t:   # not a keep-alive
+            self.state_latency.add(time.time() - self.clock.wall_of(msg.t))
+        self.last_parent_t = msg.t
+
+    def declare(self, session: zenoh.Session, stack: ExitStack) -> None:
+        """Declare every subscriber, publisher, queryable and token into ``stack``."""
+        ns, rid, inbox, ctrl = self.ns, self.robot_id, self.inbox, self.ctrl
+        live = session.liveliness()
+        self.session = session
+        enter = stack.enter_context
+        enter(session.declare_subscriber(
+            keys.state_key(ns, ctrl.parent_id),
+            inbox.handler("state", on_message=self._on_parent_state)))
+        self.state_subs.add(ctrl.parent_id)
+        for a in self.ancestors:
+            enter(live.declare_subscriber(keys.alive_key(ns, "robot", a),
+                                          self.liveness.callback, history=True))
+        # The leader's token too: when it goes together with the parent's, it is our own
+        # link to the router that is down (every remote token vanishes), not the parent.
+        enter(live.declare_subscriber(keys.alive_key(ns, "leader", self.leader_id),
+                                      self.liveness.callback, history=True))
+        for c in ctrl.children:
+            enter(session.declare_subscriber(keys.state_key(ns, c), inbox.handler("state")))
+        enter(session.declare_subscriber(keys.camera_key(ns, rid),
+                                         inbox.handler("camera", queue=16)))
+        self.pub_state = enter(session.declare_publisher(keys.state_key(ns, rid)))
+        self.pub_cmd = enter(session.declare_publisher(keys.cmd_key(ns, rid)))
+        self.pub_tel = enter(session.declare_publisher(keys.telemetry_key(ns, rid)))
+        # The subscriptions to ancestors followed later, undeclared after the token.
+        self.follow_subs = enter(ExitStack())
+        enter(session.declare_queryable(keys.state_key(ns, rid), self.served.answer))
+        enter(live.declare_token(keys.alive_key(ns, "robot", rid)))
+
+    # -- the concerns of one tick -------------------------------------------------------
+    def localize(self, t: float) -> Localization:
+        """Predict with the held command, update with the camera's fixes (latency-corrected)."""
+        if self.kf is not None:
+            self.kf.predict(self.u_prev, self.dt)
+        near: tuple = ()
+        frame_t = None
+        for fix in self.inbox.drain("camera", self.robot_id):
+            assert isinstance(fix, CameraFix)
+            self.counts.fixes += 1
+            # latency compensation: move the fix forward with our own command
+            z = np.array(fix.p) + self.u_prev * max(0.0, t - fix.t)
+            if self.kf is None:
+                self.kf = PositionKalman(z, float(max(fix.std) ** 2 + 1e-6),
+                                         self.scenario.localization.q)
+            else:
+                self.kf.update(z, np.maximum(np.array(fix.std), 1e-4))
+            near = fix.near
+            frame_t = fix.t
+        if not near:
+            latest = self.inbox.get("camera", self.robot_id)
+            near = latest.near if isinstance(latest, CameraFix) else ()
+        return Localization(self.kf.x if self.kf is not None else None, near, frame_t)
+
+    def choose_parent(self, t: float) -> None:
+        """A lost parent: follow the nearest live ancestor through the composed link."""
+        ctrl, lost = self.ctrl, self.liveness.lost
+        target = choose_target(
+            self.ancestors, self.leader_id, lost, ctrl.parent_id,
+            nominal_has_state=self.inbox.get("state", ctrl.nominal_parent_id) is not None)
+        if target == ctrl.parent_id:
+            return
+        gone = ctrl.nominal_parent_id
+        if gone in lost:
+            self.inbox.forget("state", gone)   # its next state is the restarted one
+        self._follow(target)
+        self.reattachments.append({"t": t, "follow": target, "wall": time.time(),
+                                   "parent_lost_wall": lost.get(gone)})
+
+    def _follow(self, target: int) -> None:
+        """Follow ``target`` (the nominal parent, or an ancestor through the composed link)."""
+        ctrl = self.ctrl
+        if target == ctrl.nominal_parent_id:
+            ctrl.restore()
+            return
+        if target not in self.state_subs:
+            assert self.session is not None and self.follow_subs is not None
+            key = keys.state_key(self.ns, target)
+            self.follow_subs.enter_context(
+                self.session.declare_subscriber(key, self.inbox.handler("state")))
+            self.state_subs.add(target)
+            fetch_latest(self.session, key, self.inbox)
+        ctrl.reattach(target, [self.scenario.link_of(a)
+                               for a in skipped(self.ancestors, target)])
+
+    def neighbours(self, near: tuple) -> tuple[NeighbourState | None,
+                                               dict[int, NeighbourState],
+                                               list[tuple[str, np.ndarray, float]]]:
+        """The parent's and children's last states, and the robots the camera sees near."""
+        inbox = self.inbox
+        msg = inbox.get("state", self.ctrl.parent_id)
+        parent = neighbour_state(msg) if isinstance(msg, RobotState) else None
+        children = {}
+        for c in self.ctrl.children:
+            m = inbox.get("state", c)
+            if isinstance(m, RobotState):
+                children[c] = neighbour_state(m)
+        near_robots = [(f"robot{i}", np.array((x, y, z)), self.radius.get(i, self.spec.radius))
+                       for i, x, y, z in near if i != self.robot_id]
+        return parent, children, near_robots
+
+    def tick(self, t: float) -> None:
+        """One control tick: localize, choose whom to follow, step the controller, publish."""
+        loc = self.localize(t)
+        self.choose_parent(t)
+        parent, children, near = self.neighbours(loc.near)
+        p_hat = loc.p_hat
+        if p_hat is None or parent is None:
+            self.counts.waiting_ticks += 1      # not localized, or no parent state yet
+        if p_hat is None:
+            d = self.ctrl.step(t, np.array(self.spec.initial), None, children, near)
+        else:
+            d = self.ctrl.step(t, p_hat, parent, children, near)
+        if self.rejoined_t is None and not d.waiting and p_hat is not None and (
+                float(np.linalg.norm(d.delta_e)) < REJOIN_M):
+            self.rejoined_t = t
+        if d.avoidance and d.repulsion is not None:
+            self.triggering.update(s for s in d.repulsion.sources if s not in self.robot_names)
+        self.publish_state(t, d, p_hat)
+        self.publish_command(t, d, loc.frame_t)
+        self.u_prev = np.array(d.u)
+        if t >= self.next_tel and p_hat is not None and parent is not None:
+            self.next_tel = t + 1.0 / TELEMETRY_HZ
+            self.publish_telemetry(t, d, p_hat, parent)
+
+    # -- output -------------------------------------------------------------------------
+    def publish_state(self, t: float, d: Decision, p_hat: np.ndarray | None) -> None:
+        """The state at an event (every tick in avoidance mode), else maybe a keep-alive."""
+        assert self.pub_state is not None
+        if d.publish and p_hat is not None:
+            fields = (t, tuple(p_hat), tuple(d.u), d.A, d.B, int(d.avoidance),
+                      self.ctrl.counters.events)
+            payload = RobotState(self.robot_id, self.state_seq(), *fields).encode()
+            self.pub_state.put(payload)
+            self.served.set(payload)
+            self.last_event = fields
+            self.counts.state_msgs += 1
+            self.last_event_t = self.last_sent_t = t
+        elif (self.keepalive_s > 0 and self.last_event is not None
+              and t - self.last_sent_t >= self.keepalive_s):
+            # keep-alive: the same state again (same t, p, u), a new sequence number
+            self.pub_state.put(
+                RobotState(self.robot_id, self.state_seq(), *self.last_event).encode())
+            self.counts.state_msgs += 1
+            self.counts.keepalive_msgs += 1
+            self.last_sent_t = t
+
+    def publish_command(self, t: float, d: Decision, frame_t: float | None) -> None:
+        """The actuation command, only when the control changed."""
+        if not d.command_changed:
+            return
+        assert self.pub_cmd is not None and self.clock is not None
+        self.pub_cmd.put(Command(self.robot_id, self.cmd_seq(), t, tuple(d.u)).encode())
+        self.counts.cmd_msgs += 1
+        if frame_t is not None:
+            self.frame_latency.add(time.time() - self.clock.wall_of(frame_t))
+
+    def publish_telemetry(self, t: float, d: Decision, p_hat: np.ndarray,
+                          parent: NeighbourState) -> None:
+        """The low-rate diagnostics (:class:`~swarm.net.messages.Telemetry`)."""
+        assert self.pub_tel is not None and self.sched is not None
+        ctrl, c = self.ctrl, self.ctrl.counters
+        self.pub_tel.put(Telemetry(
+            id=self.robot_id, seq=self.tel_seq(), t=t, mode=int(d.avoidance),
+            ticks=c.ticks, events=c.events, avoidance_ticks=c.avoidance_ticks,
+            updates=ctrl.updates, state_msgs=self.counts.state_msgs,
+            cmd_msgs=self.counts.cmd_msgs, err=float(np.linalg.norm(d.delta_e)),
+            link=ctrl.link_display(p_hat, parent, t),
+            link_d=(ctrl.adapt.alpha_d, ctrl.adapt.beta_d, ctrl.link.d),
+            p_hat=tuple(p_hat), p_des=tuple(d.p_des),
+            kf_std=self.kf.uncertainty if self.kf is not None else 0.0,
+            dropped=self.inbox.drops.as_dict(), missed_ticks=self.sched.missed,
+            last_event_t=self.last_event_t).encode())
+        self.counts.telemetry_msgs += 1
+
+    # -- the process --------------------------------------------------------------------
+    def run(self, conf: zenoh.Config, end_t: float, *, epoch: float | None = None,
+            speed: float | None = None, stop: threading.Event | None = None
+            ) -> dict[str, Any]:
+        """Tick until ``end_t`` (simulated s) or ``stop``; return :meth:`summary`."""
+        stop = stop or threading.Event()
+        with ExitStack() as stack:
+            session = stack.enter_context(open_session(conf))
+            self.declare(session, stack)
+            self.clock = resolve_clock(session, self.ns, epoch, speed, stop=stop)
+            for source in (self.ctrl.parent_id, *self.ctrl.children):
+                fetch_latest(session, keys.state_key(self.ns, source), self.inbox)
+            self.first_tick = max(0, math.ceil(self.clock.now() / self.dt))
+            self.sched = TickSchedule(self.clock, self.dt, start_tick=self.first_tick)
+            self.sched.missed = self.first_tick   # a late start misses the ticks before it
+            while True:
+                t = self.sched.next(stop)
+                if t is None or t >= end_t:
+                    break
+                self.tick(t)
+        return self.summary(end_t)
+
+    def summary(self, end_t: float) -> dict[str, Any]:
+        """The robot's summary (the ``SUMMARY`` line's fields)."""
+        c, ctrl = self.ctrl.counters, self.ctrl
+        return {
+            "ticks": c.ticks, "scheduled_ticks": int(round(end_t * self.scenario.tick_hz)),
+            "missed_ticks": self.sched.missed if self.sched is not None else 0,
+            "events": c.events, "avoidance_ticks": c.avoidance_ticks, "updates": ctrl.updates,
+            **asdict(self.counts), "dropped": self.inbox.drops.as_dict(),
+            "injected_loss": self.loss.dropped if self.loss is not None else 0,
+            "obstacles_triggering_avoidance": sorted(self.triggering),
+            "link_deflection_rad": [wrap(a) for a in ctrl.adapt.deflection],
+            "reattachments": self.reattachments,
+            "started_t": self.first_tick * self.dt,
+            "rejoined_t": self.rejoined_t,
+            "latency": {"parent_state": self.state_latency.summary(),
+                        "camera_frame_to_command": self.frame_latency.summary()},
+        }
 
 
 def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "default",
@@ -100,206 +402,10 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
     loss : LossInjector, optional
         Receive-side fault injection on the incoming samples.
     """
-    stop = stop or threading.Event()
-    ctrl = scenario.controller(robot_id, trigger)
-    spec = scenario.robot(robot_id)
-    radius = {r.id: r.radius for r in scenario.robots}
-    dt = scenario.tick
+    robot = RobotProcess(scenario, robot_id, ns=ns, trigger=trigger, keepalive_s=keepalive_s,
+                         loss=loss)
     end_t = scenario.duration_s if duration is None else duration
-    inbox = Inbox(loss=loss)
-    # One contiguous sequence per key, so a receiver can tell a lost sample from a gap.
-    state_seq, cmd_seq, tel_seq = SeqCounter(), SeqCounter(), SeqCounter()
-    counts = {"state_msgs": 0, "cmd_msgs": 0, "telemetry_msgs": 0, "fixes": 0,
-              "keepalive_msgs": 0, "waiting_ticks": 0}
-    last_event: list[tuple] = []      # the fields of the last state broadcast at an event
-    served = LatestState(keys.state_key(ns, robot_id))   # for late joiners' queries
-    triggering: set[str] = set()
-    robot_names = {f"robot{i}" for i in scenario.robot_ids}
-
-    # Latencies, measured against the shared clock: a parent's state from its publish
-    # tick to our reception, and a camera frame (truth instant) to our command.
-    state_latency = LatencyStats()
-    frame_latency = LatencyStats()
-    clock_ref: list = []
-
-    last_parent_t: list[float] = []
-
-    def on_parent_state(msg: Any) -> None:
-        if clock_ref and (not last_parent_t or msg.t != last_parent_t[0]):  # not a keep-alive
-            state_latency.add(time.time() - clock_ref[0].wall_of(msg.t))
-        last_parent_t[:] = [msg.t]
-
-    # Ancestors up to (not including) the leader, parent first: whom to follow if the
-    # parent's process is gone (its liveliness token disappears).
-    leader_id = scenario.leader.id
-    ancestors: list[int] = []
-    node: int | None = ctrl.nominal_parent_id
-    while node is not None and node != leader_id:
-        ancestors.append(node)
-        node = scenario.graph.parent(node)
-    liveness = Liveness()
-    lost = liveness.lost                 # ancestor id -> wall time its token went away
-    reattachments: list[dict[str, Any]] = []
-
-    with open_session(conf) as session:
-        state_subs = {ctrl.parent_id: session.declare_subscriber(
-            keys.state_key(ns, ctrl.parent_id),
-            inbox.handler("state", on_message=on_parent_state))}
-        subs = [session.liveliness().declare_subscriber(
-            keys.alive_key(ns, "robot", a), liveness.callback, history=True)
-            for a in ancestors]
-        # The leader's token too: when it goes together with the parent's, it is our own
-        # link to the router that is down (every remote token vanishes), not the parent.
-        subs.append(session.liveliness().declare_subscriber(
-            keys.alive_key(ns, "leader", leader_id), liveness.callback, history=True))
-        subs += [session.declare_subscriber(keys.state_key(ns, c), inbox.handler("state"))
-                 for c in ctrl.children]
-
-        def follow(target: int) -> None:
-            """Follow ``target`` (the parent, or the nearest live ancestor)."""
-            if target == ctrl.nominal_parent_id:
-                ctrl.restore()
-                return
-            if target not in state_subs:
-                state_subs[target] = session.declare_subscriber(
-                    keys.state_key(ns, target), inbox.handler("state"))
-                fetch_latest(session, keys.state_key(ns, target), inbox)
-            k = ancestors.index(target) if target in ancestors else len(ancestors)
-            ctrl.reattach(target, [scenario.link_of(a) for a in reversed(ancestors[:k])])
-        subs.append(session.declare_subscriber(keys.camera_key(ns, robot_id),
-                                               inbox.handler("camera", queue=16)))
-        pub_state = session.declare_publisher(keys.state_key(ns, robot_id))
-        pub_cmd = session.declare_publisher(keys.cmd_key(ns, robot_id))
-        pub_tel = session.declare_publisher(keys.telemetry_key(ns, robot_id))
-
-        queryable = session.declare_queryable(keys.state_key(ns, robot_id), served.answer)
-        token = session.liveliness().declare_token(keys.alive_key(ns, "robot", robot_id))
-        clock = resolve_clock(session, ns, epoch, speed, stop=stop)
-        clock_ref.append(clock)
-        for source in (ctrl.parent_id, *ctrl.children):
-            fetch_latest(session, keys.state_key(ns, source), inbox)
-
-        kf: PositionKalman | None = None
-        u_prev = np.zeros(3)
-        loc = scenario.localization
-        first_tick = max(0, math.ceil(clock.now() / dt))
-        sched = TickSchedule(clock, dt, start_tick=first_tick)
-        sched.missed = first_tick       # a late start misses the ticks before it
-        next_tel = 0.0
-        last_event_t = last_sent_t = -1.0
-        rejoined_t: float | None = None
-        while True:
-            t = sched.next(stop)
-            if t is None or t >= end_t:
-                break
-            # -- localization: predict with the held command, update with the fixes
-            fixes = inbox.drain("camera", robot_id)
-            if kf is not None:
-                kf.predict(u_prev, dt)
-            near: tuple = ()
-            frame_t = None
-            for fix in fixes:
-                assert isinstance(fix, CameraFix)
-                counts["fixes"] += 1
-                # latency compensation: move the fix forward with our own command
-                z = np.array(fix.p) + u_prev * max(0.0, t - fix.t)
-                if kf is None:
-                    kf = PositionKalman(z, float(max(fix.std) ** 2 + 1e-6), loc.q)
-                else:
-                    kf.update(z, np.maximum(np.array(fix.std), 1e-4))
-                near = fix.near
-                frame_t = fix.t
-            if not near:
-                latest = inbox.get("camera", robot_id)
-                near = latest.near if isinstance(latest, CameraFix) else ()
-            p_hat = kf.x if kf is not None else None
-            # -- a lost parent: follow the nearest live ancestor through the composed link
-            target = next((a for a in ancestors if a not in lost), leader_id)
-            if leader_id in lost:
-                target = ctrl.parent_id     # cut off from the router: keep what we have
-            if target == ctrl.nominal_parent_id and ctrl.parent_id != target and (
-                    inbox.get("state", target) is None):
-                target = ctrl.parent_id     # back, but no fresh state from it yet
-            if target != ctrl.parent_id:
-                gone = ctrl.nominal_parent_id
-                if gone in lost:
-                    inbox.forget("state", gone)   # its next state is the restarted one
-                follow(target)
-                reattachments.append({"t": t, "follow": target, "wall": time.time(),
-                                      "parent_lost_wall": lost.get(gone)})
-            parent_msg = inbox.get("state", ctrl.parent_id)
-            parent = neighbour_state(parent_msg) if isinstance(parent_msg, RobotState) else None
-            children = {}
-            for c in ctrl.children:
-                m = inbox.get("state", c)
-                if isinstance(m, RobotState):
-                    children[c] = neighbour_state(m)
-            neighbours = [(f"robot{i}", np.array((x, y, z)), radius.get(i, spec.radius))
-                          for i, x, y, z in near if i != robot_id]
-            if p_hat is None or parent is None:
-                counts["waiting_ticks"] += 1      # not localized, or no parent state yet
-            if p_hat is None:
-                d = ctrl.step(t, np.array(spec.initial), None, children, neighbours)
-            else:
-                d = ctrl.step(t, p_hat, parent, children, neighbours)
-            if rejoined_t is None and not d.waiting and p_hat is not None and (
-                    float(np.linalg.norm(d.delta_e)) < REJOIN_M):
-                rejoined_t = t
-            if d.avoidance and d.repulsion is not None:
-                triggering.update(s for s in d.repulsion.sources if s not in robot_names)
-            # -- output: state at events / in avoidance, command when it changes
-            if d.publish and p_hat is not None:
-                fields = (t, tuple(p_hat), tuple(d.u), d.A, d.B, int(d.avoidance),
-                          ctrl.counters.events)
-                payload = RobotState(robot_id, state_seq(), *fields).encode()
-                pub_state.put(payload)
-                served.set(payload)
-                last_event[:] = [fields]
-                counts["state_msgs"] += 1
-                last_event_t = last_sent_t = t
-            elif keepalive_s > 0 and last_event and t - last_sent_t >= keepalive_s:
-                # keep-alive: the same state again (same t, p, u), a new sequence number
-                pub_state.put(RobotState(robot_id, state_seq(), *last_event[0]).encode())
-                counts["state_msgs"] += 1
-                counts["keepalive_msgs"] += 1
-                last_sent_t = t
-            if d.command_changed:
-                pub_cmd.put(Command(robot_id, cmd_seq(), t, tuple(d.u)).encode())
-                counts["cmd_msgs"] += 1
-                if frame_t is not None:
-                    frame_latency.add(time.time() - clock.wall_of(frame_t))
-            u_prev = np.array(d.u)
-            if t >= next_tel and p_hat is not None and parent is not None:
-                next_tel = t + 1.0 / TELEMETRY_HZ
-                c = ctrl.counters
-                link = ctrl.link_display(p_hat, parent, t)
-                pub_tel.put(Telemetry(
-                    robot_id, tel_seq(), t, int(d.avoidance), c.ticks, c.events, c.avoidance_ticks,
-                    ctrl.updates, counts["state_msgs"], counts["cmd_msgs"],
-                    float(np.linalg.norm(d.delta_e)), link,
-                    (ctrl.adapt.alpha_d, ctrl.adapt.beta_d, ctrl.link.d), tuple(p_hat),
-                    tuple(d.p_des), kf.uncertainty if kf is not None else 0.0,
-                    inbox.drops.as_dict(), sched.missed, last_event_t).encode())
-                counts["telemetry_msgs"] += 1
-        token.undeclare()
-        queryable.undeclare()
-        for s in [*subs, *state_subs.values()]:
-            s.undeclare()
-    c = ctrl.counters
-    scheduled = int(round(end_t * scenario.tick_hz))
-    return {
-        "ticks": c.ticks, "scheduled_ticks": scheduled, "missed_ticks": sched.missed,
-        "events": c.events, "avoidance_ticks": c.avoidance_ticks, "updates": ctrl.updates,
-        **counts, "dropped": inbox.drops.as_dict(),
-        "injected_loss": loss.dropped if loss is not None else 0,
-        "obstacles_triggering_avoidance": sorted(triggering),
-        "link_deflection_rad": [wrap(a) for a in ctrl.adapt.deflection],
-        "reattachments": reattachments,
-        "started_t": first_tick * dt,
-        "rejoined_t": rejoined_t,
-        "latency": {"parent_state": state_latency.summary(),
-                    "camera_frame_to_command": frame_latency.summary()},
-    }
+    return robot.run(conf, end_t, epoch=epoch, speed=speed, stop=stop)
 
 
 def run(args: argparse.Namespace) -> int:

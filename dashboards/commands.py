@@ -2,19 +2,17 @@
 
 from __future__ import annotations
 
-from swarm.ops.commands import Subparsers, add_zenoh_args, lazy
+from swarm.ops.commands import Subparsers, add_process_args, lazy
 
 
 def register_dashboard(sub: Subparsers) -> None:
     from swarm.ops.commands import positive_float
 
     p = sub.add_parser("dashboard", help="live terminal view of a running swarm (listen only)")
-    add_zenoh_args(p)
-    p.add_argument("--scenario", default=None,
-                   help="scenario for the map, nominal links and tick rate "
-                        "(default: learnt from what is seen)")
-    p.add_argument("--duration", type=positive_float, default=None,
-                   help="wall seconds (default: until Ctrl-C or SIGTERM)")
+    add_process_args(p, scenario="option", clock=False,
+                     scenario_help="scenario for the map, nominal links and tick rate "
+                                   "(default: learnt from what is seen)",
+                     duration="wall seconds (default: until Ctrl-C or SIGTERM)")
     p.add_argument("--refresh", type=positive_float, default=5.0, metavar="HZ",
                    help="frames per second, 1..60 (default: 5)")
     p.set_defaults(func=lazy("dashboards.live"))

@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import math
 import threading
+from contextlib import ExitStack
 from typing import Any
 
 import numpy as np
@@ -28,7 +29,87 @@ from swarm.net.node import Inbox, SeqCounter, resolve_clock, session_config, sum
 from swarm.net.transport import open_session
 from swarm.ops.router import handle_stop_signals
 
-__all__ = ["main", "run"]
+__all__ = ["CameraProcess", "main", "run"]
+
+
+class CameraProcess:
+    """The camera's process: :meth:`declare`, :meth:`frame` (one tick), :meth:`summary`.
+
+    Parameters
+    ----------
+    noise : bool
+        False for an ideal camera (no noise, blur or misses).
+    rate : float, optional
+        Frames per simulated second (default: the scenario camera's rate).
+    """
+
+    def __init__(self, scenario: Scenario, *, ns: str = "default", seed: int = 0,
+                 noise: bool = True, rate: float | None = None) -> None:
+        self.scenario = scenario
+        self.ns = ns
+        self.spec = scenario.camera if noise else scenario.camera.noiseless()
+        self.model = CameraModel(self.spec, max(scenario.robot_ids), seed)
+        self.model.calibrate()
+        self.d_sen = scenario.apf.d_sen
+        self.dt = 1.0 / (rate if rate is not None else self.spec.rate_hz)
+        self.inbox = Inbox()
+        self.seqs = {rid: SeqCounter() for rid in scenario.robot_ids}   # one per key
+        self.pubs: dict[int, zenoh.Publisher] = {}
+        self.published = 0
+        self.frames = 0
+        self.sched: TickSchedule | None = None
+
+    def declare(self, session: zenoh.Session, stack: ExitStack) -> None:
+        """Declare the truth subscriber, one publisher per robot and the token into ``stack``."""
+        ns = self.ns
+        stack.enter_context(session.declare_subscriber(keys.truth_key(ns),
+                                                       self.inbox.handler("truth")))
+        self.pubs = {rid: stack.enter_context(session.declare_publisher(keys.camera_key(ns, rid)))
+                     for rid in self.scenario.robot_ids}
+        stack.enter_context(session.liveliness().declare_token(keys.alive_key(ns, "camera", 0)))
+
+    def frame(self) -> None:
+        """Render and detect the latest truth; publish one fix per detected robot."""
+        truth = self.inbox.get("truth")
+        if not isinstance(truth, Truth):
+            return
+        positions = {i: np.array(p) for i, p in zip(truth.ids, truth.p)}
+        fixes = self.model.observe(positions)
+        self.frames += 1
+        d_sen = self.d_sen
+        for rid, fix in fixes.items():
+            near = [(j, *map(float, p)) for j, p in within(rid, fixes, d_sen).items()]
+            seen = [o.name for o in self.scenario.obstacles
+                    if o.distance(fix.p, 0.0)[0] < d_sen]
+            self.pubs[rid].put(CameraFix(rid, self.seqs[rid](), truth.t, tuple(fix.p),
+                                         tuple(fix.std), near, seen).encode())
+            self.published += 1
+
+    def run(self, conf: zenoh.Config, end_t: float, *, epoch: float | None = None,
+            speed: float | None = None, stop: threading.Event | None = None
+            ) -> dict[str, Any]:
+        """Take frames until ``end_t`` (simulated s) or ``stop``; return :meth:`summary`."""
+        stop = stop or threading.Event()
+        with ExitStack() as stack:
+            session = stack.enter_context(open_session(conf))
+            self.declare(session, stack)
+            clock = resolve_clock(session, self.ns, epoch, speed, stop=stop)
+            self.sched = TickSchedule(clock, self.dt,
+                                      start_tick=max(0, math.ceil(clock.now() / self.dt)))
+            while True:
+                t = self.sched.next(stop)
+                if t is None or t >= end_t:
+                    break
+                self.frame()
+        return self.summary()
+
+    def summary(self) -> dict[str, Any]:
+        """The camera's summary (the ``SUMMARY`` line's fields)."""
+        return {"frames": self.frames, "fixes": self.published,
+                "missed_ticks": self.sched.missed if self.sched is not None else 0,
+                "dropped_on_purpose": self.model.dropped,
+                "calibration_rms_px": self.model.calibration_rms_px,
+                "dropped": self.inbox.drops.as_dict()}
 
 
 def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
@@ -36,46 +117,9 @@ def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
          noise: bool = True, rate: float | None = None, duration: float | None = None,
          stop: threading.Event | None = None) -> dict[str, Any]:
     """Run the camera until ``duration`` (simulated s) or ``stop``; return its summary."""
-    stop = stop or threading.Event()
-    spec = scenario.camera if noise else scenario.camera.noiseless()
-    model = CameraModel(spec, max(scenario.robot_ids), seed)
-    model.calibrate()
-    d_sen = scenario.apf.d_sen
     end_t = scenario.duration_s if duration is None else duration
-    inbox = Inbox()
-    seqs = {rid: SeqCounter() for rid in scenario.robot_ids}   # one per key
-    published = 0
-    frames = 0
-    with open_session(conf) as session:
-        sub = session.declare_subscriber(keys.truth_key(ns), inbox.handler("truth"))
-        pubs = {rid: session.declare_publisher(keys.camera_key(ns, rid))
-                for rid in scenario.robot_ids}
-        token = session.liveliness().declare_token(keys.alive_key(ns, "camera", 0))
-        clock = resolve_clock(session, ns, epoch, speed, stop=stop)
-        dt = 1.0 / (rate if rate is not None else spec.rate_hz)
-        sched = TickSchedule(clock, dt, start_tick=max(0, math.ceil(clock.now() / dt)))
-        while True:
-            t = sched.next(stop)
-            if t is None or t >= end_t:
-                break
-            truth = inbox.get("truth")
-            if not isinstance(truth, Truth):
-                continue
-            positions = {i: np.array(p) for i, p in zip(truth.ids, truth.p)}
-            fixes = model.observe(positions)
-            frames += 1
-            for rid, fix in fixes.items():
-                near = [(j, *map(float, p)) for j, p in within(rid, fixes, d_sen).items()]
-                seen = [o.name for o in scenario.obstacles
-                        if o.distance(fix.p, 0.0)[0] < d_sen]
-                pubs[rid].put(CameraFix(rid, seqs[rid](), truth.t, tuple(fix.p), tuple(fix.std),
-                                        near, seen).encode())
-                published += 1
-        token.undeclare()
-        sub.undeclare()
-    return {"frames": frames, "fixes": published, "missed_ticks": sched.missed,
-            "dropped_on_purpose": model.dropped, "calibration_rms_px": model.calibration_rms_px,
-            "dropped": inbox.drops.as_dict()}
+    camera = CameraProcess(scenario, ns=ns, seed=seed, noise=noise, rate=rate)
+    return camera.run(conf, end_t, epoch=epoch, speed=speed, stop=stop)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -4,8 +4,7 @@ from __future__ import annotations
 
 from swarm.ops.commands import (
     Subparsers,
-    add_clock_args,
-    add_zenoh_args,
+    add_process_args,
     lazy,
     positive_float,
     trigger_spec,
@@ -14,8 +13,7 @@ from swarm.ops.commands import (
 
 def register_simulate(sub: Subparsers) -> None:
     p = sub.add_parser("simulate", help="run a scenario in the fast in-process engine")
-    p.add_argument("scenario", help="scenario name or YAML path")
-    p.add_argument("--duration", type=positive_float, default=None, help="simulated seconds")
+    add_process_args(p, zenoh=False, clock=False, duration="simulated seconds")
     p.add_argument("--trigger", type=trigger_spec, default="event",
                    help="event | continuous | periodic:SECONDS (default: event)")
     p.add_argument("--seed", type=int, default=0)
@@ -29,11 +27,8 @@ def register_simulate(sub: Subparsers) -> None:
 
 def register_physics(sub: Subparsers) -> None:
     p = sub.add_parser("physics", help="pool-physics process: moves the robots")
-    p.add_argument("scenario")
-    add_zenoh_args(p)
-    add_clock_args(p)
+    add_process_args(p)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--duration", type=positive_float, default=None)
     p.add_argument("--watchdog", type=positive_float, default=0.2, metavar="S",
                    help="stop a robot S simulated s after its process is gone (default 0.2)")
     p.set_defaults(func=lazy("simulator.physics_node"))
@@ -41,11 +36,8 @@ def register_physics(sub: Subparsers) -> None:
 
 def register_camera(sub: Subparsers) -> None:
     p = sub.add_parser("camera", help="overhead-camera process: renders, detects, publishes fixes")
-    p.add_argument("scenario")
-    add_zenoh_args(p)
-    add_clock_args(p)
+    add_process_args(p)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--no-noise", action="store_true", help="ideal camera: no noise, blur or misses")
     p.add_argument("--rate", type=positive_float, default=None, help="frames per simulated second")
-    p.add_argument("--duration", type=positive_float, default=None)
     p.set_defaults(func=lazy("simulator.camera_node"))

@@ -21,6 +21,7 @@ import argparse
 import math
 import threading
 import time
+from contextlib import ExitStack
 from typing import Any
 
 import numpy as np
@@ -36,7 +37,7 @@ from swarm.net.node import Inbox, Liveness, SeqCounter, session_config, summary_
 from swarm.net.transport import open_session
 from swarm.ops.router import handle_stop_signals
 
-__all__ = ["FormationReferee", "main", "run"]
+__all__ = ["FormationReferee", "PhysicsProcess", "main", "run"]
 
 WATCHDOG_S = 0.2  # s of simulated time after a robot's liveliness loss before it is stopped
 
@@ -44,7 +45,7 @@ WATCHDOG_S = 0.2  # s of simulated time after a robot's liveliness loss before i
 class FormationReferee:
     """True formation error of every robot from ground truth and broadcast angles.
 
-    The error of robot i is ``‖(p_i − p_parent) − e^d(A_i, B_i, d_i)‖`` (SPEC §3), with
+    The error of robot i is ``‖(p_i − p_parent) − e^d(A_i, B_i, d_i)‖`` (docs/MATH.md §3), with
     the leader's position extrapolated from its broadcast (exact between its events)
     and ``A_i, B_i`` the desired angles robot i last broadcast (nominal until then).
     """
@@ -95,99 +96,146 @@ class FormationReferee:
         return out
 
 
+class PhysicsProcess:
+    """The pool's process: physics, truth publisher, clock master and referee.
+
+    One method per concern: :meth:`declare` (every Zenoh declaration), :meth:`actuate`
+    (commands and watchdog), :meth:`step` (one tick: physics, truth), :meth:`score`
+    (the referee) and :meth:`summary`.
+
+    Parameters
+    ----------
+    watchdog_s : float
+        Simulated s after a robot's liveliness loss before it is brought to a stop.
+    """
+
+    def __init__(self, scenario: Scenario, clock: SimClock, *, ns: str = "default",
+                 seed: int = 0, watchdog_s: float = WATCHDOG_S) -> None:
+        self.scenario = scenario
+        self.clock = clock
+        self.ns = ns
+        self.watchdog_s = watchdog_s
+        self.physics = build_physics(scenario, seed)
+        self.state = self.physics.initial_state(np.array([r.initial for r in scenario.robots]))
+        self.ids = list(scenario.robot_ids)
+        self.lid = scenario.leader.id
+        self.row = {rid: k for k, rid in enumerate(self.ids)}
+        self.dt = 1.0 / scenario.physics.rate_hz
+        self.u = np.zeros((len(self.ids), 3))
+        self.inbox = Inbox()
+        self.referee = FormationReferee(scenario)
+        self.seq = SeqCounter()
+        self.clock_payload = ClockInfo(clock.epoch, clock.speed).encode()
+        self.liveness = Liveness()      # lost: robot id -> wall time its token disappeared
+        self.stopped: set[int] = set()
+        self.watchdog_stops = 0
+        self.truth_msgs = 0
+        self.contact_log: list[dict[str, Any]] = []    # the first contacts, for diagnosis
+        self.pub: zenoh.Publisher | None = None
+        self.sched: TickSchedule | None = None
+
+    def _answer_clock(self, query: zenoh.Query) -> None:
+        query.reply(keys.clock_key(self.ns), self.clock_payload)
+
+    def declare(self, session: zenoh.Session, stack: ExitStack) -> None:
+        """Declare the subscribers, clock queryable, truth publisher and token into ``stack``."""
+        ns, inbox, enter = self.ns, self.inbox, stack.enter_context
+        enter(session.declare_subscriber(keys.cmd_key(ns, keys.ANY), inbox.handler("cmd")))
+        enter(session.declare_subscriber(keys.state_key(ns, keys.ANY), inbox.handler("state")))
+        enter(session.liveliness().declare_subscriber(
+            keys.alive_key(ns, "robot", keys.ANY), self.liveness.callback, history=True))
+        enter(session.declare_queryable(keys.clock_key(ns), self._answer_clock))
+        self.pub = enter(session.declare_publisher(keys.truth_key(ns)))
+        enter(session.liveliness().declare_token(keys.alive_key(ns, "physics", 0)))
+
+    def actuate(self) -> None:
+        """Hold each robot's last command; stop a robot whose process is gone (watchdog)."""
+        now = time.time()
+        lost = self.liveness.lost
+        for rid in self.ids:
+            k = self.row[rid]
+            since = lost.get(rid)
+            if since is not None and (now - since) * self.clock.speed >= self.watchdog_s:
+                if rid not in self.stopped:
+                    self.stopped.add(rid)
+                    self.watchdog_stops += 1
+                self.u[k] = 0.0          # watchdog: the robot's process is gone
+                continue
+            self.stopped.discard(rid)
+            cmd = self.inbox.get("cmd", rid)
+            if isinstance(cmd, Command):
+                self.u[k] = cmd.u        # zero-order hold of the last command
+
+    def step(self, t: float) -> None:
+        """One tick: actuate, step the pool, publish the truth, score the formation."""
+        self.actuate()
+        dt, state, physics = self.dt, self.state, self.physics
+        report = physics.step(state, self.u, dt)
+        for a, b in report.new_contacts:
+            if len(self.contact_log) < 50:
+                self.contact_log.append({"t": t + dt, "a": a, "b": b})
+        assert self.pub is not None
+        self.pub.put(Truth(self.seq(), t + dt, self.ids, [tuple(p) for p in state.p],
+                           [tuple(v) for v in state.v], physics.contacts,
+                           float(min(physics.min_clearance, POS_MAX))).encode())
+        self.truth_msgs += 1
+        self.score(t + dt)
+
+    def score(self, t: float) -> None:
+        """Record the true formation error at ``t`` (:class:`FormationReferee`)."""
+        truth = {rid: self.state.p[self.row[rid]] for rid in self.ids}
+        states: dict[int, RobotState] = {}
+        for rid in [self.lid, *self.ids]:
+            m = self.inbox.get("state", rid)
+            if isinstance(m, RobotState):
+                states[rid] = m
+        if self.lid in states:
+            st = states[self.lid]
+            truth[self.lid] = np.array(st.p) + np.array(st.u) * (t - st.t)
+        self.referee.record(t, self.referee.errors(truth, states))
+
+    def run(self, conf: zenoh.Config, end_t: float,
+            stop: threading.Event | None = None) -> dict[str, Any]:
+        """Step until ``end_t`` (simulated s) or ``stop``; return :meth:`summary`."""
+        stop = stop or threading.Event()
+        with ExitStack() as stack:
+            session = stack.enter_context(open_session(conf))
+            self.declare(session, stack)
+            self.sched = TickSchedule(self.clock, self.dt,
+                                      start_tick=max(0, math.ceil(self.clock.now() / self.dt)))
+            while True:
+                t = self.sched.next(stop)
+                if t is None or t >= end_t:
+                    break
+                self.step(t)
+        return self.summary(end_t)
+
+    def summary(self, end_t: float) -> dict[str, Any]:
+        """The pool's summary (the ``SUMMARY`` line's fields)."""
+        return {
+            "collisions": self.physics.contacts,
+            "contacts": self.contact_log,
+            "min_clearance_m": float(self.physics.min_clearance),
+            "truth_msgs": self.truth_msgs,
+            "missed_ticks": self.sched.missed if self.sched is not None else 0,
+            "watchdog_stops": self.watchdog_stops,
+            "dropped": self.inbox.drops.as_dict(),
+            "robots": self.referee.summary(end_t),
+            "epoch": self.clock.epoch,
+            "speed": self.clock.speed,
+        }
+
+
 def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
          epoch: float | None = None, speed: float | None = None, seed: int = 0,
          duration: float | None = None, watchdog_s: float = WATCHDOG_S,
          stop: threading.Event | None = None) -> dict[str, Any]:
     """Run the pool until ``duration`` (simulated s) or ``stop``; return its summary."""
-    stop = stop or threading.Event()
     clock = SimClock(epoch if epoch is not None else time.time() + 1.0,
                      speed if speed is not None else 1.0)
-    physics = build_physics(scenario, seed)
-    state = physics.initial_state(np.array([r.initial for r in scenario.robots]))
-    ids = list(scenario.robot_ids)
-    lid = scenario.leader.id
-    row = {rid: k for k, rid in enumerate(ids)}
     end_t = scenario.duration_s if duration is None else duration
-    dt = 1.0 / scenario.physics.rate_hz
-    inbox = Inbox()
-    referee = FormationReferee(scenario)
-    seq = SeqCounter()
-    clock_payload = ClockInfo(clock.epoch, clock.speed).encode()
-    liveness = Liveness()
-    lost = liveness.lost                # robot id -> wall time its token disappeared
-    stopped: set[int] = set()
-    watchdog_stops = 0
-    truth_msgs = 0
-    contact_log: list[dict[str, Any]] = []    # the first contacts, for diagnosis
-    with open_session(conf) as session:
-        subs = [
-            session.declare_subscriber(keys.cmd_key(ns, keys.ANY), inbox.handler("cmd")),
-            session.declare_subscriber(keys.state_key(ns, keys.ANY), inbox.handler("state")),
-        ]
-
-        def answer_clock(query: zenoh.Query) -> None:
-            query.reply(keys.clock_key(ns), clock_payload)
-
-        subs.append(session.liveliness().declare_subscriber(
-            keys.alive_key(ns, "robot", keys.ANY), liveness.callback, history=True))
-        queryable = session.declare_queryable(keys.clock_key(ns), answer_clock)
-        pub = session.declare_publisher(keys.truth_key(ns))
-        token = session.liveliness().declare_token(keys.alive_key(ns, "physics", 0))
-        sched = TickSchedule(clock, dt, start_tick=max(0, math.ceil(clock.now() / dt)))
-        u = np.zeros((len(ids), 3))
-        while True:
-            t = sched.next(stop)
-            if t is None or t >= end_t:
-                break
-            now = time.time()
-            for rid in ids:
-                k = row[rid]
-                since = lost.get(rid)
-                if since is not None and (now - since) * clock.speed >= watchdog_s:
-                    if rid not in stopped:
-                        stopped.add(rid)
-                        watchdog_stops += 1
-                    u[k] = 0.0          # watchdog: the robot's process is gone
-                    continue
-                stopped.discard(rid)
-                cmd = inbox.get("cmd", rid)
-                if isinstance(cmd, Command):
-                    u[k] = cmd.u        # zero-order hold of the last command
-            report = physics.step(state, u, dt)
-            for a, b in report.new_contacts:
-                if len(contact_log) < 50:
-                    contact_log.append({"t": t + dt, "a": a, "b": b})
-            pub.put(Truth(seq(), t + dt, ids, [tuple(p) for p in state.p],
-                          [tuple(v) for v in state.v], physics.contacts,
-                          float(min(physics.min_clearance, POS_MAX))).encode())
-            truth_msgs += 1
-            truth = {rid: state.p[row[rid]] for rid in ids}
-            states: dict[int, RobotState] = {}
-            for rid in [lid, *ids]:
-                m = inbox.get("state", rid)
-                if isinstance(m, RobotState):
-                    states[rid] = m
-            if lid in states:
-                st = states[lid]
-                truth[lid] = np.array(st.p) + np.array(st.u) * (t + dt - st.t)
-            referee.record(t + dt, referee.errors(truth, states))
-        token.undeclare()
-        queryable.undeclare()
-        for s in subs:
-            s.undeclare()
-    return {
-        "collisions": physics.contacts,
-        "contacts": contact_log,
-        "min_clearance_m": float(physics.min_clearance),
-        "truth_msgs": truth_msgs,
-        "missed_ticks": sched.missed,
-        "watchdog_stops": watchdog_stops,
-        "dropped": inbox.drops.as_dict(),
-        "robots": referee.summary(end_t),
-        "epoch": clock.epoch,
-        "speed": clock.speed,
-    }
+    pool = PhysicsProcess(scenario, clock, ns=ns, seed=seed, watchdog_s=watchdog_s)
+    return pool.run(conf, end_t, stop=stop)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -10,10 +10,11 @@ from __future__ import annotations
 import argparse
 import importlib
 from collections.abc import Callable
-from typing import Any
+from typing import Any, Literal
 
 __all__ = [
     "add_clock_args",
+    "add_process_args",
     "add_zenoh_args",
     "lazy",
     "non_negative_float",
@@ -101,6 +102,40 @@ def add_clock_args(p: argparse.ArgumentParser) -> None:
                    help="simulation seconds per wall second (default: ask physics, or 1)")
 
 
+def add_process_args(p: argparse.ArgumentParser, *,
+                     scenario: Literal["positional", "option"] | None = "positional",
+                     scenario_help: str = "scenario name or YAML path",
+                     zenoh: bool = True, clock: bool = True,
+                     duration: str | None = "simulated seconds (default: the scenario's)",
+                     ) -> None:
+    """The argument block of a swarm process, in one place.
+
+    Parameters
+    ----------
+    scenario : {"positional", "option"} or None
+        ``SCENARIO`` (required), ``--scenario NAME`` (default None), or no scenario.
+    scenario_help : str
+        Its help text.
+    zenoh : bool
+        Add ``--config``, ``--connect`` and ``--ns`` (:func:`add_zenoh_args`).
+    clock : bool
+        Add ``--epoch`` and ``--speed`` (:func:`add_clock_args`).
+    duration : str or None
+        Help text of ``--duration`` (a finite number > 0, default None); None for no
+        ``--duration``.
+    """
+    if scenario == "positional":
+        p.add_argument("scenario", help=scenario_help)
+    elif scenario == "option":
+        p.add_argument("--scenario", default=None, metavar="NAME", help=scenario_help)
+    if zenoh:
+        add_zenoh_args(p)
+    if clock:
+        add_clock_args(p)
+    if duration is not None:
+        p.add_argument("--duration", type=positive_float, default=None, help=duration)
+
+
 def register_router(sub: Subparsers) -> None:
     p = sub.add_parser("router", help="run a Zenoh router in this process")
     p.add_argument("--config", metavar="FILE", help="router JSON5 config (default: embedded)")
@@ -113,9 +148,7 @@ def register_router(sub: Subparsers) -> None:
 
 def register_wire(sub: Subparsers) -> None:
     p = sub.add_parser("wire", help="listen only: count messages and bytes per key class")
-    add_zenoh_args(p)
-    p.add_argument("--duration", type=positive_float, default=None,
-                   help="seconds (default: until Ctrl-C)")
+    add_process_args(p, scenario=None, clock=False, duration="seconds (default: until Ctrl-C)")
     p.add_argument("--json", metavar="FILE", help="write the summary as JSON")
     p.add_argument("--quiet", action="store_true", help="no live table, summary only")
     p.set_defaults(func=lazy("swarm.ops.wire"))
@@ -123,8 +156,7 @@ def register_wire(sub: Subparsers) -> None:
 
 def register_launch(sub: Subparsers) -> None:
     p = sub.add_parser("launch", help="run a whole swarm as local processes")
-    p.add_argument("scenario", help="scenario name or YAML path")
-    p.add_argument("--duration", type=positive_float, default=None, help="simulated seconds")
+    add_process_args(p, zenoh=False, clock=False, duration="simulated seconds")
     p.add_argument("--trigger", type=trigger_spec, default="event")
     p.add_argument("--speed", type=positive_float, default=1.0, help="simulated s per wall s")
     p.add_argument("--seed", type=int, default=0)
@@ -153,11 +185,11 @@ def register_launch(sub: Subparsers) -> None:
 def register_record(sub: Subparsers) -> None:
     p = sub.add_parser("record", help="record every sample under a namespace to a file")
     p.add_argument("file")
-    add_zenoh_args(p)
-    p.add_argument("--duration", type=positive_float, default=None,
-                   help="seconds from the subscription (default: until Ctrl-C or SIGTERM)")
-    p.add_argument("--scenario", default=None, metavar="NAME",
-                   help="scenario name or YAML path, stored in the header (for swarm report)")
+    add_process_args(p, scenario="option", clock=False,
+                     scenario_help="scenario name or YAML path, stored in the header "
+                                   "(for swarm report)",
+                     duration="seconds from the subscription (default: until Ctrl-C or "
+                              "SIGTERM)")
     p.set_defaults(func=lazy("swarm.ops.bag", "run_record"))
 
 

@@ -34,6 +34,9 @@ from swarm.config.scenario import Scenario, load_scenario
 from swarm.errors import SwarmError
 from swarm.net.node import parse_summary_line
 from swarm.net.transport import free_tcp_port
+from swarm.ops.bag import RECORD_READY_PREFIX
+from swarm.ops.router import READY_PREFIX as ROUTER_READY_PREFIX
+from swarm.ops.wire import READY_PREFIX as WIRE_READY_PREFIX
 
 __all__ = ["Child", "RestartPolicy", "Supervisor", "launch", "proc_usage", "run"]
 
@@ -283,12 +286,12 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
     wall0 = time.time()
     try:
         router = sup.start("router", ["router", "--listen", endpoint])
-        _wait_for_line(router, "router listening", 15.0)
+        _wait_for_line(router, ROUTER_READY_PREFIX, 15.0)
         common = ["--connect", endpoint, "--ns", ns]
         wire_json = logdir / "wire.json"
         wire = sup.start("wire", ["wire", *common, "--quiet", "--json", str(wire_json)],
                          essential=False)
-        _wait_for_line(wire, "wire listening", 15.0)
+        _wait_for_line(wire, WIRE_READY_PREFIX, 15.0)
         n = len(scenario.robots)
         epoch = time.time() + 4.0 + 0.3 * n       # start-up grace (imports, sessions)
         clock = ["--epoch", repr(epoch), "--speed", repr(speed)]
@@ -309,7 +312,7 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
         if record:
             rec = sup.start("record", ["record", record, *common, "--scenario", scenario_arg],
                             essential=False)
-            _wait_for_line(rec, "record listening", 15.0)
+            _wait_for_line(rec, RECORD_READY_PREFIX, 15.0)
         if dashboard:
             sup.start("dashboard", ["dashboard", *common, "--scenario", scenario_arg],
                       essential=False, inherit_stdout=True)
