@@ -108,3 +108,47 @@ def test_generated_trees_validate_against_the_schema(n):
     validator = jsonschema.Draft202012Validator(json.loads(SHIPPED.read_text()))
     data = json.loads(json.dumps(raw))  # as a YAML/JSON file would hold it
     assert [e.message for e in validator.iter_errors(data)] == []
+
+
+def _random_value(rng):
+    import math
+    return rng.choice([None, True, 0, -1, 1.5, math.nan, math.inf, "x", "5pi/4", "pi/0",
+                       [], [1, 2], [1.0, 2.0, 3.0], {"a": 1}, {1: 2}, [[1, 2, 3]], 70000])
+
+
+def _paths(node, prefix=()):
+    yield prefix
+    if isinstance(node, dict):
+        for k, v in node.items():
+            yield from _paths(v, (*prefix, k))
+    elif isinstance(node, list):
+        for i, v in enumerate(node):
+            yield from _paths(v, (*prefix, i))
+
+
+def test_any_mistake_is_a_scenario_error_naming_the_file():
+    """Random values in random places (and random extra keys) of every shipped scenario:
+    loading either succeeds or raises ScenarioError whose location starts with the file,
+    never another exception. Kills: a crash in the translation of msgspec's errors (an
+    unexpected path or type), an unhandled cross-field case."""
+    import random
+
+    rng = random.Random(14)
+    for name in available_scenarios():
+        base = _raw(name)
+        paths = [p for p in _paths(base) if p]
+        for _ in range(300):
+            data = copy.deepcopy(base)
+            path = rng.choice(paths)
+            node = data
+            for key in path[:-1]:
+                node = node[key]
+            if rng.random() < 0.2 and isinstance(node, dict):
+                node[rng.choice(["zz", "rate", 3])] = _random_value(rng)
+            else:
+                node[path[-1]] = _random_value(rng)
+            try:
+                parse_scenario(data, "bad.yaml")
+            except ScenarioError as exc:
+                assert exc.where.startswith("bad.yaml"), (path, str(exc))
+                assert "\n" not in str(exc)
