@@ -107,7 +107,7 @@ class Inbox:
             if msg is None:
                 return
             source = (kind, getattr(msg, "id", None))
-            if not self.guard.accept(source, msg.seq):  # type: ignore[attr-defined]
+            if not self.guard.accept(source, msg.seq):  # type: ignore[union-attr]
                 self.drops.count(kind, DROP_STALE)
                 return
             with self._lock:
