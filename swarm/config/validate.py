@@ -8,7 +8,9 @@ YAML against such a type and turns msgspec's error (``Expected `float` > 0.0 - a
 (``paper_sim.yaml.links[0].d: expected > 0, got -1.0``).
 
 This module holds the constrained number types the declarations share and nothing
-specific to one section.
+specific to one section. :func:`locate` (where in a type and a value msgspec's error
+points) also serves the wire schemas (``swarm.net.messages``), which phrase their own
+messages.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import math
 import re
 import sys
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Annotated, Any, TypeVar, Union, get_args, get_origin
 
 import msgspec
@@ -28,12 +31,15 @@ __all__ = [
     "ANGLE_PATTERN",
     "Angle",
     "Finite",
+    "Location",
     "NonNegative",
     "Positive",
     "Vec3",
     "convert",
     "drop_nulls",
+    "locate",
     "parse_angle",
+    "unwrap",
 ]
 
 _FMAX = sys.float_info.max
@@ -140,40 +146,78 @@ _STEP = re.compile(r"\.(\w+)|\[(\d+)\]")
 _FIELD = re.compile(r"(?:missing required|unknown) field `(\w+)`")
 
 
-def _unwrap(tp: Any) -> tuple[Any, Meta | None]:
+def unwrap(tp: Any) -> tuple[Any, Meta | None]:
+    """``Annotated[base, Meta(...)]`` -> ``(base, meta)``; ``(tp, None)`` otherwise."""
     if get_origin(tp) is Annotated:
         base, *extra = get_args(tp)
         return base, next((e for e in extra if isinstance(e, Meta)), None)
     return tp, None
 
 
-def _fields(tp: Any) -> dict[str, msgspec.structs.FieldInfo]:
-    info = msgspec.inspect.type_info(tp)
-    return {f.encode_name: f for f in getattr(info, "fields", ())}
-
-
 def _struct_types(tp: Any) -> list[Any]:
     """The Struct types of a (possibly optional / union) type."""
-    base, _ = _unwrap(tp)
+    base, _ = unwrap(tp)
     if get_origin(base) is Union:
         return [t for a in get_args(base) for t in _struct_types(a)]
     return [base] if isinstance(base, type) and hasattr(base, "__struct_fields__") else []
 
 
-def _field_type(tp: Any, name: str, value: Any) -> Any:
-    """The type of field ``name`` of the Struct(s) in ``tp`` (a tagged union picks by tag)."""
+def _matching_structs(tp: Any, value: Any) -> list[Any]:
+    """The Struct types of ``tp`` that ``value`` may be (a tagged union picks by tag)."""
+    out = []
     for st in _struct_types(tp):
         tag_field, tag = st.__struct_config__.tag_field, st.__struct_config__.tag
-        if tag_field is not None and isinstance(value, Mapping) and value.get(tag_field) != tag:
-            continue
+        if tag_field is None or not isinstance(value, Mapping) or value.get(tag_field, tag) == tag:
+            out.append(st)
+    return out
+
+
+def _field(tp: Any, name: str, value: Any) -> msgspec.structs.FieldInfo | None:
+    """Field ``name`` (wire name) of the Struct that ``value`` is as ``tp``."""
+    for st in _matching_structs(tp, value):
         for f in msgspec.structs.fields(st):
             if f.encode_name == name:
-                return f.type
+                return f
     return None
 
 
-def explain(tp: Any, text: str, data: Any) -> tuple[str, str]:
-    """Turn msgspec's message about ``data`` as ``tp`` into ``(".a.b[2]", problem)``."""
+@dataclass(frozen=True)
+class Location:
+    """Where msgspec's validation error points, resolved against the type and the data.
+
+    Attributes
+    ----------
+    path : str
+        ``".links[0].alpha"``: attribute names and indices ("" for the whole object).
+    type : Any
+        The declared type there (None where the data has no counterpart in the type).
+    value : Any
+        The value found there (None if absent).
+    parent_type : Any
+        The declared type one step up (a tagged union, for an invalid tag).
+    what : str
+        msgspec's message without its location (``"Expected `float` > 0.0"``).
+    key : bool
+        The error is about a mapping's key, not a value.
+    """
+
+    path: str
+    type: Any
+    value: Any
+    parent_type: Any
+    what: str
+    key: bool
+
+
+def locate(tp: Any, text: str, data: Any) -> Location:
+    """Resolve msgspec's error ``text`` about ``data`` converted as ``tp``.
+
+    >>> class Tank(msgspec.Struct):
+    ...     lo: Vec3
+    >>> loc = locate(Tank, "Expected `float`, got `str` - at `$.lo[1]`", {"lo": [0, "a", 1]})
+    >>> loc.path, loc.value, loc.type is get_args(Vec3)[1]
+    ('.lo[1]', 'a', True)
+    """
     m = _AT.match(text)
     what, path = (m["what"], m["path"] or "") if m else (text, "")
     steps: list[str | int] = [a or int(b) for a, b in _STEP.findall(path)]
@@ -182,41 +226,44 @@ def explain(tp: Any, text: str, data: Any) -> tuple[str, str]:
     for step in steps:
         parent_tp = tp
         if isinstance(step, str):
-            tp = _field_type(tp, step, value)
+            info = _field(tp, step, value)
+            tp = info.type if info is not None else None
             value = value.get(step) if isinstance(value, Mapping) else None
-            where += f".{step}"
+            where += f".{info.name if info is not None else step}"
         else:
-            base, _ = _unwrap(tp)
+            base, _ = unwrap(tp)
             args = get_args(base)
             tp = args[0] if len(args) == 1 or (len(args) == 2 and args[1] is Ellipsis) else (
                 args[step] if step < len(args) else None)
             value = (value[step] if isinstance(value, (list, tuple)) and step < len(value)
                      else None)
             where += f"[{step}]"
+    return Location(where, tp, value, parent_tp, what, bool(m and m["key"]))
+
+
+def explain(tp: Any, text: str, data: Any) -> tuple[str, str]:
+    """Turn msgspec's message about ``data`` as ``tp`` into ``(".a.b[2]", problem)``."""
+    loc = locate(tp, text, data)
+    where, value, what = loc.path, loc.value, loc.what
     named = _FIELD.search(what)
     if named and what.startswith("Object missing"):
         return f"{where}.{named[1]}", "missing (required)"
     if named:
-        known = sorted(_field_names(tp, value))
+        known = sorted(_field_names(loc.type, value))
         return (f"{where}.{named[1]}",
                 f"unknown field; expected one of {known}, got the unknown key {named[1]!r}")
-    if m and m["key"]:
+    if loc.key:
         return where, f"expected string keys only ({what})"
-    if what.startswith("Invalid value") and _struct_types(parent_tp):  # a union's tag
-        tags = [st.__struct_config__.tag for st in _struct_types(parent_tp)]
+    if what.startswith("Invalid value") and _struct_types(loc.parent_type):  # a union's tag
+        tags = [st.__struct_config__.tag for st in _struct_types(loc.parent_type)]
         words = ", ".join(tags[:-1]) + f" or {tags[-1]}" if len(tags) > 1 else tags[0]
         return where, f"expected {words}, got {value!r}"
-    return where, expected(tp, value, what)
+    return where, expected(loc.type, value, what)
 
 
 def _field_names(tp: Any, value: Any) -> list[str]:
-    names: list[str] = []
-    for st in _struct_types(tp):
-        tag_field, tag = st.__struct_config__.tag_field, st.__struct_config__.tag
-        if tag_field is not None and isinstance(value, Mapping) and value.get(tag_field) != tag:
-            continue
-        names += [f.encode_name for f in msgspec.structs.fields(st)]
-    return names
+    return [f.encode_name for st in _matching_structs(tp, value)
+            for f in msgspec.structs.fields(st)]
 
 
 def _is_number(x: Any) -> bool:
@@ -244,7 +291,7 @@ def expected(tp: Any, x: Any, fallback: str) -> str:
     """What ``tp`` expects and what ``x`` is."""
     if tp == Angle:
         return f"expected an angle in rad, 'Npi/M' or 'Ndeg', got {x!r}"
-    base, meta = _unwrap(tp)
+    base, meta = unwrap(tp)
     if get_origin(base) is Union:  # an optional field: explain its non-null member
         members = [a for a in get_args(base) if a is not type(None)]
         if len(members) == 1:
