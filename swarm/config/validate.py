@@ -262,8 +262,12 @@ def explain(tp: Any, text: str, data: Any) -> tuple[str, str]:
 
 
 def _field_names(tp: Any, value: Any) -> list[str]:
-    return [f.encode_name for st in _matching_structs(tp, value)
-            for f in msgspec.structs.fields(st)]
+    names = set()
+    for st in _matching_structs(tp, value):
+        names |= {f.encode_name for f in msgspec.structs.fields(st)}
+        if st.__struct_config__.tag_field is not None:
+            names.add(st.__struct_config__.tag_field)
+    return sorted(names)
 
 
 def _is_number(x: Any) -> bool:
