@@ -1,4 +1,5 @@
-"""Argument definitions of the dashboards' sub-commands (``dashboard``, ``report``)."""
+"""Argument definitions of the dashboards' sub-commands (``dashboard``, ``report``,
+``foxglove``)."""
 
 from __future__ import annotations
 
@@ -29,3 +30,21 @@ def register_report(sub: Subparsers) -> None:
     p.add_argument("--video", action="store_true",
                    help="also write DIR/camera.mp4, the camera's view re-rendered from truth")
     p.set_defaults(func=lazy("dashboards.report"))
+
+
+def register_foxglove(sub: Subparsers) -> None:
+    from swarm.ops.commands import positive_float, trigger_spec
+
+    p = sub.add_parser("foxglove", help="live Foxglove WebSocket bridge of a running swarm "
+                                        "(listen only)")
+    add_zenoh_args(p)
+    p.add_argument("--scenario", default=None,
+                   help="scenario for the pool, the radii and the links (default: none)")
+    p.add_argument("--trigger", type=trigger_spec, default=None,
+                   help="the swarm's trigger (the threshold series is for event only)")
+    p.add_argument("--host", default="127.0.0.1", help="address to listen on (default loopback)")
+    p.add_argument("--port", type=int, default=8765,
+                   help="WebSocket port (default 8765, Foxglove's; 0 = a free one)")
+    p.add_argument("--duration", type=positive_float, default=None,
+                   help="wall seconds (default: until Ctrl-C or SIGTERM)")
+    p.set_defaults(func=lazy("dashboards.bridge"))

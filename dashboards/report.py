@@ -1,8 +1,8 @@
 """``swarm report FILE [FILE2] --out DIR``: the paper's figures from a recording.
 
-Reads a recording of :mod:`swarm.ops.bag` (from ``swarm record`` / ``swarm launch --record``
-or ``swarm simulate --record``), decodes every sample with :mod:`swarm.net.messages` and
-writes, with matplotlib's Agg renderer (no display needed):
+Reads an MCAP recording of :mod:`swarm.ops.recording` (from ``swarm record`` / ``swarm
+launch --record`` or ``swarm simulate --record``), decodes every wire sample with
+:mod:`swarm.net.messages` and writes, with matplotlib's Agg renderer (no display needed):
 
 ======================== ==================================================================
 file                     content (paper section IV)
@@ -55,11 +55,11 @@ from swarm.control.linkage import desired_edge, wrap
 from swarm.control.potential import Box, Sphere
 from swarm.errors import MessageError, ScenarioError, SwarmError
 from swarm.net.messages import CameraFix, Command, RobotState, Telemetry, Truth, decode
-from swarm.ops.bag import BagReader
+from swarm.ops.recording import RecordingReader
 
 __all__ = [
     "FIGURES",
-    "BagData",
+    "RecordingData",
     "figure_comparison",
     "figure_formation_error",
     "figure_link_angles",
@@ -96,7 +96,7 @@ def _robot_color(k: int) -> str:
 # ---------------------------------------------------------------------------
 
 @dataclass
-class BagData:
+class RecordingData:
     """What the figures need from one recording, as arrays (times in simulation s).
 
     Attributes
@@ -122,7 +122,7 @@ class BagData:
     invalid : int
         Samples whose payload failed validation (skipped).
     truncated_at : int or None
-        Offset of an incomplete last record (skipped), if any.
+        For a file cut short (no footer), the offset after its last complete chunk.
     """
 
     path: Path
@@ -198,7 +198,7 @@ class BagData:
         return float(max(ends)) if ends else 0.0
 
 
-def _resolve_scenario(header: dict[str, Any], data: BagData,
+def _resolve_scenario(header: dict[str, Any], data: RecordingData,
                       override: str | None) -> tuple[Scenario | None, str]:
     tried = []
     if override:
@@ -244,7 +244,7 @@ def _stack(rows: list[Any], width: int | None = None) -> np.ndarray:
     return np.asarray(rows, dtype=float)
 
 
-def load(path: str | Path, scenario: str | None = None) -> BagData:
+def load(path: str | Path, scenario: str | None = None) -> RecordingData:
     """Read and decode a recording for the figures.
 
     Parameters
@@ -259,8 +259,8 @@ def load(path: str | Path, scenario: str | None = None) -> BagData:
         Unreadable or corrupt recording (an incomplete last record is only skipped).
     """
     path = Path(path)
-    with BagReader(path, allow_truncated=True) as bag:
-        data = BagData(path, dict(bag.header))
+    with RecordingReader(path, allow_truncated=True) as bag:
+        data = RecordingData(path, dict(bag.header))
         states: dict[int, list[tuple[Any, ...]]] = {}
         tel: dict[int, list[tuple[Any, ...]]] = {}
         truth_t: list[float] = []
@@ -325,7 +325,7 @@ def _figure(width: float, height: float) -> Any:
     return Figure(figsize=(width, height), dpi=DPI, layout="constrained")
 
 
-def _title(data: BagData) -> str:
+def _title(data: RecordingData) -> str:
     name = data.scenario.name if data.scenario is not None else (data.header.get("scenario")
                                                                   or "unknown scenario")
     return f"{name} — {data.header['source']} recording {data.path.name}"
@@ -364,14 +364,14 @@ def _draw_obstacles_xy(ax: Any, scenario: Scenario | None) -> None:
             first = False
 
 
-def _snapshots(data: BagData, k_count: int = 6) -> list[int]:
+def _snapshots(data: RecordingData, k_count: int = 6) -> list[int]:
     n = len(data.truth_t)
     if n == 0:
         return []
     return sorted({int(round(x)) for x in np.linspace(0, n - 1, k_count)})
 
 
-def figure_trajectories(data: BagData) -> Any:
+def figure_trajectories(data: RecordingData) -> Any:
     """Fig. 10: trajectories, avoidance stretches, leader path, snapshots, obstacles."""
     if not len(data.truth_t):
         raise SwarmError(f"{data.path}: no ground truth (sim/truth) in the recording: "
@@ -447,7 +447,7 @@ def figure_trajectories(data: BagData) -> Any:
     return fig
 
 
-def _recomputed_error(data: BagData, rid: int) -> tuple[np.ndarray, np.ndarray] | None:
+def _recomputed_error(data: RecordingData, rid: int) -> tuple[np.ndarray, np.ndarray] | None:
     """‖(p_i − p_parent) − e^d(A_i, B_i, d_i)‖ from the truth, with the robot's last
     broadcast cumulative angles (for a robot without telemetry)."""
     sc = data.scenario
@@ -472,7 +472,7 @@ def _recomputed_error(data: BagData, rid: int) -> tuple[np.ndarray, np.ndarray] 
     return t[keep], np.linalg.norm((p_i - p_par) - ed, axis=1)[keep]
 
 
-def figure_formation_error(data: BagData) -> Any:
+def figure_formation_error(data: RecordingData) -> Any:
     """Fig. 11: formation error of each robot vs time."""
     fig = _figure(8.0, 4.5)
     ax = fig.add_subplot(1, 1, 1)
@@ -505,7 +505,7 @@ def figure_formation_error(data: BagData) -> Any:
     return fig
 
 
-def _reduction(data: BagData, rid: int) -> str:
+def _reduction(data: RecordingData, rid: int) -> str:
     tel = data.telemetry.get(rid)
     if tel is None or not len(tel["t"]) or tel["ticks"][-1] <= 0:
         return ""
@@ -514,7 +514,7 @@ def _reduction(data: BagData, rid: int) -> str:
             f"({updates:.0f} updates / {ticks:.0f} ticks)")
 
 
-def figure_trigger_intervals(data: BagData) -> Any:
+def figure_trigger_intervals(data: RecordingData) -> Any:
     """Fig. 12: per robot, time between consecutive state messages (0 in avoidance)."""
     ids = [rid for rid in data.robot_ids if rid in data.states] or data.robot_ids
     fig = _figure(8.0, 1.9 * max(1, len(ids)) + 0.8)
@@ -552,7 +552,7 @@ def _unwrap_near(values: np.ndarray, reference: float) -> np.ndarray:
     return reference + np.array([wrap(v - reference) for v in values])
 
 
-def figure_link_angles(data: BagData) -> Any:
+def figure_link_angles(data: RecordingData) -> Any:
     """Fig. 13: α, β of each incoming virtual link vs time, and the deflection."""
     fig = _figure(8.0, 7.5)
     axes = fig.subplots(3, 1, sharex=True)
@@ -600,7 +600,7 @@ def figure_link_angles(data: BagData) -> Any:
     return fig
 
 
-def figure_comparison(a: BagData, b: BagData) -> Any:
+def figure_comparison(a: RecordingData, b: RecordingData) -> Any:
     """Two recordings: cumulative messages per class vs time, and formation errors."""
     fig = _figure(13.0, 5.0)
     ax_m, ax_e = fig.subplots(1, 2)
@@ -642,7 +642,7 @@ def figure_comparison(a: BagData, b: BagData) -> Any:
 # video
 # ---------------------------------------------------------------------------
 
-def write_video(data: BagData, path: str | Path, *, seed: int = 0,
+def write_video(data: RecordingData, path: str | Path, *, seed: int = 0,
                 max_frames: int | None = None) -> Path:
     """The overhead camera's view, re-rendered from the truth, as a video.
 
@@ -654,7 +654,7 @@ def write_video(data: BagData, path: str | Path, *, seed: int = 0,
 
     Parameters
     ----------
-    data : BagData
+    data : RecordingData
         Needs ground truth and a scenario.
     path : str or Path
         ``.mp4`` (codec mp4v) or ``.avi`` (MJPG); an ``.mp4`` that OpenCV cannot write
@@ -767,8 +767,8 @@ def write_report(files: Sequence[str | Path], out: str | Path, *,
         if d.invalid:
             say(f"report: {d.path.name}: {d.invalid} invalid payloads skipped")
         if d.truncated_at is not None:
-            say(f"report: {d.path.name}: incomplete last record at offset "
-                f"{d.truncated_at} skipped")
+            say(f"report: {d.path.name}: no MCAP footer (a recorder that was killed?): "
+                f"read up to offset {d.truncated_at}, the last complete chunk")
     first = datas[0]
     written = [
         _save(figure_trajectories(first), out / FIGURES[0]),

@@ -341,7 +341,8 @@ def run(args: argparse.Namespace) -> int:
     if args.trace and result.trace is not None:
         np.savez_compressed(args.trace, **result.trace.arrays())
     if args.record and result.trace is not None:
-        from simulator.recording import write_engine_bag
+        from simulator.recording import write_engine_recording
 
-        write_engine_bag(args.record, scenario, result.trace)
+        write_engine_recording(args.record, scenario, result.trace, trigger=args.trigger,
+                               seed=args.seed)
     return 0

@@ -1,10 +1,11 @@
 """An in-process engine run written as a recording (``swarm simulate --record FILE``).
 
-The engine has no wire, so :func:`write_engine_bag` synthesizes what the Zenoh runtime
-would have published, from the engine's per-tick :class:`~simulator.engine.Trace`, as
-schema-valid :mod:`swarm.net.messages` under namespace ``"sim"``, in the format of
-:mod:`swarm.ops.bag` (header ``source: "engine"``). ``t_rel`` is the simulation time (the
-run as if played at speed 1), so ``swarm replay`` plays it in real time.
+The engine has no wire, so :func:`write_engine_recording` synthesizes what the Zenoh
+runtime would have published, from the engine's per-tick :class:`~simulator.engine.Trace`,
+as schema-valid :mod:`swarm.net.messages` under namespace ``"sim"``, in the MCAP format of
+:mod:`swarm.ops.recording` (header ``source: "engine"``), with the same derived Foxglove
+channels as a recording of the wire. ``t_rel`` is the simulation time (the run as if
+played at speed 1), so ``swarm replay`` plays it in real time.
 
 =========================== ================================= =======================
 key                         message                           when
@@ -45,9 +46,9 @@ import yaml
 from swarm.config.scenario import Scenario
 from swarm.net import keys
 from swarm.net.messages import POS_MAX, RobotState, Telemetry, Truth
-from swarm.ops.bag import BagWriter
+from swarm.ops.recording import RecordingWriter
 
-__all__ = ["ENGINE_NS", "TELEMETRY_HZ", "write_engine_bag"]
+__all__ = ["ENGINE_NS", "TELEMETRY_HZ", "write_engine_recording"]
 
 ENGINE_NS = "sim"
 """Namespace of every key of an engine recording."""
@@ -111,8 +112,9 @@ class _Clearance:
         return max(-POS_MAX, min(self.minimum, POS_MAX))
 
 
-def write_engine_bag(path: str | Path, scenario: Scenario, trace: Any, *,
-                     start_time: float | None = None) -> dict[str, int]:
+def write_engine_recording(path: str | Path, scenario: Scenario, trace: Any, *,
+                           start_time: float | None = None, trigger: str = "event",
+                           seed: int | None = None) -> dict[str, int]:
     """Write an engine run's trace as a recording.
 
     Parameters
@@ -128,6 +130,10 @@ def write_engine_bag(path: str | Path, scenario: Scenario, trace: Any, *,
         :class:`~simulator.engine.RunResult` is accepted too (its ``trace``).
     start_time : float, optional
         Wall time written as the header's ``start_time`` (default: now).
+    trigger : str
+        The run's trigger spec (header, and the threshold series of the scene).
+    seed : int, optional
+        The run's seed (header).
 
     Returns
     -------
@@ -141,11 +147,12 @@ def write_engine_bag(path: str | Path, scenario: Scenario, trace: Any, *,
     """
     trace = getattr(trace, "trace", trace)
     if trace is None or not trace.t:
-        raise ValueError("write_engine_bag: the trace is empty (run the engine with trace=True)")
+        raise ValueError("write_engine_recording: the trace is empty (run the engine with "
+                         "trace=True)")
     ids = [int(i) for i in trace.ids]
     leader = scenario.leader.id
     if ids[0] != leader or sorted(ids[1:]) != sorted(scenario.robot_ids):
-        raise ValueError(f"write_engine_bag: trace ids {ids} do not fit scenario "
+        raise ValueError(f"write_engine_recording: trace ids {ids} do not fit scenario "
                          f"{scenario.name!r} (leader {leader}, robots "
                          f"{list(scenario.robot_ids)})")
     t = np.asarray(trace.t, dtype=float)
@@ -177,9 +184,10 @@ def write_engine_bag(path: str | Path, scenario: Scenario, trace: Any, *,
     written = {"state": 0, "truth": 0, "telemetry": 0}
     clearance = _Clearance(scenario, robot_ids)
 
-    with BagWriter(path, ns=ENGINE_NS, scenario=scenario.name,
-                   scenario_source=_scenario_text(scenario), source="engine",
-                   start_time=time.time() if start_time is None else start_time) as bag:
+    with RecordingWriter(path, ns=ENGINE_NS, scenario=scenario.name,
+                         scenario_source=_scenario_text(scenario), source="engine",
+                         start_time=time.time() if start_time is None else start_time,
+                         trigger=trigger, seed=seed, scene=scenario) as bag:
         for k in range(len(t)):
             tk = float(t[k])
             # cumulative desired angles (A, B) along the path from the leader (SPEC §2)

@@ -133,7 +133,11 @@ def register_launch(sub: Subparsers) -> None:
     p.add_argument("--summary-json", metavar="FILE")
     p.add_argument("--compare", action="store_true",
                    help="run the continuous baseline, then the event-triggered run")
-    p.add_argument("--record", metavar="FILE", help="record every sample to FILE")
+    p.add_argument("--record", metavar="FILE",
+                   help="record every sample to FILE (MCAP, with the Foxglove channels)")
+    p.add_argument("--foxglove", metavar="PORT", nargs="?", type=int, const=8765, default=None,
+                   help="serve the live Foxglove channels on ws://127.0.0.1:PORT "
+                        "(default port 8765)")
     p.add_argument("--ns", default=None, help="namespace (default: a fresh one)")
     p.add_argument("--listen", metavar="ENDPOINT", default=None,
                    help="endpoint of the embedded router (default: a free loopback port)")
@@ -157,8 +161,14 @@ def register_record(sub: Subparsers) -> None:
     p.add_argument("--duration", type=positive_float, default=None,
                    help="seconds from the subscription (default: until Ctrl-C or SIGTERM)")
     p.add_argument("--scenario", default=None, metavar="NAME",
-                   help="scenario name or YAML path, stored in the header (for swarm report)")
-    p.set_defaults(func=lazy("swarm.ops.bag", "run_record"))
+                   help="scenario name or YAML path, stored in the header (for swarm report) "
+                        "and used for the Foxglove scene")
+    p.add_argument("--trigger", type=trigger_spec, default=None,
+                   help="trigger of the recorded run, stored in the header")
+    p.add_argument("--seed", type=int, default=None, help="seed of the run, for the header")
+    p.add_argument("--no-scene", action="store_true",
+                   help="wire channels only: do not derive the Foxglove channels")
+    p.set_defaults(func=lazy("swarm.ops.recording", "run_record"))
 
 
 def register_replay(sub: Subparsers) -> None:
@@ -166,7 +176,7 @@ def register_replay(sub: Subparsers) -> None:
     p.add_argument("file")
     add_zenoh_args(p)
     p.add_argument("--speed", type=positive_float, default=1.0)
-    p.set_defaults(func=lazy("swarm.ops.bag", "run_replay"))
+    p.set_defaults(func=lazy("swarm.ops.recording", "run_replay"))
 
 
 def register_compose(sub: Subparsers) -> None:

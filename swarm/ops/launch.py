@@ -3,10 +3,10 @@
 The launcher starts, each as its own OS process through the ``swarm`` command line
 (never by forking after a Zenoh session is open): a Zenoh router on a free loopback
 port, the pool physics, the camera, the virtual leader, one process per robot, the
-wire monitor (and, on request, the dashboard and a recorder). It hands all of them the
-same clock (``--epoch``, ``--speed``), watches them, reports a process that dies within
-a poll period (0.1 s), and on Ctrl-C, SIGTERM or the end of the run stops every process
-it started, by PID, leaving none behind.
+wire monitor (and, on request, the dashboard, a recorder and the Foxglove bridge). It
+hands all of them the same clock (``--epoch``, ``--speed``), watches them, reports a
+process that dies within a poll period (0.1 s), and on Ctrl-C, SIGTERM or the end of the
+run stops every process it started, by PID, leaving none behind.
 
 Its summary extends the ``swarm simulate`` JSON with what the wire monitor saw:
 ``"wire": {"<class>": {"msgs", "bytes"}}`` and, per robot, ``state_msgs``, ``cmd_msgs``
@@ -267,7 +267,7 @@ def _wait_for_line(child: Child, needle: str, timeout: float) -> None:
 def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
            speed: float = 1.0, duration: float | None = None, seed: int = 0,
            ns: str | None = None, listen: str | None = None, camera_noise: bool = True,
-           dashboard: bool = False, record: str | None = None,
+           dashboard: bool = False, record: str | None = None, foxglove: int | None = None,
            logdir: Path | None = None, stop: threading.Event | None = None,
            quiet: bool = False, restart: RestartPolicy | None = None,
            keepalive: float = 0.0, drop_state: float = 0.0) -> dict[str, Any]:
@@ -307,9 +307,15 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
             sup.start(f"robot{r.id}", ["agent", scenario_arg, "--id", str(r.id), *common,
                                        *clock, *dur, "--trigger", trigger, *faults])
         if record:
-            rec = sup.start("record", ["record", record, *common, "--scenario", scenario_arg],
+            rec = sup.start("record", ["record", record, *common, "--scenario", scenario_arg,
+                                       "--trigger", trigger, "--seed", str(seed)],
                             essential=False)
             _wait_for_line(rec, "record listening", 15.0)
+        if foxglove is not None:
+            fox = sup.start("foxglove", ["foxglove", *common, "--scenario", scenario_arg,
+                                         "--trigger", trigger, "--port", str(foxglove)],
+                            essential=False)
+            _wait_for_line(fox, "foxglove listening", 15.0)
         if dashboard:
             sup.start("dashboard", ["dashboard", *common, "--scenario", scenario_arg],
                       essential=False, inherit_stdout=True)
@@ -329,7 +335,7 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
                           "them", file=sys.stderr, flush=True)
                 break
             stop.wait(POLL_S)
-        for c in sup.alive(["record", "wire", "dashboard"]):
+        for c in sup.alive(["record", "foxglove", "wire", "dashboard"]):
             sup.stop(c)
     finally:
         sup.stop_all()
@@ -456,7 +462,7 @@ def run(args: argparse.Namespace) -> int:
     policy = RestartPolicy(args.restart, args.max_restarts, args.restart_backoff)
     common = dict(speed=args.speed, duration=args.duration, seed=args.seed,
                   listen=args.listen, camera_noise=not args.no_camera_noise, stop=stop,
-                  record=args.record, restart=policy, keepalive=args.keepalive,
+                  record=args.record, foxglove=args.foxglove, restart=policy, keepalive=args.keepalive,
                   drop_state=args.drop_state)
     with handle_stop_signals(stop):
         baseline = None

@@ -1,0 +1,193 @@
+"""``swarm foxglove``: a live Foxglove view of a running swarm (listen only).
+
+A client Zenoh session subscribes to ``swarm/<ns>/**``, runs every sample through the
+same :class:`swarm.ops.scene.SceneBuilder` as the recorder, and serves the derived
+channels (``/scene/pool``, ``/scene/robots``, ``/robot/<id>/stats``,
+``/robot/<id>/events``; docs/RECORDING.md) with the ``foxglove-sdk`` WebSocket server
+(protocol ``foxglove.websocket.v1``) on a loopback port. Open
+``ws://127.0.0.1:PORT`` in Foxglove or Lichtblick ("Open connection") with the layout
+``docs/foxglove-layout.json``.
+
+Keeping out of the swarm's way, as the terminal dashboard (:mod:`dashboards.live`):
+
+* no liveliness token, no queryable, nothing published on Zenoh;
+* the subscriber's handler is a ``zenoh.handlers.RingChannel``: Zenoh's threads push
+  each sample into a bounded ring (no Python on the receive path) that drops the oldest
+  when the bridge falls behind, so a slow bridge only loses samples of its own;
+* the WebSocket server runs in the SDK's own (Rust) threads and keeps a bounded
+  backlog per client: a slow viewer only loses its own messages.
+
+Stops on ``--duration`` (wall seconds), SIGINT or SIGTERM and prints one ``SUMMARY``
+line. Its ready line, on stderr, flushed::
+
+    foxglove listening on ws://127.0.0.1:PORT (swarm/<ns>/**)
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+from swarm.config.scenario import Scenario, load_scenario
+from swarm.errors import MessageError, SwarmError
+from swarm.net import keys
+from swarm.net.messages import decode
+from swarm.net.node import session_config, summary_line
+from swarm.net.transport import handle_stop_signals, open_session
+from swarm.ops.scene import SceneBuilder
+
+__all__ = ["DEFAULT_PORT", "READY_PREFIX", "RING_CAPACITY", "Bridge", "main", "run"]
+
+DEFAULT_PORT = 8765        # Foxglove's default for a WebSocket connection
+RING_CAPACITY = 8192       # samples between two drains at most (≈ 30 s of paper_pool)
+DRAIN_MAX = 5000           # samples handled per loop at most
+POLL_S = 0.01              # s the loop sleeps when the ring is empty
+READY_PREFIX = "foxglove listening on "
+
+
+class Bridge:
+    """Samples in, Foxglove channels out: a SceneBuilder logging into a foxglove Context.
+
+    Parameters
+    ----------
+    context : foxglove.Context
+        Where the channels are created (the server's).
+    scenario : Scenario, optional
+    trigger : str
+        The swarm's trigger spec (for the threshold series).
+    clock : callable
+        Wall time in s, for the messages' log time.
+    """
+
+    def __init__(self, context: Any, scenario: Scenario | None = None, trigger: str = "event",
+                 clock: Callable[[], float] = time.time) -> None:
+        import foxglove
+
+        self._foxglove = foxglove
+        self.context = context
+        self.builder = SceneBuilder(scenario, trigger=trigger.split(":")[0])
+        self.clock = clock
+        self.channels: dict[str, Any] = {}
+        self.samples = 0
+        self.invalid = 0
+        self.derived = 0
+
+    def feed(self, payload: bytes) -> None:
+        """One wire payload: decode (invalid ones are counted) and log what it derives."""
+        self.samples += 1
+        try:
+            msg = decode(payload)
+        except MessageError:
+            self.invalid += 1
+            return
+        outs = self.builder.on_message(msg)
+        if not outs:
+            return
+        now_ns = int(self.clock() * 1e9)
+        for out in outs:
+            spec = out.channel
+            ch = self.channels.get(spec.topic)
+            if ch is None:
+                fg = self._foxglove
+                ch = self.channels[spec.topic] = fg.Channel(
+                    spec.topic, message_encoding=spec.message_encoding, context=self.context,
+                    schema=fg.Schema(name=spec.schema_name, encoding=spec.schema_encoding,
+                                     data=spec.schema_data))
+            ch.log(out.data, log_time=now_ns)
+            self.derived += 1
+
+
+def main(conf: Any, ns: str, *, scenario: Scenario | None = None, trigger: str = "event",
+         host: str = "127.0.0.1", port: int = DEFAULT_PORT, duration: float | None = None,
+         stop: threading.Event | None = None, ring: int = RING_CAPACITY,
+         on_ready: Callable[[str], Any] | None = None) -> dict[str, Any]:
+    """Serve the Foxglove channels of namespace ``ns`` until ``duration`` or ``stop``.
+
+    Parameters
+    ----------
+    conf : zenoh.Config
+        A client config.
+    ns : str
+    scenario : Scenario, optional
+        For the pool, the radii and links.
+    trigger : str
+    host, port : str, int
+        Where the WebSocket server listens (port 0: a free one).
+    duration : float, optional
+        Wall seconds; None until ``stop``.
+    stop : threading.Event, optional
+    ring : int
+        Capacity of the subscriber's ring channel.
+    on_ready : callable, optional
+        Called with the ``ws://`` URL once the server listens and the subscriber is
+        declared.
+
+    Returns
+    -------
+    dict
+        ``{"ns", "url", "samples", "invalid", "derived", "scenes", "duration_s"}``.
+    """
+    import foxglove
+    import zenoh
+
+    keys.validate_ns(ns)
+    stop = stop if stop is not None else threading.Event()
+    context = foxglove.Context()
+    try:
+        server = foxglove.start_server(name=f"swarm {ns}", host=host, port=port,
+                                       context=context)
+    except Exception as exc:  # the SDK raises its own error types (e.g. port in use)
+        raise SwarmError(f"foxglove: cannot listen on {host}:{port}: {exc}") from None
+    url = f"ws://{host}:{server.port}"
+    bridge = Bridge(context, scenario, trigger)
+    start = time.monotonic()
+    try:
+        with open_session(conf) as session:
+            sub = session.declare_subscriber(keys.all_keys(ns), zenoh.handlers.RingChannel(ring))
+            try:
+                if on_ready is not None:
+                    on_ready(url)
+                start = time.monotonic()
+                while not stop.is_set():
+                    if duration is not None and time.monotonic() - start >= duration:
+                        break
+                    n = 0
+                    while n < DRAIN_MAX:
+                        sample = sub.try_recv()
+                        if sample is None:
+                            break
+                        if sample.kind == zenoh.SampleKind.PUT:
+                            bridge.feed(sample.payload.to_bytes())
+                        n += 1
+                    if n == 0:
+                        stop.wait(POLL_S)
+            finally:
+                sub.undeclare()
+    finally:
+        server.stop()
+    return {"ns": ns, "url": url, "samples": bridge.samples, "invalid": bridge.invalid,
+            "derived": bridge.derived, "scenes": bridge.builder.scenes,
+            "duration_s": time.monotonic() - start}
+
+
+def run(args: argparse.Namespace) -> int:
+    """``swarm foxglove [--connect E] [--ns NS] [--scenario S] [--trigger T] [--port P]
+    [--host H] [--duration S]``."""
+    keys.validate_ns(args.ns)
+    scenario = load_scenario(args.scenario) if args.scenario else None
+    conf = session_config(args)
+    stop = threading.Event()
+
+    def ready(url: str) -> None:
+        print(f"{READY_PREFIX}{url} ({keys.all_keys(args.ns)})", file=sys.stderr, flush=True)
+
+    with handle_stop_signals(stop):
+        summary = main(conf, args.ns, scenario=scenario, trigger=args.trigger or "event",
+                       host=args.host, port=args.port, duration=args.duration, stop=stop,
+                       on_ready=ready)
+    print(summary_line("foxglove", None, summary), flush=True)
+    return 0
