@@ -1,6 +1,7 @@
 """Observers do not change what they observe (issue 4).
 
-The same swarm runs twice: bare, then with a recorder and the live dashboard attached.
+The same swarm runs twice: bare, then with a recorder, the live dashboard and the
+Foxglove bridge attached.
 Listening processes must leave the wire reduction and the formation error as they were,
 within run-to-run noise (the camera's noise is seeded; process timing is not).
 """
@@ -15,7 +16,8 @@ from pathlib import Path
 
 import pytest
 
-from swarm.ops.bag import BagReader
+from swarm.net.transport import free_tcp_port
+from swarm.ops.recording import RecordingReader
 
 pytestmark = [pytest.mark.zenoh, pytest.mark.slow]
 
@@ -37,17 +39,22 @@ def _env() -> dict[str, str]:
     return {k: v for k, v in os.environ.items() if k not in ("COLUMNS", "LINES")}
 
 
-def test_recording_and_dashboard_leave_the_swarm_unchanged(tmp_path: Path) -> None:
+def test_recording_dashboard_and_foxglove_leave_the_swarm_unchanged(tmp_path: Path) -> None:
+    """Kills: an observer that declares a liveliness token the robots wait for, or
+    that blocks the publishers (congestion), or a bridge that publishes on the swarm's
+    keys: the reductions or the errors would move."""
     bare = _run(tmp_path, "bare", "--headless")
-    bag = tmp_path / "run.bag"
-    observed = _run(tmp_path, "observed", "--record", str(bag))   # dashboard on (default)
-    assert "dashboard" in observed["processes"] and "record" in observed["processes"]
+    bag = tmp_path / "run.mcap"
+    observed = _run(tmp_path, "observed", "--record", str(bag),   # dashboard on (default)
+                    "--foxglove", str(free_tcp_port()))
+    assert {"dashboard", "record", "foxglove"} <= set(observed["processes"])
+    assert observed["processes"]["foxglove"]["exit_code"] == 0
     assert bare["collisions"] == observed["collisions"] == 0
     for rid in bare["robots"]:
         a, b = bare["robots"][rid], observed["robots"][rid]
         assert abs(a["reduction"] - b["reduction"]) < 0.03, (rid, a, b)
         assert abs(a["rms_error_last10pct_m"] - b["rms_error_last10pct_m"]) < 0.03, (rid, a, b)
     # and the recording holds what the wire monitor saw
-    with BagReader(bag, allow_truncated=True) as reader:
+    with RecordingReader(bag) as reader:
         states = sum(1 for rec in reader if rec.key.endswith("/state"))
     assert states == observed["wire"]["state"]["msgs"]

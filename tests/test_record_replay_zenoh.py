@@ -2,7 +2,8 @@
 
 A synthetic recording is replayed into namespace ``a`` while ``swarm record`` records
 it; that recording is replayed into namespace ``b`` while recording again. Nothing may
-be lost or changed on the way: same samples, in the same order, per key.
+be lost or changed on the way: same samples, in the same order, per key. A recorder
+killed with SIGKILL mid-run leaves a file that reads up to its last complete chunk.
 """
 
 from __future__ import annotations
@@ -15,10 +16,11 @@ from pathlib import Path
 
 import pytest
 
+from swarm.errors import SwarmError
 from swarm.net import keys
 from swarm.net.messages import CameraFix, RobotState, Telemetry, Truth
 from swarm.net.node import parse_summary_line
-from swarm.ops.bag import BagWriter, read_bag, rewrite_ns
+from swarm.ops.recording import RecordingReader, RecordingWriter, read_recording, rewrite_ns
 
 pytestmark = pytest.mark.zenoh
 
@@ -29,7 +31,7 @@ def _synthetic(path: Path) -> Path:
     """~370 samples over SPAN_S s: every message class, plus raw bytes on another key."""
     rng = random.Random(7)
     ns = "src"
-    with BagWriter(path, ns=ns, scenario="paper_pool", start_time=1.0e9) as bag:
+    with RecordingWriter(path, ns=ns, scenario="paper_pool", start_time=1.0e9) as bag:
         seq = 0
         for k in range(120):
             t = k * SPAN_S / 120
@@ -94,14 +96,14 @@ def _record_replay(procs, endpoint: str, source: Path, out: Path, ns: str,
 
 def test_record_replay_round_trip(procs, zenoh_router, tmp_path: Path) -> None:
     t0 = time.monotonic()
-    source = _synthetic(tmp_path / "synthetic.bag")
-    src_header, src = read_bag(source)
-    first, second = tmp_path / "a.bag", tmp_path / "b.bag"
+    source = _synthetic(tmp_path / "synthetic.mcap")
+    src_header, src = read_recording(source)
+    first, second = tmp_path / "a.mcap", tmp_path / "b.mcap"
 
     rec_a, play_a = _record_replay(procs, zenoh_router.endpoint, source, first, "a", 2.0)
-    header_a, got_a = read_bag(first)
+    header_a, got_a = read_recording(first)
     rec_b, play_b = _record_replay(procs, zenoh_router.endpoint, first, second, "b", 4.0)
-    header_b, got_b = read_bag(second)
+    header_b, got_b = read_recording(second)
 
     # Nothing lost, added or reordered per key, payloads byte for byte.
     expected = _by_key(src, "src", "a")
@@ -127,12 +129,12 @@ def test_record_replay_round_trip(procs, zenoh_router, tmp_path: Path) -> None:
 
 def test_replay_stops_on_sigterm_and_record_on_duration(procs, zenoh_router,
                                                         tmp_path: Path) -> None:
-    long = tmp_path / "long.bag"
-    with BagWriter(long, ns="src") as bag:
+    long = tmp_path / "long.mcap"
+    with RecordingWriter(long, ns="src") as bag:
         for k in range(60):
             bag.write(k * 1.0, keys.truth_key("src"), b"x" * 10)   # one sample a second
     common = ["--connect", zenoh_router.endpoint, "--ns", "c"]
-    recorder = procs.swarm("record", str(tmp_path / "c.bag"), *common, "--duration", "1.5")
+    recorder = procs.swarm("record", str(tmp_path / "c.mcap"), *common, "--duration", "1.5")
     player = procs.swarm("replay", str(long), *common)
     try:
         player.wait_line("replay publishing", stream="stderr")
@@ -147,9 +149,60 @@ def test_replay_stops_on_sigterm_and_record_on_duration(procs, zenoh_router,
         assert recorder.wait(timeout=10.0) == 0, recorder.output()   # --duration ends it
         rec = _summary(recorder)
         assert rec["ns"] == "c" and rec["duration_s"] == pytest.approx(1.5, abs=0.3)
-        header, records = read_bag(tmp_path / "c.bag")
+        header, records = read_recording(tmp_path / "c.mcap")
         assert header["scenario"] == "" and header["scenario_source"] is None
         assert len(records) == rec["samples"]
     finally:
         player.stop()
         recorder.stop()
+
+
+def test_recorder_killed_mid_run_leaves_a_readable_file(procs, zenoh_router,
+                                                       tmp_path: Path) -> None:
+    """SIGKILL the recorder while samples flow: no footer, no summary, yet the file reads
+    up to its last complete chunk, and what it holds is, per key, exactly the first
+    samples that were published (kills: chunks kept in memory until close, a reader
+    that needs the summary, a torn chunk read as data)."""
+    ns = "k"
+    source = tmp_path / "steady.mcap"
+    with RecordingWriter(source, ns="src", scene=False) as rec:
+        for k in range(400):                           # 40 Hz for 10 s, two keys
+            t = k * 0.025
+            rec.write(t, keys.truth_key("src"), k.to_bytes(4, "little") * 8)
+            if k % 4 == 0:
+                rec.write(t, keys.camera_key("src", 1), k.to_bytes(4, "little"))
+    _, src = read_recording(source)
+    expected = _by_key(src, "src", ns)
+    common = ["--connect", zenoh_router.endpoint, "--ns", ns]
+    out = tmp_path / "killed.mcap"
+    recorder = procs.swarm("record", str(out), *common, "--scenario", "paper_pool")
+    player = None
+    try:
+        recorder.wait_line("record listening on", stream="stderr")
+        player = procs.swarm("replay", str(source), *common)
+        player.wait_line("replay publishing", stream="stderr")
+        deadline = time.monotonic() + 20.0
+        readable = 0
+        while readable < 60 and time.monotonic() < deadline:   # complete chunks on disk
+            time.sleep(0.1)
+            with RecordingReader(out, allow_truncated=True) as growing:
+                readable = sum(1 for _ in growing)
+        assert readable >= 60, "the recorder closed no chunk while running"
+        recorder.signal(signal.SIGKILL)
+        assert recorder.wait(timeout=10.0) == -signal.SIGKILL
+    finally:
+        for proc in (player, recorder):
+            if proc is not None:
+                proc.stop()
+    with pytest.raises(SwarmError, match="no MCAP footer"):
+        read_recording(out)
+    with RecordingReader(out, allow_truncated=True) as reader:
+        header = reader.header
+        got = list(reader)
+        assert reader.truncated_at is not None and reader.truncated_at <= out.stat().st_size
+    assert header["ns"] == ns and header["scenario"] == "paper_pool"
+    by_key = _by_key(got, ns, ns)
+    assert sum(len(v) for v in by_key.values()) >= readable  # what was on disk survived
+    assert sum(len(v) for v in by_key.values()) < len(src)  # and it was cut mid-run
+    for key, payloads in by_key.items():
+        assert payloads == expected[key][:len(payloads)], key   # a clean prefix per key

@@ -10,7 +10,7 @@ import pytest
 
 from dashboards.report import FIGURES, figure_comparison, load, write_report, write_video
 from simulator.engine import Engine
-from simulator.recording import write_engine_bag
+from simulator.recording import write_engine_recording
 from swarm.cli import main
 from swarm.config.scenario import load_scenario
 from swarm.errors import SwarmError
@@ -26,9 +26,10 @@ def sim_bags(tmp_path_factory) -> tuple[Path, Path]:
     (first 10 s)."""
     out = tmp_path_factory.mktemp("bags")
     sc = load_scenario("paper_sim")
-    event, continuous = out / "event.bag", out / "continuous.bag"
-    write_engine_bag(event, sc, Engine(sc, trace=True).run(46.0).trace)
-    write_engine_bag(continuous, sc, Engine(sc, "continuous", trace=True).run(10.0).trace)
+    event, continuous = out / "event.mcap", out / "continuous.mcap"
+    write_engine_recording(event, sc, Engine(sc, trace=True).run(46.0).trace)
+    write_engine_recording(continuous, sc, Engine(sc, "continuous", trace=True).run(10.0).trace,
+                           trigger="continuous")
     return event, continuous
 
 
@@ -87,10 +88,11 @@ def test_loaded_data_matches_the_run(sim_bags, event_data) -> None:
 
 def test_truncated_recording_is_reported_not_fatal(sim_bags, tmp_path: Path) -> None:
     event, _ = sim_bags
-    cut = tmp_path / "cut.bag"
-    cut.write_bytes(event.read_bytes()[:-5])
-    data = load(cut)
-    assert data.truncated_at is not None and len(data.truth_t) > 1000
+    cut = tmp_path / "cut.mcap"
+    data = event.read_bytes()
+    cut.write_bytes(data[: int(len(data) * 0.6)])        # a recorder killed mid-run
+    cut_data = load(cut)
+    assert cut_data.truncated_at is not None and 1000 < len(cut_data.truth_t) < 4600
 
 
 def test_video(event_data, tmp_path: Path) -> None:

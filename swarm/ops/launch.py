@@ -462,8 +462,8 @@ def run(args: argparse.Namespace) -> int:
     policy = RestartPolicy(args.restart, args.max_restarts, args.restart_backoff)
     common = dict(speed=args.speed, duration=args.duration, seed=args.seed,
                   listen=args.listen, camera_noise=not args.no_camera_noise, stop=stop,
-                  record=args.record, foxglove=args.foxglove, restart=policy, keepalive=args.keepalive,
-                  drop_state=args.drop_state)
+                  record=args.record, foxglove=args.foxglove, restart=policy,
+                  keepalive=args.keepalive, drop_state=args.drop_state)
     with handle_stop_signals(stop):
         baseline = None
         if args.compare:

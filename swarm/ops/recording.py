@@ -290,7 +290,7 @@ class RecordingWriter:
                  scenario_source: str | None = None, source: str = "zenoh",
                  start_time: float | None = None,
                  versions: Mapping[str, str] | None = None, trigger: str = "",
-                 seed: int | None = None, scene: Scenario | None | bool = None,
+                 seed: int | None = None, scene: Scenario | bool | None = None,
                  chunk_size: int = CHUNK_SIZE) -> None:
         from mcap.writer import CompressionType, IndexType, Writer
 
