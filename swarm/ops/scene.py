@@ -79,7 +79,7 @@ _TRAIL_N = int(TRAIL_S * SCENE_HZ)
 
 _CRUISE = (0.12, 0.47, 0.71, 1.0)     # matplotlib's tab:blue
 _AVOID = (0.95, 0.76, 0.0, 1.0)       # the paper's yellow
-_LEADER = (0.1, 0.1, 0.1, 1.0)
+_LEADER = (0.92, 0.92, 0.92, 1.0)  # light grey: visible on Foxglove's dark background
 _LINK = (0.85, 0.85, 0.85, 0.9)
 _TANK = (0.55, 0.75, 0.95, 0.12)
 _OBSTACLE = (0.35, 0.35, 0.35, 1.0)
