@@ -193,6 +193,8 @@ class SceneBuilder:
             self._last_pool_t = t
             out.append(Output(self.pool_channel, self.pool_scene(t), t))
         if isinstance(msg, Truth):
+            if self.truth_t is None:
+                self.trails.clear()    # trails drawn from estimates until now: start over
             self.truth = {rid: tuple(p) for rid, p in zip(msg.ids, msg.p)}  # type: ignore[misc]
             self.truth_t = msg.t
             out += self._maybe_scene(t)
