@@ -181,7 +181,8 @@ def services(scenario_arg: str, scenario: Scenario | None = None, *,
                        ("dashboard", *common("dashboard"), "--scenario", scenario_arg)))
     if record:
         out.append(Service("record", "record",
-                           ("record", f"/tmp/{ns}.swarmbag", *common("record"))))
+                           ("record", f"/tmp/{ns}.mcap", *common("record"),
+                            "--scenario", scenario_arg)))
     return out
 
 
