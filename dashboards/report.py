@@ -259,14 +259,14 @@ def load(path: str | Path, scenario: str | None = None) -> RecordingData:
         Unreadable or corrupt recording (an incomplete last record is only skipped).
     """
     path = Path(path)
-    with RecordingReader(path, allow_truncated=True) as bag:
-        data = RecordingData(path, dict(bag.header))
+    with RecordingReader(path, allow_truncated=True) as rec:
+        data = RecordingData(path, dict(rec.header))
         states: dict[int, list[tuple[Any, ...]]] = {}
         tel: dict[int, list[tuple[Any, ...]]] = {}
         truth_t: list[float] = []
         truth_p: list[Any] = []
         arrivals: dict[str, list[float]] = {}
-        for _t_rel, _key, payload in bag:
+        for _t_rel, _key, payload in rec:
             try:
                 msg = decode(payload)
             except MessageError:
@@ -295,7 +295,7 @@ def load(path: str | Path, scenario: str | None = None) -> RecordingData:
             else:
                 continue
             arrivals.setdefault(klass, []).append(msg.t)
-        data.truncated_at = bag.truncated_at
+        data.truncated_at = rec.truncated_at
     if truth_t:
         order = np.argsort(truth_t, kind="stable")
         data.truth_t = np.asarray(truth_t)[order]

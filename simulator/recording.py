@@ -187,7 +187,7 @@ def write_engine_recording(path: str | Path, scenario: Scenario, trace: Any, *,
     with RecordingWriter(path, ns=ENGINE_NS, scenario=scenario.name,
                          scenario_source=_scenario_text(scenario), source="engine",
                          start_time=time.time() if start_time is None else start_time,
-                         trigger=trigger, seed=seed, scene=scenario) as bag:
+                         trigger=trigger, seed=seed, scene=scenario) as rec:
         for k in range(len(t)):
             tk = float(t[k])
             # cumulative desired angles (A, B) along the path from the leader (SPEC §2)
@@ -209,14 +209,14 @@ def write_engine_recording(path: str | Path, scenario: Scenario, trace: Any, *,
                     A, B = AB[rid]
                     msg = RobotState(rid, seq, tk, p[k, c], vel[k, c], A, B, int(mode[k, c]),
                                      events[rid])
-                    bag.write(tk, state_keys[rid], msg.encode())
+                    rec.write(tk, state_keys[rid], msg.encode())
                     written["state"] += 1
             seq += 1
             robots_p = p[k, 1:].tolist()
             clearance.step(robots_p)
             truth = Truth(seq, tk, robot_ids, robots_p, vel[k, 1:].tolist(), clearance.contacts,
                           clearance.value)
-            bag.write(tk, truth_key, truth.encode())
+            rec.write(tk, truth_key, truth.encode())
             written["truth"] += 1
             if k % tel_every:
                 continue
@@ -230,7 +230,7 @@ def write_engine_recording(path: str | Path, scenario: Scenario, trace: Any, *,
                     events[rid] + avoid[rid], states[rid], 0, float(err[k, c]),
                     link[k, c], link_d[k, c], p[k, c], p_des[k, c], 0.0, {}, 0,
                     last_event_t[rid])
-                bag.write(tk, tel_keys[rid], tel.encode())
+                rec.write(tk, tel_keys[rid], tel.encode())
                 written["telemetry"] += 1
     return written
 

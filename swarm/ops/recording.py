@@ -876,8 +876,8 @@ def replay(config: Any, path: str | Path, *, ns: str | None = None, speed: float
     late = 0
     max_late = 0.0
     complete = True
-    with RecordingReader(path, allow_truncated=True) as bag, open_session(config) as session:
-        old_ns = bag.ns
+    with RecordingReader(path, allow_truncated=True) as rec, open_session(config) as session:
+        old_ns = rec.ns
         new_ns = keys.validate_ns(ns) if ns is not None else old_ns
         if on_ready is not None:
             on_ready(new_ns)
@@ -886,7 +886,7 @@ def replay(config: Any, path: str | Path, *, ns: str | None = None, speed: float
         t_first: float | None = None
         start = time.monotonic()
         try:
-            for t_rel, key, payload in bag:
+            for t_rel, key, payload in rec:
                 if t_first is None:
                     t_first = t_rel
                     start = time.monotonic()
@@ -913,9 +913,9 @@ def replay(config: Any, path: str | Path, *, ns: str | None = None, speed: float
                     c = counts[klass] = [0, 0]
                 c[0] += 1
                 c[1] += len(payload)
-            if bag.truncated_at is not None:
+            if rec.truncated_at is not None:
                 print(f"replay: warning: {path}: no footer (a recorder that was killed?): "
-                      f"played up to offset {bag.truncated_at}", file=sys.stderr, flush=True)
+                      f"played up to offset {rec.truncated_at}", file=sys.stderr, flush=True)
             stop.wait(linger)   # let the last puts leave before the session closes
         finally:
             for pub in pubs.values():
