@@ -180,3 +180,22 @@ def _event_schema() -> bytes:
     from swarm.ops import scene
 
     return scene._EVENT_SCHEMA
+
+
+def test_bridge_refuses_a_port_in_use_by_name() -> None:
+    """``swarm foxglove --port P`` with P taken: a SwarmError naming the address, before
+    any Zenoh session is opened (kills: the SDK's error escaping raw, or a silent
+    fallback to another port)."""
+    import socket
+
+    from dashboards.bridge import main
+    from swarm.errors import SwarmError
+    from swarm.net.transport import load_config
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        conf = load_config(None, role="client", connect=["tcp/127.0.0.1:1"])
+        with pytest.raises(SwarmError, match=rf"cannot listen on 127.0.0.1:{port}.*in use"):
+            main(conf, "x", port=port, duration=0.1)
