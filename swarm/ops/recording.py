@@ -316,8 +316,8 @@ class RecordingWriter:
         self._file: BinaryIO | None = self.path.open("wb")
         self._mcap = Writer(self._file, chunk_size=chunk_size,
                             compression=CompressionType.ZSTD, index_types=IndexType.ALL)
-        self._mcap.start(profile="", library=f"swarm-linkage {header['versions'].get('swarm')}"
-                                             f" (mcap-python)")
+        swarm_version = self.header["versions"].get("swarm", "unknown")
+        self._mcap.start(profile="", library=f"swarm-linkage {swarm_version} (mcap-python)")
         self._mcap.add_metadata(METADATA_NAME, _header_to_metadata(self.header))
         self._channels: dict[str, int] = {}
         self._schemas: dict[tuple[str, str], int] = {}
