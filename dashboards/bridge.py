@@ -38,7 +38,7 @@ from swarm.net import keys
 from swarm.net.messages import decode
 from swarm.net.node import session_config, summary_line
 from swarm.net.transport import handle_stop_signals, open_session
-from swarm.ops.scene import SceneBuilder
+from swarm.ops.scene import BRIDGE_READY_PREFIX, SceneBuilder
 
 __all__ = ["DEFAULT_PORT", "READY_PREFIX", "RING_CAPACITY", "Bridge", "main", "run"]
 
@@ -46,7 +46,7 @@ DEFAULT_PORT = 8765        # Foxglove's default for a WebSocket connection
 RING_CAPACITY = 8192       # samples between two drains at most (≈ 30 s of paper_pool)
 DRAIN_MAX = 5000           # samples handled per loop at most
 POLL_S = 0.01              # s the loop sleeps when the ring is empty
-READY_PREFIX = "foxglove listening on "
+READY_PREFIX = BRIDGE_READY_PREFIX
 
 
 class Bridge:

@@ -3,19 +3,17 @@
 
 from __future__ import annotations
 
-from swarm.ops.commands import Subparsers, add_zenoh_args, lazy
+from swarm.ops.commands import Subparsers, add_process_args, lazy
 
 
 def register_dashboard(sub: Subparsers) -> None:
     from swarm.ops.commands import positive_float
 
     p = sub.add_parser("dashboard", help="live terminal view of a running swarm (listen only)")
-    add_zenoh_args(p)
-    p.add_argument("--scenario", default=None,
-                   help="scenario for the map, nominal links and tick rate "
-                        "(default: learnt from what is seen)")
-    p.add_argument("--duration", type=positive_float, default=None,
-                   help="wall seconds (default: until Ctrl-C or SIGTERM)")
+    add_process_args(p, scenario="option", clock=False,
+                     scenario_help="scenario for the map, nominal links and tick rate "
+                                   "(default: learnt from what is seen)",
+                     duration="wall seconds (default: until Ctrl-C or SIGTERM)")
     p.add_argument("--refresh", type=positive_float, default=5.0, metavar="HZ",
                    help="frames per second, 1..60 (default: 5)")
     p.set_defaults(func=lazy("dashboards.live"))
@@ -33,18 +31,17 @@ def register_report(sub: Subparsers) -> None:
 
 
 def register_foxglove(sub: Subparsers) -> None:
-    from swarm.ops.commands import positive_float, trigger_spec
+    from swarm.ops.commands import trigger_spec
 
     p = sub.add_parser("foxglove", help="live Foxglove WebSocket bridge of a running swarm "
                                         "(listen only)")
-    add_zenoh_args(p)
-    p.add_argument("--scenario", default=None,
-                   help="scenario for the pool, the radii and the links (default: none)")
+    add_process_args(p, scenario="option", clock=False,
+                     scenario_help="scenario for the pool, the radii and the links "
+                                   "(default: none)",
+                     duration="wall seconds (default: until Ctrl-C or SIGTERM)")
     p.add_argument("--trigger", type=trigger_spec, default=None,
                    help="the swarm's trigger (the threshold series is for event only)")
     p.add_argument("--host", default="127.0.0.1", help="address to listen on (default loopback)")
     p.add_argument("--port", type=int, default=8765,
                    help="WebSocket port (default 8765, Foxglove's; 0 = a free one)")
-    p.add_argument("--duration", type=positive_float, default=None,
-                   help="wall seconds (default: until Ctrl-C or SIGTERM)")
     p.set_defaults(func=lazy("dashboards.bridge"))

@@ -56,6 +56,7 @@ from swarm.control.trigger import comm_threshold
 from swarm.net.messages import RobotState, Telemetry, Truth
 
 __all__ = [
+    "BRIDGE_READY_PREFIX",
     "FRAME",
     "POOL_PERIOD_S",
     "POOL_TOPIC",
@@ -69,6 +70,8 @@ __all__ = [
     "stats_topic",
 ]
 
+BRIDGE_READY_PREFIX = "foxglove listening on "
+"""Start of the ready line the live bridge (``swarm foxglove``) prints on stderr."""
 FRAME = "pool"
 POOL_TOPIC = "/scene/pool"
 ROBOTS_TOPIC = "/scene/robots"
