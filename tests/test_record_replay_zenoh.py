@@ -185,8 +185,11 @@ def test_recorder_killed_mid_run_leaves_a_readable_file(procs, zenoh_router,
         readable = 0
         while readable < 60 and time.monotonic() < deadline:   # complete chunks on disk
             time.sleep(0.1)
-            with RecordingReader(out, allow_truncated=True) as growing:
-                readable = sum(1 for _ in growing)
+            try:
+                with RecordingReader(out, allow_truncated=True) as growing:
+                    readable = sum(1 for _ in growing)
+            except SwarmError:            # the recorder is still creating the file
+                readable = 0
         assert readable >= 60, "the recorder closed no chunk while running"
         recorder.signal(signal.SIGKILL)
         assert recorder.wait(timeout=10.0) == -signal.SIGKILL

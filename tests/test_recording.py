@@ -150,6 +150,13 @@ def test_file_cut_short_reads_up_to_its_last_complete_chunk(tmp_path: Path) -> N
     cut.write_bytes(data[: sizes[0]])
     with RecordingReader(cut, allow_truncated=True) as rec:
         assert len(list(rec)) == 5 and rec.truncated_at == sizes[0]
+    # killed before its first chunk: the header alone is on disk and reads as 0 samples
+    early = tmp_path / "early.mcap"
+    writer = RecordingWriter(early, ns=NS, start_time=START, scene=False)
+    writer.write(0.0, keys.truth_key(NS), b"x")          # in the chunk being built
+    with RecordingReader(early, allow_truncated=True) as rec:
+        assert rec.header["ns"] == NS and list(rec) == []
+    writer.close()
     # the whole file: complete
     with RecordingReader(path) as rec:
         assert len(list(rec)) == 15 and rec.truncated_at is None

@@ -319,6 +319,7 @@ class RecordingWriter:
         swarm_version = self.header["versions"].get("swarm", "unknown")
         self._mcap.start(profile="", library=f"swarm-linkage {swarm_version} (mcap-python)")
         self._mcap.add_metadata(METADATA_NAME, _header_to_metadata(self.header))
+        self._file.flush()     # the header on disk at once: a recorder killed early leaves it
         self._channels: dict[str, int] = {}
         self._schemas: dict[tuple[str, str], int] = {}
         self._scene: Any = None
