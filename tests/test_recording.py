@@ -135,7 +135,8 @@ def _chunked(path: Path, groups: int = 3, per: int = 5) -> tuple[Path, list[int]
 def test_file_cut_short_reads_up_to_its_last_complete_chunk(tmp_path: Path) -> None:
     """A recorder killed mid-chunk leaves no footer: strict reading names the offset, the
     lenient one gives every sample of the complete chunks (kills: the summary being needed
-    to read, a partial chunk yielding garbage or raising)."""
+    to read, a partial chunk yielding garbage or raising, a header left in the writer's
+    buffer until the first chunk)."""
     path, sizes = _chunked(tmp_path / "a.mcap")
     data = path.read_bytes()
     cut = tmp_path / "cut.mcap"
