@@ -20,7 +20,9 @@ import numpy as np
 import zenoh
 
 from simulator.camera import CameraModel, within
+from swarm.config.coverage import split_frame
 from swarm.config.scenario import Scenario, load_scenario
+from swarm.errors import SwarmError
 from swarm.net import keys
 from swarm.net.clock import TickSchedule
 from swarm.net.messages import CameraFix, Truth
@@ -34,10 +36,15 @@ __all__ = ["main", "run"]
 def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
          epoch: float | None = None, speed: float | None = None, seed: int = 0,
          noise: bool = True, rate: float | None = None, duration: float | None = None,
-         stop: threading.Event | None = None) -> dict[str, Any]:
-    """Run the camera until ``duration`` (simulated s) or ``stop``; return its summary."""
+         stop: threading.Event | None = None, tile: int = 0) -> dict[str, Any]:
+    """Run camera ``tile`` of the set-up until ``duration`` (simulated s) or ``stop``.
+
+    It reports only the robots its tile owns (swarm/config/coverage.py) and renders
+    nothing while no robot is in its view. Returns its summary.
+    """
     stop = stop or threading.Event()
-    spec = scenario.camera if noise else scenario.camera.noiseless()
+    cam = scenario.cameras[tile]
+    spec = cam.spec if noise else cam.spec.noiseless()
     model = CameraModel(spec, max(scenario.robot_ids), seed)
     model.calibrate()
     d_sen = scenario.apf.d_sen
@@ -45,12 +52,12 @@ def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
     inbox = Inbox()
     seqs = {rid: SeqCounter() for rid in scenario.robot_ids}   # one per key
     published = 0
-    frames = 0
+    frames = empty = 0
     with open_session(conf) as session:
         sub = session.declare_subscriber(keys.truth_key(ns), inbox.handler("truth"))
         pubs = {rid: session.declare_publisher(keys.camera_key(ns, rid))
                 for rid in scenario.robot_ids}
-        token = session.liveliness().declare_token(keys.alive_key(ns, "camera", 0))
+        token = session.liveliness().declare_token(keys.alive_key(ns, "camera", tile))
         clock = resolve_clock(session, ns, epoch, speed, stop=stop)
         dt = 1.0 / (rate if rate is not None else spec.rate_hz)
         sched = TickSchedule(clock, dt, start_tick=max(0, math.ceil(clock.now() / dt)))
@@ -61,10 +68,15 @@ def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
             truth = inbox.get("truth")
             if not isinstance(truth, Truth):
                 continue
-            positions = {i: np.array(p) for i, p in zip(truth.ids, truth.p)}
-            fixes = model.observe(positions)
+            in_view, owned = split_frame(cam, dict(zip(truth.ids, truth.p)))
+            if not in_view:
+                empty += 1              # nobody in this tile: nothing to render
+                continue
+            fixes = model.observe({i: np.array(p) for i, p in in_view.items()})
             frames += 1
             for rid, fix in fixes.items():
+                if rid not in owned:
+                    continue            # another tile's robot: that camera reports it
                 near = [(j, *map(float, p)) for j, p in within(rid, fixes, d_sen).items()]
                 seen = [o.name for o in scenario.obstacles
                         if o.distance(fix.p, 0.0)[0] < d_sen]
@@ -73,7 +85,8 @@ def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
                 published += 1
         token.undeclare()
         sub.undeclare()
-    return {"frames": frames, "fixes": published, "missed_ticks": sched.missed,
+    return {"tile": tile, "frames": frames, "empty_frames": empty, "fixes": published,
+            "missed_ticks": sched.missed,
             "dropped_on_purpose": model.dropped, "calibration_rms_px": model.calibration_rms_px,
             "dropped": inbox.drops.as_dict()}
 
@@ -81,10 +94,13 @@ def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
 def run(args: argparse.Namespace) -> int:
     """``swarm camera SCENARIO``."""
     scenario = load_scenario(args.scenario)
+    if not 0 <= args.tile < len(scenario.cameras):
+        raise SwarmError(f"--tile {args.tile}: the scenario has {len(scenario.cameras)} "
+                         f"camera(s), 0..{len(scenario.cameras) - 1}")
     stop = threading.Event()
     with handle_stop_signals(stop):
         summary = main(session_config(args), scenario, ns=args.ns, epoch=args.epoch,
                        speed=args.speed, seed=args.seed, noise=not args.no_noise,
-                       rate=args.rate, duration=args.duration, stop=stop)
-    print(summary_line("camera", None, summary), flush=True)
+                       rate=args.rate, duration=args.duration, stop=stop, tile=args.tile)
+    print(summary_line("camera", args.tile, summary), flush=True)
     return 0

@@ -48,4 +48,6 @@ def register_camera(sub: Subparsers) -> None:
     p.add_argument("--no-noise", action="store_true", help="ideal camera: no noise, blur or misses")
     p.add_argument("--rate", type=positive_float, default=None, help="frames per simulated second")
     p.add_argument("--duration", type=positive_float, default=None)
+    p.add_argument("--tile", type=int, default=0, metavar="K",
+                   help="which camera of the scenario's set-up (0..; several for a large pool)")
     p.set_defaults(func=lazy("simulator.camera_node"))

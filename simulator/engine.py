@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -35,6 +36,7 @@ from swarm.control.estimator import PositionKalman
 from swarm.control.leader import LeaderController
 from swarm.control.linkage import desired_edge_xyz, link_state, wrap
 from swarm.control.trigger import parse_policy
+from swarm.ops.verdict import failures, fmt_reduction, reduction
 
 __all__ = ["Engine", "RunResult", "run"]
 
@@ -129,6 +131,7 @@ class Engine:
         self.triggering: set[str] = set()
         self._robot_names = set(self._names)
         self.err_hist: list[np.ndarray] = []
+        self.waiting = dict.fromkeys(self.ids, 0)   # ticks without the parent's state
         self.trace = Trace([self.leader_id, *self.ids]) if trace else None
 
     # -- one tick -----------------------------------------------------------------
@@ -181,6 +184,8 @@ class Engine:
             children = {ch: bus[ch] for ch in c.children if ch in bus}
             p = est[row]
             d = c.step(t, p, bus.get(c.parent_id), children, perceived[row])
+            if d.waiting:
+                self.waiting[rid] += 1
             if d.publish:
                 bus[rid] = NeighbourState(rid, t, np.array(p), d.u.copy(), d.A, d.B,
                                           int(d.avoidance))
@@ -262,26 +267,40 @@ class Engine:
         return RunResult(self.summary(duration, wall), self.trace)
 
     def summary(self, duration: float, wall: float) -> dict[str, Any]:
-        """The run summary (the ``swarm simulate --json`` layout)."""
+        """The run summary (the ``swarm simulate --json`` layout).
+
+        Per robot as in :mod:`swarm.ops.verdict`: ``ticks`` of the mission,
+        ``executed_ticks`` (control ran), ``waiting_ticks`` (no parent state yet),
+        ``localized_t`` (0: the engine localizes every robot from the start), the
+        reduction over the executed ticks only; ``failures`` lists every robot that did
+        not fly (never ran control on 90 % of its ticks, or ended above the scenario's
+        ``tolerance_m``).
+        """
         errs = np.array(self.err_hist) if self.err_hist else np.zeros((0, len(self.ids)))
         tail = max(1, int(math.ceil(0.1 * len(errs))))
+        n_ticks = int(round(duration * self.sc.tick_hz))
         robots: dict[str, Any] = {}
         for rid in self.ids:
             c = self.ctrl[rid].counters
             row = self._row[rid]
             updates = c.events + c.avoidance_ticks
+            executed = c.ticks - self.waiting[rid]
             robots[str(rid)] = {
-                "ticks": c.ticks,
+                "ticks": max(n_ticks, c.ticks),
+                "executed_ticks": executed,
+                "waiting_ticks": self.waiting[rid],
+                "missed_ticks": max(0, n_ticks - c.ticks),
+                "localized_t": 0.0,
                 "events": c.events,
                 "avoidance_ticks": c.avoidance_ticks,
                 "updates": updates,
-                "reduction": 1.0 - updates / c.ticks if c.ticks else 0.0,
+                "reduction": reduction(updates, executed),
                 "final_error_m": float(errs[-1, row]) if len(errs) else math.nan,
                 "rms_error_last10pct_m": float(np.sqrt(np.mean(errs[-tail:, row] ** 2)))
                 if len(errs) else math.nan,
                 "max_deflection_rad": self.ctrl[rid].adapt.max_deflection,
             }
-        return {
+        out = {
             "scenario": self.sc.name,
             "trigger": self.trigger.split(":")[0],
             "trigger_spec": self.trigger,
@@ -293,8 +312,11 @@ class Engine:
             "obstacles_triggering_avoidance": sorted(self.triggering),
             "leader": {"events": self.leader.events, "ticks": self.leader.ticks},
             "noise": self.noise,
+            "tolerance_m": self.sc.tolerance_m,
             "robots": robots,
         }
+        out["failures"] = failures(out, tolerance_m=self.sc.tolerance_m)
+        return out
 
 
 def print_summary(summary: dict[str, Any]) -> None:
@@ -304,19 +326,24 @@ def print_summary(summary: dict[str, Any]) -> None:
 
     table = Table(title=f"{summary['scenario']} — trigger {summary['trigger_spec']}, "
                         f"{summary['duration_s']:.1f} s at {summary['tick_hz']:g} Hz")
-    for col in ("robot", "ticks", "events", "avoid ticks", "updates", "reduction",
+    for col in ("robot", "ticks run", "events", "avoid ticks", "updates", "reduction",
                 "final err (m)", "rms err last 10% (m)"):
         table.add_column(col, justify="right")
+    failing = {f["robot"] for f in summary.get("failures", [])}
     for rid, r in summary["robots"].items():
-        table.add_row(rid, str(r["ticks"]), str(r["events"]), str(r["avoidance_ticks"]),
-                      str(r["updates"]), f"{100 * r['reduction']:.1f} %",
-                      f"{r['final_error_m']:.4f}", f"{r['rms_error_last10pct_m']:.4f}")
+        table.add_row(rid, f"{r['executed_ticks']}/{r['ticks']}", str(r["events"]),
+                      str(r["avoidance_ticks"]), str(r["updates"]),
+                      fmt_reduction(r["reduction"]), f"{r['final_error_m']:.4f}",
+                      f"{r['rms_error_last10pct_m']:.4f}",
+                      style="red" if int(rid) in failing else None)
     console = Console()
     console.print(table)
     console.print(f"collisions {summary['collisions']}   min clearance "
                   f"{summary['min_clearance_m']:.3f} m   obstacles triggering avoidance "
                   f"{summary['obstacles_triggering_avoidance']}   wall {summary['wall_s']:.2f} s "
                   f"({summary['duration_s'] / max(summary['wall_s'], 1e-9):.0f}× real time)")
+    for f in summary.get("failures", []):
+        console.print(f"[red]FAIL {f['reason']}[/red]")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -344,4 +371,7 @@ def run(args: argparse.Namespace) -> int:
         from simulator.recording import write_engine_bag
 
         write_engine_bag(args.record, scenario, result.trace)
-    return 0
+    for f in result.summary["failures"]:
+        if args.quiet:      # the table printed them otherwise
+            print(f"FAIL {f['reason']}", file=sys.stderr)
+    return 1 if result.summary["failures"] else 0

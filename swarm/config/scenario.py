@@ -22,6 +22,7 @@ import numpy as np
 import yaml
 
 from swarm.config.camera import CameraSpec
+from swarm.config.coverage import CameraTile, camera_setup, sample_path
 from swarm.control.controller import RobotController
 from swarm.control.graph import FormationGraph, Link, gamma_bound
 from swarm.control.laws import ControlParams
@@ -33,6 +34,7 @@ from swarm.control.trigger import TriggerParams, parse_policy
 from swarm.errors import ConfigError, GraphError, ScenarioError
 
 __all__ = [
+    "DEFAULT_TOLERANCE_M",
     "LeaderSpec",
     "LocalizationSpec",
     "PhysicsSpec",
@@ -42,6 +44,11 @@ __all__ = [
     "load_scenario",
     "parse_scenario",
 ]
+
+
+DEFAULT_TOLERANCE_M = 0.1
+"""Final formation error (m) below which a robot counts as converged, unless the scenario
+gives ``tolerance_m``."""
 
 
 @dataclass(frozen=True)
@@ -140,6 +147,10 @@ class Scenario:
     localization: LocalizationSpec
     camera: CameraSpec
     raw: Mapping[str, Any] = field(repr=False, compare=False, default_factory=dict)
+    tolerance_m: float = DEFAULT_TOLERANCE_M
+    cameras: tuple[CameraTile, ...] = ()
+    """The camera processes (swarm/config/coverage.py): one, or the tiles of a large pool;
+    ``camera`` is the first one's spec."""
 
     @property
     def tick(self) -> float:
@@ -409,6 +420,7 @@ def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
     tick_hz = top.num("tick_hz", lo=0.0, strict_lo=True)
     settle_s = top.num("settle_s", 10.0, lo=0.0)
     planar = top.boolean("planar", False)
+    tolerance_m = top.num("tolerance_m", DEFAULT_TOLERANCE_M, lo=0.0, strict_lo=True)
 
     defaults = top.sub("robot_defaults")
     radius0 = defaults.num("radius", 0.15, lo=0.0, strict_lo=True)
@@ -541,11 +553,19 @@ def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
         std_m=zr.num("std_m", 0.01, lo=0.0), depth_std_m=zr.num("depth_std_m", 0.01, lo=0.0),
         rate_hz=zr.num("rate_hz", 10.0, lo=0.0, strict_lo=True), q=zr.num("q", 0.002, lo=0.0))
     zr.done()
-    camera = CameraSpec.from_mapping(top.raw("camera", {}), f"{source}.camera")
+    camera_section = top.raw("camera", {})
+    camera = CameraSpec.from_mapping(camera_section, f"{source}.camera")
     top.done()
+    offsets = desired_positions(graph, link_specs)
+    cameras = camera_setup(
+        camera_section, camera, tank=tank, path=sample_path(leader.trajectory()),
+        offsets={r.id: offsets[r.id] for r in robots},
+        initial={r.id: r.initial for r in robots}, d_r=apf.d_r,
+        max_radius=max(r.radius for r in robots), where=f"{source}.camera")
     return Scenario(
         name=name, description=description, source=where, tick_hz=tick_hz, settle_s=settle_s,
         planar=planar, robots=tuple(robots), leader=leader, link_ends=tuple(link_ends),
         links=tuple(link_specs), graph=graph, obstacles=tuple(obstacles), tank=tank,
         control=control, apf=apf, trigger=trigger, pendulum=pendulum, physics=physics,
-        localization=localization, camera=camera, raw=dict(data))
+        localization=localization, camera=cameras[0].spec, raw=dict(data),
+        tolerance_m=tolerance_m, cameras=cameras)

@@ -1,0 +1,128 @@
+"""Did each robot fly? The failure rules of a run, shared by the engine and the launcher.
+
+A run summary must never call a failure a success (docs/SCALING.md, "Honest
+summaries"). For each robot the summaries of ``swarm simulate`` and ``swarm launch``
+hold
+
+* ``ticks``: the control ticks of the mission (duration × tick rate);
+* ``executed_ticks``: the ticks on which the robot ran its control law (localized and
+  with its parent's state); ``waiting_ticks``: ticks it ran without a fix or without its
+  parent's state (it holds still); the rest were missed (a late start, or skipped by a
+  process that fell behind);
+* ``localized_t``: simulated time of its first camera fix (None: never);
+* ``final_error_m``: its true formation error at the end.
+
+:func:`robot_failures` turns one robot's numbers into failure lines, :func:`failures`
+does every robot of a summary, and :func:`reduction` is the communication reduction
+computed over the ticks that ran control only (None for a robot that never ran, shown
+as "—"). Pure: no I/O, no clock.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+__all__ = [
+    "DEFAULT_TOLERANCE_M",
+    "MIN_EXECUTED_FRAC",
+    "failures",
+    "fmt_reduction",
+    "reduction",
+    "robot_failures",
+]
+
+MIN_EXECUTED_FRAC = 0.90
+"""A robot that ran control on fewer than this fraction of its ticks failed."""
+
+DEFAULT_TOLERANCE_M = 0.1
+"""Final formation error (m) a robot must end below, unless the scenario says otherwise
+(``tolerance_m``)."""
+
+
+def reduction(messages: float, executed_ticks: int, per_tick: int = 1) -> float | None:
+    """Communication reduction ``1 − messages / (per_tick × executed_ticks)``.
+
+    Only the ticks that ran control count: a robot that waited the whole run without
+    sending anything has saved nothing. None when it never ran (``executed_ticks == 0``).
+
+    >>> reduction(10, 1000)
+    0.99
+    >>> reduction(0, 0) is None
+    True
+    """
+    if executed_ticks <= 0:
+        return None
+    return 1.0 - messages / (per_tick * executed_ticks)
+
+
+def fmt_reduction(value: float | None) -> str:
+    """``"98.6 %"``, or ``"—"`` for a robot that never ran control."""
+    return "—" if value is None or not math.isfinite(value) else f"{100 * value:.1f} %"
+
+
+def robot_failures(robot_id: int | str, r: Mapping[str, Any], *, duration_s: float,
+                   tolerance_m: float = DEFAULT_TOLERANCE_M,
+                   min_executed: float = MIN_EXECUTED_FRAC) -> list[str]:
+    """The failure lines of one robot (empty: it flew).
+
+    Parameters
+    ----------
+    robot_id : int or str
+    r : Mapping
+        The robot's summary: ``ticks``, ``executed_ticks``, ``waiting_ticks``,
+        ``missed_ticks`` (optional), ``localized_t`` (optional: absent means localized,
+        as in an engine run without a camera), ``final_error_m``.
+    duration_s : float
+        Simulated length of the run, s (for "no camera fix in 42 s").
+    tolerance_m : float
+        Final error a converged robot ends below, m.
+    min_executed : float
+        Smallest fraction of its ticks a robot must run control on.
+
+    Returns
+    -------
+    list of str
+        At most one line per rule, e.g. ``"robot 7 never localized: no camera fix in
+        42 s"``; a robot that never localized gets only that line (the others follow
+        from it).
+    """
+    name = f"robot {robot_id}"
+    if "localized_t" in r and r["localized_t"] is None:
+        return [f"{name} never localized: no camera fix in {duration_s:.0f} s"]
+    out = []
+    ticks = int(r.get("ticks", 0))
+    executed = int(r.get("executed_ticks", 0))
+    if ticks > 0 and executed < min_executed * ticks:
+        waiting = int(r.get("waiting_ticks", 0))
+        missed = int(r.get("missed_ticks", max(0, ticks - executed - waiting)))
+        why = []
+        if waiting:
+            why.append(f"{waiting} waiting for a fix or its parent's state")
+        if missed:
+            why.append(f"{missed} missed (late start or behind its tick rate)")
+        out.append(f"{name} ran control on {100 * executed / ticks:.0f} % of its ticks "
+                   f"({executed} of {ticks}; {', '.join(why) or 'no reason recorded'})")
+    err = r.get("final_error_m")
+    if err is None or not math.isfinite(float(err)):
+        out.append(f"{name} has no final error: the referee never measured it")
+    elif float(err) > tolerance_m:
+        out.append(f"{name} did not converge: final error {float(err):.3f} m > tolerance "
+                   f"{tolerance_m:g} m")
+    return out
+
+
+def failures(summary: Mapping[str, Any], *, tolerance_m: float = DEFAULT_TOLERANCE_M,
+             min_executed: float = MIN_EXECUTED_FRAC) -> list[dict[str, Any]]:
+    """Every failing robot of a run summary: ``[{"robot": id, "reason": line}, ...]``.
+
+    Robots in the summary's order; one entry per failure line (:func:`robot_failures`).
+    """
+    out = []
+    duration = float(summary.get("duration_s", 0.0))
+    for rid, r in summary.get("robots", {}).items():
+        for line in robot_failures(rid, r, duration_s=duration, tolerance_m=tolerance_m,
+                                   min_executed=min_executed):
+            out.append({"robot": int(rid) if str(rid).isdigit() else rid, "reason": line})
+    return out
