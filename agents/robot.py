@@ -188,6 +188,7 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
         next_tel = 0.0
         last_event_t = last_sent_t = -1.0
         rejoined_t: float | None = None
+        localized_t: float | None = None      # tick of the first camera fix
         while True:
             t = sched.next(stop)
             if t is None or t >= end_t:
@@ -209,6 +210,8 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
                     kf.update(z, np.maximum(np.array(fix.std), 1e-4))
                 near = fix.near
                 frame_t = fix.t
+                if localized_t is None:
+                    localized_t = t
             if not near:
                 latest = inbox.get("camera", robot_id)
                 near = latest.near if isinstance(latest, CameraFix) else ()
@@ -238,7 +241,7 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
                           for i, x, y, z in near if i != robot_id]
             if p_hat is None or parent is None:
                 counts["waiting_ticks"] += 1      # not localized, or no parent state yet
-            if p_hat is None:
+            if p_hat is None:   # not localized: hold still (never steer blind)
                 d = ctrl.step(t, np.array(spec.initial), None, children, neighbours)
             else:
                 d = ctrl.step(t, p_hat, parent, children, neighbours)
@@ -289,6 +292,7 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
     scheduled = int(round(end_t * scenario.tick_hz))
     return {
         "ticks": c.ticks, "scheduled_ticks": scheduled, "missed_ticks": sched.missed,
+        "executed_ticks": c.ticks - counts["waiting_ticks"], "localized_t": localized_t,
         "events": c.events, "avoidance_ticks": c.avoidance_ticks, "updates": ctrl.updates,
         **counts, "dropped": inbox.drops.as_dict(),
         "injected_loss": loss.dropped if loss is not None else 0,

@@ -26,6 +26,8 @@ What it builds, for ``n_robots`` robots and a ``seed``:
 from __future__ import annotations
 
 import math
+import sys
+import textwrap
 from pathlib import Path
 from typing import Any
 
@@ -36,7 +38,7 @@ from swarm.config.scenario import Scenario, parse_scenario
 from swarm.control.graph import FormationGraph, Link, gamma_bound
 from swarm.control.linkage import desired_edge, wrap
 
-__all__ = ["generate_tree"]
+__all__ = ["KINDS", "dump_yaml", "generate_formation", "generate_tree", "run"]
 
 _GAINS_FROM = Path(__file__).resolve().parent / "scenarios" / "paper_sim.yaml"
 _COPIED = ("robot_defaults", "control", "apf", "trigger", "pendulum", "physics", "localization")
@@ -54,7 +56,7 @@ PASS_DISTANCE = (0.45, 0.55)   # m, centre of a sphere to the path of the robot 
 
 
 def generate_tree(n_robots: int, seed: int = 0, branching: int = 3,
-                  tick_hz: float = 20.0) -> Scenario:
+                  tick_hz: float = 20.0, obstacles: int | None = None) -> Scenario:
     """A validated scenario: a leader and ``n_robots`` robots in a random tree.
 
     Parameters
@@ -67,28 +69,119 @@ def generate_tree(n_robots: int, seed: int = 0, branching: int = 3,
         Most children any node (leader included) may have (≥ 1; 1 gives a chain).
     tick_hz : float
         Control tick, Hz.
+    obstacles : int, optional
+        Number of spheres; ``None``: two, fewer where there is no room beside a path.
+        A number is exact (ValueError if there is no room for them all).
 
     Raises
     ------
     ValueError
         Bad arguments, or no room found for a robot (does not happen for branching ≥ 2).
     """
-    if isinstance(n_robots, bool) or not isinstance(n_robots, int) or n_robots < 1:
-        raise ValueError(f"n_robots: expected an integer >= 1, got {n_robots!r}")
+    _check_common(n_robots, tick_hz, obstacles)
     if isinstance(branching, bool) or not isinstance(branching, int) or branching < 1:
         raise ValueError(f"branching: expected an integer >= 1, got {branching!r}")
-    if not (tick_hz > 0 and math.isfinite(tick_hz)):
-        raise ValueError(f"tick_hz: expected a finite number > 0, got {tick_hz!r}")
     rng = np.random.default_rng(seed)
     parents, links, desired = _random_tree(n_robots, branching, rng)
-    initial = desired[1:] + _in_ball(rng, n_robots, START_JITTER)
+    return _scenario("tree", n_robots, seed, tick_hz, obstacles, parents, links, desired, rng,
+                     f"branching={branching}", "in a random tree")
 
+
+def generate_formation(kind: str, n_robots: int, seed: int = 0, tick_hz: float = 20.0,
+                       obstacles: int | None = None, spacing: float = MIN_SPACING,
+                       branching: int = 3) -> Scenario:
+    """A validated scenario of a regular formation behind the leader, or a random tree.
+
+    Parameters
+    ----------
+    kind : {"tree", "chain", "wedge", "grid"}
+        ``chain``: each robot follows the previous one, in a line behind the leader;
+        ``wedge``: a V behind the leader, two such chains at ±30° off its wake;
+        ``grid``: rows of ⌈√N⌉ robots across the path, each column a chain behind its
+        front robot, the front row hanging from the leader;
+        ``tree``: :func:`generate_tree`.
+    n_robots, seed, tick_hz, obstacles
+        As :func:`generate_tree`; ``seed`` draws the initial offsets and the obstacles.
+    spacing : float
+        Distance between neighbours, m (≥ :data:`MIN_SPACING`).
+    branching : int
+        For ``tree`` only.
+    """
+    if kind == "tree":
+        return generate_tree(n_robots, seed, branching, tick_hz, obstacles)
+    _check_common(n_robots, tick_hz, obstacles)
+    if not spacing >= MIN_SPACING:
+        raise ValueError(f"spacing: expected >= {MIN_SPACING} m, got {spacing!r}")
+    pos = np.zeros((n_robots + 1, 3))
+    parents: list[int] = []
+    if kind == "chain":
+        for i in range(1, n_robots + 1):
+            parents.append(i - 1)
+            pos[i] = pos[i - 1] + (-spacing, 0.0, 0.0)
+    elif kind == "wedge":
+        for i in range(1, n_robots + 1):
+            side = 1.0 if i % 2 else -1.0          # odd ids left arm, even ids right arm
+            parent = max(0, i - 2)
+            parents.append(parent)
+            a = math.radians(180.0 - 30.0 * side)
+            pos[i] = pos[parent] + spacing * np.array([math.cos(a), math.sin(a), 0.0])
+    elif kind == "grid":
+        cols = math.ceil(math.sqrt(n_robots))
+        for i in range(1, n_robots + 1):
+            row, col = divmod(i - 1, cols)
+            parent = 0 if row == 0 else i - cols
+            parents.append(parent)
+            pos[i] = (-spacing * (row + 1), spacing * (col - (cols - 1) / 2), 0.0)
+    else:
+        raise ValueError(f"kind: expected tree, chain, wedge or grid, got {kind!r}")
+    links = _links_of(parents, pos)
+    rng = np.random.default_rng(seed)
+    return _scenario(kind, n_robots, seed, tick_hz, obstacles, parents, links, pos, rng,
+                     f"spacing={spacing:g}", f"in a {kind}")
+
+
+def _check_common(n_robots: int, tick_hz: float, obstacles: int | None) -> None:
+    if isinstance(n_robots, bool) or not isinstance(n_robots, int) or n_robots < 1:
+        raise ValueError(f"n_robots: expected an integer >= 1, got {n_robots!r}")
+    if not (tick_hz > 0 and math.isfinite(tick_hz)):
+        raise ValueError(f"tick_hz: expected a finite number > 0, got {tick_hz!r}")
+    if obstacles is not None and (isinstance(obstacles, bool) or not isinstance(obstacles, int)
+                                  or obstacles < 0):
+        raise ValueError(f"obstacles: expected an integer >= 0, got {obstacles!r}")
+
+
+def _links_of(parents: list[int], pos: np.ndarray) -> list[tuple[float, float, float]]:
+    """Links ``(α, β, d)`` (increments on the parent's cumulative angles) of positions."""
+    angles = [(0.0, 0.0)]
+    links = []
+    for i, parent in enumerate(parents, start=1):
+        e = pos[i] - pos[parent]
+        d = float(np.linalg.norm(e))
+        A, B = math.atan2(e[1], e[0]), math.asin(max(-1.0, min(1.0, e[2] / d)))
+        pa, pb = angles[parent]
+        links.append((wrap(A - pa), B - pb, d))
+        angles.append((A, B))
+    return links
+
+
+def _scenario(kind: str, n_robots: int, seed: int, tick_hz: float, obstacles: int | None,
+              parents: list[int], links: list[tuple[float, float, float]],
+              desired: np.ndarray, rng: np.random.Generator, extra: str,
+              shape: str) -> Scenario:
+    """The scenario mapping of a formation (row 0 of ``desired`` the leader), validated."""
+    initial = desired[1:] + _in_ball(rng, n_robots, START_JITTER)
     gains = yaml.safe_load(_GAINS_FROM.read_text(encoding="utf-8"))
+    spheres = _spheres(desired[1:], initial, rng, 2 if obstacles is None else obstacles)
+    if obstacles is not None and len(spheres) < obstacles:
+        raise ValueError(f"obstacles: room for only {len(spheres)} of {obstacles} spheres "
+                         f"beside the robots' paths; ask for fewer or another seed")
     data: dict[str, Any] = {
-        "name": f"tree{n_robots}",
-        "description": f"Generated by swarm.config.generate.generate_tree(n_robots={n_robots}, "
-                       f"seed={seed}, branching={branching}): a leader and {n_robots} "
-                       f"robots in a random tree, a straight path, two spheres.",
+        "name": f"{kind}{n_robots}",
+        "description": f"Generated by `swarm generate {kind} --robots {n_robots} --seed "
+                       f"{seed}` ({extra}, tick {tick_hz:g} Hz): a leader and {n_robots} "
+                       f"robots {shape}, a straight path, {len(spheres)} spheres; no "
+                       f"camera section, so the cameras are derived from the path and "
+                       f"the formation (swarm/config/coverage.py).",
         "tick_hz": float(tick_hz),
         "settle_s": SETTLE,
         "planar": False,
@@ -101,12 +194,12 @@ def generate_tree(n_robots: int, seed: int = 0, branching: int = 3,
                    for i in range(n_robots)],
         "links": [{"parent": parents[i], "child": i + 1, "alpha": a, "beta": b, "d": d}
                   for i, (a, b, d) in enumerate(links)],
-        "obstacles": _spheres(desired[1:], initial, rng),
+        "obstacles": spheres,
     }
     graph = FormationGraph(range(n_robots + 1), [Link(p, i + 1) for i, p in enumerate(parents)])
     trigger = data.setdefault("trigger", {})
     trigger["gamma"] = min(float(trigger.get("gamma", 0.2)), gamma_bound(graph.laplacian()))
-    return parse_scenario(data, source=f"<generate_tree({n_robots}, seed={seed})>")
+    return parse_scenario(data, source=f"<generate {kind} {n_robots} seed={seed}>")
 
 
 def _in_ball(rng: np.random.Generator, n: int, radius: float) -> np.ndarray:
@@ -157,18 +250,21 @@ def _segment_distance(c: np.ndarray, starts: np.ndarray, length: float) -> np.nd
     return np.linalg.norm(nearest - c, axis=1)
 
 
-def _spheres(desired: np.ndarray, initial: np.ndarray,
-             rng: np.random.Generator) -> list[dict[str, Any]]:
-    """Two spheres, each beside one robot's path (see the module docstring)."""
+def _spheres(desired: np.ndarray, initial: np.ndarray, rng: np.random.Generator,
+             count: int = 2) -> list[dict[str, Any]]:
+    """``count`` spheres, each beside one robot's path (see the module docstring), at
+    fractions ``(k + 1) / (count + 1)`` of the path (0.35 and 0.7 for two)."""
     length = LEADER_SPEED * PATH_TIME
     out: list[dict[str, Any]] = []
     centers: list[np.ndarray] = []
-    for name, along in (("sphere_a", 0.35), ("sphere_b", 0.7)):
+    alongs = (0.35, 0.7) if count == 2 else tuple((k + 1) / (count + 1) for k in range(count))
+    for k, along in enumerate(alongs):
+        name = f"sphere_{chr(ord('a') + k)}" if k < 26 else f"sphere_{k}"
         for _ in range(2000):
-            k = int(rng.integers(len(desired)))
+            j = int(rng.integers(len(desired)))
             phi = rng.uniform(0.0, 2.0 * math.pi)
             side = np.array([0.0, math.cos(phi), math.sin(phi)]) * rng.uniform(*PASS_DISTANCE)
-            c = desired[k] + np.array([along * length, 0.0, 0.0]) + side
+            c = desired[j] + np.array([along * length, 0.0, 0.0]) + side
             if (_segment_distance(c, desired, length).min() >= PASS_DISTANCE[0]
                     and np.linalg.norm(initial - c, axis=1).min() >= 1.0
                     and all(np.linalg.norm(c - o) >= 2.0 for o in centers)):
@@ -179,3 +275,37 @@ def _spheres(desired: np.ndarray, initial: np.ndarray,
         out.append({"name": name, "type": "sphere", "center": [float(v) for v in c],
                     "radius": SPHERE_RADIUS})
     return out
+
+
+KINDS = ("tree", "chain", "wedge", "grid")
+
+
+def dump_yaml(scenario: Scenario) -> str:
+    """The YAML text of a generated scenario (loads back to an equal scenario)."""
+    head = "".join(f"# {line}\n" for line in textwrap.wrap(scenario.description, 86))
+    cams = scenario.cameras
+    head += (f"# Cameras (derived at load): {len(cams)} process(es), views "
+             f"{cams[0].spec.view_m[0]:g} x {cams[0].spec.view_m[1]:g} m at "
+             f"{cams[0].spec.px_per_m:g} px/m.\n")
+    return head + yaml.safe_dump(dict(scenario.raw), sort_keys=False, width=100)
+
+
+def run(args: Any) -> int:
+    """``swarm generate KIND --robots N [...] [-o FILE]``: write (or print) the YAML."""
+    from swarm.errors import SwarmError
+
+    try:
+        sc = generate_formation(args.kind, args.robots, seed=args.seed,
+                                tick_hz=args.tick_hz, obstacles=args.obstacles,
+                                branching=args.branching)
+    except ValueError as exc:
+        raise SwarmError(f"swarm generate: {exc}") from None
+    text = dump_yaml(sc)
+    if args.output in (None, "-"):
+        sys.stdout.write(text)
+    else:
+        Path(args.output).write_text(text, encoding="utf-8")
+        print(f"wrote {args.output}: {sc.name}, {len(sc.robots)} robots, "
+              f"{len(sc.obstacles)} obstacles, {len(sc.cameras)} camera(s), "
+              f"{sc.duration_s:.0f} s mission", file=sys.stderr)
+    return 0

@@ -20,10 +20,73 @@ Two forms of the same maths, tested against each other: the stateful
 
 from __future__ import annotations
 
+import importlib.util
 import math
+import sys
+import types
+from pathlib import Path
+from typing import Any
 
 import numpy as np
-from filterpy.kalman import KalmanFilter
+
+
+def _load_module(name: str, path: Path) -> types.ModuleType:
+    """Execute one source file as a module named ``name`` (not put in ``sys.modules``)."""
+    spec = importlib.util.spec_from_file_location(name, path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _kalman_filter_class() -> Any:
+    """filterpy's ``KalmanFilter``, without what ``import filterpy.kalman`` drags in.
+
+    ``filterpy.kalman``'s ``__init__`` imports every filter of the library, and its
+    ``kalman_filter`` module imports ``filterpy.stats`` (all of scipy.stats, for the
+    likelihood, which this project never reads) and ``filterpy.common`` (scipy.linalg,
+    for discretisation helpers it does not use): about 0.8 of the 1.1 CPU s a robot
+    process spent importing (``python -X importtime``, docs/SCALING.md). This executes
+    filterpy's own ``kalman/kalman_filter.py`` — the very class — with
+    ``filterpy.common.helpers`` (numpy only) for the two helpers it calls and a
+    ``logpdf`` that imports ``filterpy.stats`` on first use. The stand-ins are in
+    ``sys.modules`` only while that file runs. If ``filterpy.kalman`` is imported
+    already, its class is used.
+    """
+    loaded = sys.modules.get("filterpy.kalman")
+    if loaded is not None:
+        return loaded.KalmanFilter
+    spec = importlib.util.find_spec("filterpy")
+    if spec is None or spec.origin is None:
+        raise ImportError("filterpy is not installed (pip install filterpy)")
+    root = Path(spec.origin).parent
+    helpers = _load_module("_filterpy_common_helpers", root / "common" / "helpers.py")
+
+    def logpdf(*args: Any, **kwargs: Any) -> Any:
+        from filterpy.stats import logpdf as real
+
+        return real(*args, **kwargs)
+
+    stats = types.ModuleType("filterpy.stats")
+    stats.logpdf = logpdf  # type: ignore[attr-defined]
+    common = types.ModuleType("filterpy.common")
+    common.pretty_str = helpers.pretty_str  # type: ignore[attr-defined]
+    common.reshape_z = helpers.reshape_z  # type: ignore[attr-defined]
+    stand_ins = {"filterpy.stats": stats, "filterpy.common": common}
+    saved = {name: sys.modules.get(name) for name in stand_ins}
+    try:
+        sys.modules.update(stand_ins)
+        module = _load_module("_filterpy_kalman_filter", root / "kalman" / "kalman_filter.py")
+    finally:
+        for name, before in saved.items():
+            if before is None:
+                sys.modules.pop(name, None)
+            else:
+                sys.modules[name] = before
+    return module.KalmanFilter
+
+
+KalmanFilter = _kalman_filter_class()
 
 __all__ = ["PositionKalman", "kf_predict", "kf_update", "measurement_cov"]
 

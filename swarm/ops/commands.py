@@ -20,6 +20,7 @@ __all__ = [
     "positive_float",
     "probability",
     "register_compose",
+    "register_generate",
     "register_launch",
     "register_record",
     "register_replay",
@@ -167,6 +168,22 @@ def register_replay(sub: Subparsers) -> None:
     add_zenoh_args(p)
     p.add_argument("--speed", type=positive_float, default=1.0)
     p.set_defaults(func=lazy("swarm.ops.bag", "run_replay"))
+
+
+def register_generate(sub: Subparsers) -> None:
+    p = sub.add_parser("generate", help="write a ready-to-run scenario of N robots")
+    p.add_argument("kind", choices=("tree", "chain", "wedge", "grid"),
+                   help="formation: random tree, chain, V-shaped wedge, or grid")
+    p.add_argument("--robots", type=int, required=True, metavar="N")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--branching", type=int, default=3, metavar="B",
+                   help="tree: most children per node (default 3)")
+    p.add_argument("--tick-hz", type=positive_float, default=20.0, metavar="F")
+    p.add_argument("--obstacles", type=int, default=None, metavar="K",
+                   help="spheres beside the paths (default: 2, fewer if no room)")
+    p.add_argument("-o", "--output", metavar="FILE", default=None,
+                   help="write the YAML here (default: stdout)")
+    p.set_defaults(func=lazy("swarm.config.generate"))
 
 
 def register_compose(sub: Subparsers) -> None:

@@ -169,7 +169,10 @@ def services(scenario_arg: str, scenario: Scenario | None = None, *,
 
     out = [Service("router", "router", ("router", "--config", router_config))]
     out.append(Service("physics", "physics", ("physics", scenario_arg, *common("physics"))))
-    out.append(Service("camera", "camera", ("camera", scenario_arg, *common("camera"))))
+    for cam in sc.cameras:      # one process per camera tile (swarm/config/coverage.py)
+        tile = ["--tile", str(cam.index)] if len(sc.cameras) > 1 else []
+        out.append(Service(cam.name, "camera",
+                           ("camera", scenario_arg, *tile, *common(cam.name))))
     out.append(Service("leader", "leader", ("leader", scenario_arg, *common("leader")),
                        sc.leader.id))
     for r in sc.robots:
@@ -299,11 +302,13 @@ def _role_rules(scenario: Scenario, ns: str) -> dict[str, list[dict[str, Any]]]:
         _rule("physics_alive", ["liveliness_token"], ["ingress"],
               [keys.alive_key(ns, "physics", keys.ANY)]),
     ]
-    out["camera"] = [
-        _rule("camera_put", ["put"], ["ingress"], [keys.camera_key(ns, keys.ANY)]),
-        _rule("camera_alive", ["liveliness_token"], ["ingress"],
-              [keys.alive_key(ns, "camera", keys.ANY)]),
-    ]
+    for cam in scenario.cameras:    # every camera tile: the fixes, its own token
+        out[cam.name] = [
+            _rule(f"{cam.name}_put", ["put"], ["ingress"], [keys.camera_key(ns, keys.ANY)]),
+            _rule(f"{cam.name}_alive", ["liveliness_token"], ["ingress"],
+                  [keys.alive_key(ns, "camera", cam.index if cam.core is not None
+                                  else keys.ANY)]),
+        ]
     out["leader"] = [
         _rule("leader_put", ["put"], ["ingress"], [keys.state_key(ns, lid)]),
         _rule("leader_state", ["declare_queryable", "reply"], ["ingress"],

@@ -34,6 +34,7 @@ from swarm.config.scenario import Scenario, load_scenario
 from swarm.errors import SwarmError
 from swarm.net.node import parse_summary_line
 from swarm.net.transport import free_tcp_port
+from swarm.ops.verdict import failures, fmt_reduction, reduction
 
 __all__ = ["Child", "RestartPolicy", "Supervisor", "launch", "proc_usage", "run"]
 
@@ -298,8 +299,10 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
         dur = ["--duration", repr(duration)]
         sup.start("physics", ["physics", scenario_arg, *common, *clock, *dur,
                               "--seed", str(seed)])
-        sup.start("camera", ["camera", scenario_arg, *common, *clock, *dur, "--seed",
-                             str(seed), *([] if camera_noise else ["--no-noise"])])
+        for cam in scenario.cameras:      # one process per camera tile
+            sup.start(cam.name, ["camera", scenario_arg, *common, *clock, *dur, "--tile",
+                                 str(cam.index), "--seed", str(seed + 101 * cam.index),
+                                 *([] if camera_noise else ["--no-noise"])])
         sup.start("leader", ["leader", scenario_arg, *common, *clock, *dur])
         for r in scenario.robots:
             faults = ["--keepalive", repr(keepalive), "--drop-state", repr(drop_state),
@@ -313,7 +316,8 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
         if dashboard:
             sup.start("dashboard", ["dashboard", *common, "--scenario", scenario_arg],
                       essential=False, inherit_stdout=True)
-        workers = ["physics", "camera", "leader", *(f"robot{r.id}" for r in scenario.robots)]
+        workers = ["physics", *(c.name for c in scenario.cameras), "leader",
+                   *(f"robot{r.id}" for r in scenario.robots)]
         end_wall = epoch + duration / speed
         next_sample = 0.0
         while not stop.is_set():
@@ -362,27 +366,34 @@ def build_summary(scenario: Scenario, trigger: str, duration: float, speed: floa
         cmd_msgs = seen.get("cmd", {}).get("msgs", 0)
         updates = own.get("updates", 0)
         triggering.update(own.get("obstacles_triggering_avoidance", []))
+        # Reductions over the ticks that ran control only (swarm/ops/verdict.py): a robot
+        # that waited the whole run saved nothing, it never flew.
+        executed = own.get("executed_ticks",
+                           own.get("ticks", 0) - own.get("waiting_ticks", 0))
         robots[str(r.id)] = {
             "ticks": ticks,
             "events": own.get("events", 0),
             "avoidance_ticks": own.get("avoidance_ticks", 0),
             "updates": updates,
-            "update_reduction": 1.0 - updates / ticks if ticks else 0.0,
+            "update_reduction": reduction(updates, executed),
             "state_msgs": state_msgs,
             "cmd_msgs": cmd_msgs,
-            "reduction": 1.0 - (state_msgs + cmd_msgs) / (2.0 * ticks) if ticks else 0.0,
+            "reduction": reduction(state_msgs + cmd_msgs, executed, per_tick=2),
+            "localized_t": own.get("localized_t"),
+            "summary_missing": not own,
+            "started_t": own.get("started_t"),
             "own_state_msgs": own.get("state_msgs", 0),
             "keepalive_msgs": own.get("keepalive_msgs", 0),
             "injected_loss": own.get("injected_loss", 0),
             "own_cmd_msgs": own.get("cmd_msgs", 0),
-            "executed_ticks": own.get("ticks", 0),
+            "executed_ticks": executed,
             "waiting_ticks": own.get("waiting_ticks", 0),
             "missed_ticks": own.get("missed_ticks", 0),
             "dropped": own.get("dropped", {}),
             "final_error_m": ref.get("final_error_m", float("nan")),
             "rms_error_last10pct_m": ref.get("rms_error_last10pct_m", float("nan")),
         }
-    return {
+    out = {
         "scenario": scenario.name,
         "trigger": trigger.split(":")[0],
         "trigger_spec": trigger,
@@ -397,7 +408,9 @@ def build_summary(scenario: Scenario, trigger: str, duration: float, speed: floa
         "watchdog_stops": physics.get("watchdog_stops", 0),
         "obstacles_triggering_avoidance": sorted(triggering),
         "wire": wire.get("wire", {}),
+        "tolerance_m": scenario.tolerance_m,
         "robots": robots,
+        "cameras": {c.name: sums.get(c.name, {}) for c in scenario.cameras},
         "leader": sums.get("leader", {}),
         "processes": {c.name: {"pid": c.pid, "pids": c.pids, "exit_code": c.proc.returncode,
                                "restarts": c.restarts, **c.usage}
@@ -407,6 +420,8 @@ def build_summary(scenario: Scenario, trigger: str, duration: float, speed: floa
         "interrupted": interrupted,
         "logdir": str(logdir),
     }
+    out["failures"] = failures(out, tolerance_m=scenario.tolerance_m)
+    return out
 
 
 def print_summary(summary: dict[str, Any], other: dict[str, Any] | None = None) -> None:
@@ -424,13 +439,14 @@ def print_summary(summary: dict[str, Any], other: dict[str, Any] | None = None) 
         tag = run_["trigger_spec"].replace("continuous", "cont.").replace("periodic", "per.")
         for col in ("state", "cmd", "reduction", "err (m)"):
             table.add_column(f"{tag}\n{col}", justify="right")
+    failing = {f["robot"] for f in summary.get("failures", [])}
     for rid in summary["robots"]:
         row = [rid]
         for run_ in runs:
             r = run_["robots"][rid]
-            row += [str(r["state_msgs"]), str(r["cmd_msgs"]), f"{100 * r['reduction']:.1f} %",
+            row += [str(r["state_msgs"]), str(r["cmd_msgs"]), fmt_reduction(r["reduction"]),
                     f"{r['rms_error_last10pct_m']:.3f}"]
-        table.add_row(*row)
+        table.add_row(*row, style="red" if int(rid) in failing else None)
     console = Console()
     console.print(table)
     for run_ in runs:
@@ -441,6 +457,8 @@ def print_summary(summary: dict[str, Any], other: dict[str, Any] | None = None) 
                           if v.get("msgs")))
         for d in run_["deaths"]:
             console.print(f"[red]{d['name']} (pid {d['pid']}) died with code {d['code']}[/red]")
+        for f in run_.get("failures", []):
+            console.print(f"[red]FAIL [{run_['trigger_spec']}] {f['reason']}[/red]")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -475,7 +493,9 @@ def run(args: argparse.Namespace) -> int:
     # A death is a failure unless the supervisor brought that process back.
     recovered = {r["name"] for r in summary["restarts"]}
     unrecovered = [d for d in summary["deaths"] if d["name"] not in recovered]
-    return 1 if unrecovered else 0
+    # ... and so is a robot that did not fly (swarm/ops/verdict.py), in either run.
+    failed = summary["failures"] or (baseline or {}).get("failures")
+    return 1 if unrecovered or failed else 0
 
 
 if os.name != "posix":  # pragma: no cover

@@ -24,6 +24,8 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
+from swarm.config.scenario import DEFAULT_TOLERANCE_M as _DEFAULT_TOLERANCE_M
+
 __all__ = [
     "DEFAULT_TOLERANCE_M",
     "MIN_EXECUTED_FRAC",
@@ -36,9 +38,9 @@ __all__ = [
 MIN_EXECUTED_FRAC = 0.90
 """A robot that ran control on fewer than this fraction of its ticks failed."""
 
-DEFAULT_TOLERANCE_M = 0.1
-"""Final formation error (m) a robot must end below, unless the scenario says otherwise
-(``tolerance_m``)."""
+#: Final formation error (m) a robot must end below, unless the scenario gives
+#: ``tolerance_m``.
+DEFAULT_TOLERANCE_M = _DEFAULT_TOLERANCE_M
 
 
 def reduction(messages: float, executed_ticks: int, per_tick: int = 1) -> float | None:
@@ -89,6 +91,8 @@ def robot_failures(robot_id: int | str, r: Mapping[str, Any], *, duration_s: flo
         from it).
     """
     name = f"robot {robot_id}"
+    if r.get("summary_missing"):
+        return [f"{name} left no summary: its process died or never started"]
     if "localized_t" in r and r["localized_t"] is None:
         return [f"{name} never localized: no camera fix in {duration_s:.0f} s"]
     out = []
