@@ -36,6 +36,9 @@ def register_physics(sub: Subparsers) -> None:
     p.add_argument("--duration", type=positive_float, default=None)
     p.add_argument("--watchdog", type=positive_float, default=0.2, metavar="S",
                    help="stop a robot S simulated s after its process is gone (default 0.2)")
+    p.add_argument("--follow-clock", action="store_true",
+                   help="without --epoch: take the clock from the master (swarm launch's "
+                        "start-up barrier) instead of being it")
     p.set_defaults(func=lazy("simulator.physics_node"))
 
 

@@ -342,8 +342,9 @@ def print_summary(summary: dict[str, Any]) -> None:
                   f"{summary['min_clearance_m']:.3f} m   obstacles triggering avoidance "
                   f"{summary['obstacles_triggering_avoidance']}   wall {summary['wall_s']:.2f} s "
                   f"({summary['duration_s'] / max(summary['wall_s'], 1e-9):.0f}× real time)")
-    for f in summary.get("failures", []):
-        console.print(f"[red]FAIL {f['reason']}[/red]")
+    console.file.flush()
+    for f in summary.get("failures", []):       # one unwrapped line per failure
+        print(f"FAIL {f['reason']}", flush=True)
 
 
 def run(args: argparse.Namespace) -> int:

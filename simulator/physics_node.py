@@ -32,7 +32,14 @@ from swarm.control.linkage import cumulative_angles, desired_edge
 from swarm.net import keys
 from swarm.net.clock import SimClock, TickSchedule
 from swarm.net.messages import POS_MAX, ClockInfo, Command, RobotState, Truth
-from swarm.net.node import Inbox, Liveness, SeqCounter, session_config, summary_line
+from swarm.net.node import (
+    Inbox,
+    Liveness,
+    SeqCounter,
+    resolve_clock,
+    session_config,
+    summary_line,
+)
 from swarm.net.transport import open_session
 from swarm.ops.router import handle_stop_signals
 
@@ -98,8 +105,13 @@ class FormationReferee:
 def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
          epoch: float | None = None, speed: float | None = None, seed: int = 0,
          duration: float | None = None, watchdog_s: float = WATCHDOG_S,
-         stop: threading.Event | None = None) -> dict[str, Any]:
-    """Run the pool until ``duration`` (simulated s) or ``stop``; return its summary."""
+         stop: threading.Event | None = None, follow_clock: bool = False) -> dict[str, Any]:
+    """Run the pool until ``duration`` (simulated s) or ``stop``; return its summary.
+
+    Without ``epoch`` physics is the clock master (t = 0 a second from now), unless
+    ``follow_clock``: then it declares its token and takes the clock from the master
+    (``swarm launch``'s start-up barrier) like every other process.
+    """
     stop = stop or threading.Event()
     clock = SimClock(epoch if epoch is not None else time.time() + 1.0,
                      speed if speed is not None else 1.0)
@@ -113,7 +125,7 @@ def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
     inbox = Inbox()
     referee = FormationReferee(scenario)
     seq = SeqCounter()
-    clock_payload = ClockInfo(clock.epoch, clock.speed).encode()
+    clock_payload = [ClockInfo(clock.epoch, clock.speed).encode()]
     liveness = Liveness()
     lost = liveness.lost                # robot id -> wall time its token disappeared
     stopped: set[int] = set()
@@ -127,13 +139,16 @@ def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
         ]
 
         def answer_clock(query: zenoh.Query) -> None:
-            query.reply(keys.clock_key(ns), clock_payload)
+            query.reply(keys.clock_key(ns), clock_payload[0])
 
         subs.append(session.liveliness().declare_subscriber(
             keys.alive_key(ns, "robot", keys.ANY), liveness.callback, history=True))
-        queryable = session.declare_queryable(keys.clock_key(ns), answer_clock)
         pub = session.declare_publisher(keys.truth_key(ns))
         token = session.liveliness().declare_token(keys.alive_key(ns, "physics", 0))
+        if follow_clock and epoch is None:      # ready: wait at the launcher's barrier
+            clock = resolve_clock(session, ns, None, speed, stop=stop)
+            clock_payload[0] = ClockInfo(clock.epoch, clock.speed).encode()
+        queryable = session.declare_queryable(keys.clock_key(ns), answer_clock)
         sched = TickSchedule(clock, dt, start_tick=max(0, math.ceil(clock.now() / dt)))
         u = np.zeros((len(ids), 3))
         while True:
@@ -197,6 +212,6 @@ def run(args: argparse.Namespace) -> int:
     with handle_stop_signals(stop):
         summary = main(session_config(args), scenario, ns=args.ns, epoch=args.epoch,
                        speed=args.speed, seed=args.seed, duration=args.duration,
-                       watchdog_s=args.watchdog, stop=stop)
+                       watchdog_s=args.watchdog, stop=stop, follow_clock=args.follow_clock)
     print(summary_line("physics", None, summary), flush=True)
     return 0

@@ -190,30 +190,58 @@ def session_config(args: argparse.Namespace) -> zenoh.Config:
 
 
 def resolve_clock(session: zenoh.Session, ns: str, epoch: float | None,
-                  speed: float | None, timeout: float = 30.0,
+                  speed: float | None, timeout: float = 300.0,
                   stop: threading.Event | None = None) -> SimClock:
-    """The shared clock: from ``--epoch``/``--speed`` if given, else from physics.
+    """The shared clock: from ``--epoch``/``--speed`` if given, else from the clock master.
+
+    The master (physics in a compose deployment, the launcher behind its start-up
+    barrier in ``swarm launch``) answers queries on ``swarm/<ns>/sim/clock`` once the
+    epoch is fixed, and the launcher also publishes it there the moment it fixes it: a
+    subscriber catches that at once, the queries (every 0.2 s) catch a master that was
+    there first. The default ``timeout`` is long, since a cold start of a large swarm
+    holds everyone at the barrier until the last process is ready.
 
     Raises
     ------
     ConfigError
-        If no clock was given and physics did not answer within ``timeout`` s.
+        If no clock was given and no master answered within ``timeout`` s.
     """
     if epoch is not None:
         return SimClock(epoch, speed if speed is not None else 1.0)
     deadline = time.monotonic() + timeout
     key = keys.clock_key(ns)
-    while time.monotonic() < deadline and not (stop is not None and stop.is_set()):
-        for reply in session.get(key, timeout=1.0):
-            if reply.ok is None:
-                continue
-            try:
-                info = decode(reply.ok.payload, "clock")
-            except Exception:
-                continue
-            assert isinstance(info, ClockInfo)
-            return SimClock(info.epoch, speed if speed is not None else info.speed)
-        time.sleep(0.2)
+    got: list[ClockInfo] = []
+    arrived = threading.Event()
+
+    def on_put(sample: zenoh.Sample) -> None:
+        try:
+            info = decode(sample.payload, "clock")
+        except Exception:
+            return
+        if isinstance(info, ClockInfo):
+            got.append(info)
+            arrived.set()
+
+    sub = session.declare_subscriber(key, on_put)
+    try:
+        while time.monotonic() < deadline and not (stop is not None and stop.is_set()):
+            if not got:
+                for reply in session.get(key, timeout=1.0):
+                    if reply.ok is None:
+                        continue
+                    try:
+                        info = decode(reply.ok.payload, "clock")
+                    except Exception:
+                        continue
+                    if isinstance(info, ClockInfo):
+                        got.append(info)
+                        break
+            if got:
+                info = got[0]
+                return SimClock(info.epoch, speed if speed is not None else info.speed)
+            arrived.wait(0.2)
+    finally:
+        sub.undeclare()
     raise ConfigError(f"no clock: give --epoch, or start the physics process of namespace "
                       f"{ns!r} (nothing answered on {key} within {timeout:g} s)")
 

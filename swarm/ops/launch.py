@@ -34,6 +34,13 @@ from swarm.config.scenario import Scenario, load_scenario
 from swarm.errors import SwarmError
 from swarm.net.node import parse_summary_line
 from swarm.net.transport import free_tcp_port
+from swarm.ops.barrier import (
+    LEAD_PER_WORKER_S,
+    LEAD_S,
+    StartBarrier,
+    barrier_timeout,
+    process_name,
+)
 from swarm.ops.verdict import failures, fmt_reduction, reduction
 
 __all__ = ["Child", "RestartPolicy", "Supervisor", "launch", "proc_usage", "run"]
@@ -252,6 +259,67 @@ def proc_usage(pid: int) -> dict[str, float]:
     return {"cpu_s": cpu, "rss_mb": mem.get("VmRSS", 0.0), "peak_rss_mb": mem.get("VmHWM", 0.0)}
 
 
+class ClockMaster:
+    """The launcher's Zenoh side: sees the workers' tokens, hands out the clock.
+
+    A client session of the swarm's router with a liveliness subscriber (history on) on
+    ``swarm/<ns>/alive/**`` and the clock queryable, which answers only once
+    :meth:`fix` has set the epoch; :meth:`fix` also publishes it on the clock key, so the
+    processes waiting at the barrier (swarm/ops/barrier.py) get it at once.
+    """
+
+    def __init__(self, endpoint: str, ns: str, camera_names: dict[int, str]) -> None:
+        import zenoh
+
+        from swarm.net import keys
+        from swarm.net.transport import load_config
+
+        self._keys = keys
+        self.ns = ns
+        self.camera_names = camera_names
+        self.tokens: dict[str, float] = {}        # process name -> wall time seen
+        self.payload: bytes | None = None
+        self._lock = threading.Lock()
+        self.session = zenoh.open(load_config(None, role="client", connect=[endpoint]))
+        self._sub = self.session.liveliness().declare_subscriber(
+            keys.alive_key(ns, keys.ANY, keys.ANY), self._on_token, history=True)
+        self._queryable = self.session.declare_queryable(keys.clock_key(ns), self._answer)
+
+    def _on_token(self, sample: Any) -> None:
+        import zenoh
+
+        if sample.kind != zenoh.SampleKind.PUT:
+            return
+        name = process_name(str(sample.key_expr), self.camera_names)
+        if name is not None:
+            with self._lock:
+                self.tokens.setdefault(name, time.time())
+
+    def _answer(self, query: Any) -> None:
+        payload = self.payload
+        if payload is not None:
+            query.reply(self._keys.clock_key(self.ns), payload)
+
+    def seen(self) -> dict[str, float]:
+        """Process name -> wall time its token was first seen."""
+        with self._lock:
+            return dict(self.tokens)
+
+    def fix(self, epoch: float, speed: float) -> None:
+        """Set the epoch: answer the clock queries from now on, and publish it."""
+        from swarm.net.messages import ClockInfo
+
+        self.payload = ClockInfo(epoch, speed).encode()
+        self.session.put(self._keys.clock_key(self.ns), self.payload)
+
+    def close(self) -> None:
+        try:
+            self._sub.undeclare()
+            self._queryable.undeclare()
+        finally:
+            self.session.close()
+
+
 def _wait_for_line(child: Child, needle: str, timeout: float) -> None:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
@@ -271,8 +339,15 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
            dashboard: bool = False, record: str | None = None,
            logdir: Path | None = None, stop: threading.Event | None = None,
            quiet: bool = False, restart: RestartPolicy | None = None,
-           keepalive: float = 0.0, drop_state: float = 0.0) -> dict[str, Any]:
-    """Run one swarm to the end of its mission (or ``stop``) and return its summary."""
+           keepalive: float = 0.0, drop_state: float = 0.0,
+           late_start: dict[int, float] | None = None) -> dict[str, Any]:
+    """Run one swarm to the end of its mission (or ``stop``) and return its summary.
+
+    Every worker is started without an epoch and holds at the start-up barrier
+    (swarm/ops/barrier.py) until all of them are ready; then the launcher fixes t = 0.
+    ``late_start`` (robot id -> wall s, for tests) starts those robots' processes that
+    long after the others: they are not waited for, and join late.
+    """
     stop = stop or threading.Event()
     duration = scenario.duration_s if duration is None else duration
     ns = ns or f"run{uuid.uuid4().hex[:8]}"
@@ -282,6 +357,9 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
     epoch = time.time()
     sup = Supervisor(logdir, quiet=quiet, policy=restart or RestartPolicy())
     wall0 = time.time()
+    master: ClockMaster | None = None
+    barrier_info: dict[str, Any] = {}
+    late_names = {f"robot{i}" for i in (late_start or {})}
     try:
         router = sup.start("router", ["router", "--listen", endpoint])
         _wait_for_line(router, "router listening", 15.0)
@@ -290,25 +368,28 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
         wire = sup.start("wire", ["wire", *common, "--quiet", "--json", str(wire_json)],
                          essential=False)
         _wait_for_line(wire, "wire listening", 15.0)
-        n = len(scenario.robots)
-        epoch = time.time() + 4.0 + 0.3 * n       # start-up grace (imports, sessions)
-        clock = ["--epoch", repr(epoch), "--speed", repr(speed)]
-        if not quiet:
-            print(f"launch: clock epoch {epoch!r} speed {speed!r} (simulated t = 0 at the "
-                  f"epoch, {duration:g} s of mission)", file=sys.stderr, flush=True)
+        master = ClockMaster(endpoint, ns, {c.index: c.name for c in scenario.cameras})
+        clock = ["--speed", repr(speed)]        # no --epoch: they wait at the barrier
         dur = ["--duration", repr(duration)]
         sup.start("physics", ["physics", scenario_arg, *common, *clock, *dur,
-                              "--seed", str(seed)])
+                              "--seed", str(seed), "--follow-clock"])
         for cam in scenario.cameras:      # one process per camera tile
             sup.start(cam.name, ["camera", scenario_arg, *common, *clock, *dur, "--tile",
                                  str(cam.index), "--seed", str(seed + 101 * cam.index),
                                  *([] if camera_noise else ["--no-noise"])])
         sup.start("leader", ["leader", scenario_arg, *common, *clock, *dur])
+        late_start = dict(late_start or {})
+        deferred: list[tuple[float, str, list[str]]] = []
+        t_started = time.time()
         for r in scenario.robots:
             faults = ["--keepalive", repr(keepalive), "--drop-state", repr(drop_state),
                       "--seed", str(seed)]
-            sup.start(f"robot{r.id}", ["agent", scenario_arg, "--id", str(r.id), *common,
-                                       *clock, *dur, "--trigger", trigger, *faults])
+            argv = ["agent", scenario_arg, "--id", str(r.id), *common, *clock, *dur,
+                    "--trigger", trigger, *faults]
+            if r.id in late_start:
+                deferred.append((t_started + late_start[r.id], f"robot{r.id}", argv))
+            else:
+                sup.start(f"robot{r.id}", argv)
         if record:
             rec = sup.start("record", ["record", record, *common, "--scenario", scenario_arg],
                             essential=False)
@@ -316,16 +397,47 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
         if dashboard:
             sup.start("dashboard", ["dashboard", *common, "--scenario", scenario_arg],
                       essential=False, inherit_stdout=True)
+        worker_names = {"physics", "leader", *(c.name for c in scenario.cameras),
+                        *(f"robot{r.id}" for r in scenario.robots)}
+        workers_now = [c.name for c in sup.children if c.name in worker_names]
+        barrier = StartBarrier(workers_now, time.time(), barrier_timeout(len(workers_now)))
+        if not quiet:
+            print(f"launch: waiting for {len(workers_now)} workers to be ready (start-up "
+                  f"barrier, at most {barrier.timeout:.0f} s)", file=sys.stderr, flush=True)
+        while not stop.is_set():
+            now = time.time()
+            for name, at in master.seen().items():
+                barrier.ready(name, at)
+            for c in sup.poll():
+                barrier.died(c.name)
+            if barrier.done(now):
+                break
+            if deferred and now >= deferred[0][0]:
+                _, name, argv = deferred.pop(0)
+                sup.start(name, argv)
+            stop.wait(0.02)
+        epoch = time.time() + LEAD_S + LEAD_PER_WORKER_S * len(workers_now)
+        master.fix(epoch, speed)
+        barrier_info = barrier.report()
+        if not quiet:
+            print(f"launch: {barrier_info['ready']}/{barrier_info['expected']} workers ready "
+                  f"after {barrier_info['wait_s']:.1f} s; clock epoch {epoch!r} speed "
+                  f"{speed!r} (simulated t = 0 at the epoch, {duration:g} s of mission)"
+                  + (f"; not ready: {barrier_info['not_ready']}"
+                     if barrier_info["not_ready"] else ""), file=sys.stderr, flush=True)
         workers = ["physics", *(c.name for c in scenario.cameras), "leader",
                    *(f"robot{r.id}" for r in scenario.robots)]
         end_wall = epoch + duration / speed
         next_sample = 0.0
         while not stop.is_set():
+            if deferred and time.time() >= deferred[0][0]:
+                _, name, argv = deferred.pop(0)
+                sup.start(name, argv)
             sup.poll(expected_end=end_wall)
             if time.monotonic() >= next_sample:
                 sup.sample_usage()
                 next_sample = time.monotonic() + 1.0
-            if not sup.alive(workers) and not sup.pending_restarts():
+            if not sup.alive(workers) and not sup.pending_restarts() and not deferred:
                 break
             if time.time() > end_wall + 20.0:
                 if not quiet:
@@ -337,11 +449,18 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
             sup.stop(c)
     finally:
         sup.stop_all()
+        if master is not None:
+            master.close()
     wall = time.time() - wall0
     if stop.is_set():   # interrupted: count only the simulated time that went by
         duration = max(0.0, min(duration, (time.time() - epoch) * speed))
-    return build_summary(scenario, trigger, duration, speed, wall, sup, logdir, camera_noise,
-                         interrupted=stop.is_set())
+    summary = build_summary(scenario, trigger, duration, speed, wall, sup, logdir,
+                            camera_noise, interrupted=stop.is_set())
+    # Who missed t = 0: not ready at the barrier, or started after it.
+    late = sorted({*barrier_info.get("not_ready", []), *late_names}
+                  & {f"robot{r.id}" for r in scenario.robots}, key=lambda n: int(n[5:]))
+    summary["barrier"] = {**barrier_info, "epoch": epoch, "late": late}
+    return summary
 
 
 def build_summary(scenario: Scenario, trigger: str, duration: float, speed: float,
@@ -457,8 +576,13 @@ def print_summary(summary: dict[str, Any], other: dict[str, Any] | None = None) 
                           if v.get("msgs")))
         for d in run_["deaths"]:
             console.print(f"[red]{d['name']} (pid {d['pid']}) died with code {d['code']}[/red]")
-        for f in run_.get("failures", []):
-            console.print(f"[red]FAIL [{run_['trigger_spec']}] {f['reason']}[/red]")
+        console.file.flush()
+        for f in run_.get("failures", []):     # one unwrapped line per failure
+            print(f"FAIL [{run_['trigger_spec']}] {f['reason']}", flush=True)
+        late = run_.get("barrier", {}).get("late")
+        if late:
+            print(f"late start [{run_['trigger_spec']}]: {', '.join(late)} missed t = 0 "
+                  f"(not ready at the start-up barrier)", flush=True)
 
 
 def run(args: argparse.Namespace) -> int:
