@@ -46,6 +46,7 @@ from swarm.ops.router import handle_stop_signals
 __all__ = ["FormationReferee", "main", "run"]
 
 WATCHDOG_S = 0.2  # s of simulated time after a robot's liveliness loss before it is stopped
+MAX_CATCHUP = 50  # physics steps integrated at once after the process fell behind
 
 
 class FormationReferee:
@@ -151,6 +152,8 @@ def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
         queryable = session.declare_queryable(keys.clock_key(ns), answer_clock)
         sched = TickSchedule(clock, dt, start_tick=max(0, math.ceil(clock.now() / dt)))
         u = np.zeros((len(ids), 3))
+        t_prev: float | None = None
+        caught_up = 0
         while True:
             t = sched.next(stop)
             if t is None or t >= end_t:
@@ -169,10 +172,16 @@ def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
                 cmd = inbox.get("cmd", rid)
                 if isinstance(cmd, Command):
                     u[k] = cmd.u        # zero-order hold of the last command
-            report = physics.step(state, u, dt)
-            for a, b in report.new_contacts:
-                if len(contact_log) < 50:
-                    contact_log.append({"t": t + dt, "a": a, "b": b})
+            # A late process skips ticks (TickSchedule); the pool must not stand still
+            # meanwhile: integrate the skipped steps too (at most MAX_CATCHUP).
+            steps = 1 if t_prev is None else max(1, min(MAX_CATCHUP, round((t - t_prev) / dt)))
+            caught_up += steps - 1
+            t_prev = t
+            for _ in range(steps):
+                report = physics.step(state, u, dt)
+                for a, b in report.new_contacts:
+                    if len(contact_log) < 50:
+                        contact_log.append({"t": t + dt, "a": a, "b": b})
             pub.put(Truth(seq(), t + dt, ids, [tuple(p) for p in state.p],
                           [tuple(v) for v in state.v], physics.contacts,
                           float(min(physics.min_clearance, POS_MAX))).encode())
@@ -197,6 +206,7 @@ def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
         "min_clearance_m": float(physics.min_clearance),
         "truth_msgs": truth_msgs,
         "missed_ticks": sched.missed,
+        "steps_caught_up": caught_up,
         "watchdog_stops": watchdog_stops,
         "dropped": inbox.drops.as_dict(),
         "robots": referee.summary(end_t),

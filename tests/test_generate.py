@@ -136,3 +136,56 @@ def test_large_swarm_path_matches_small_swarm_path(trigger: str,
     assert a == b
     for key in ta:
         np.testing.assert_array_equal(ta[key], tb[key])
+
+
+# -- swarm generate: formations other than trees, the command, the files it writes ------
+@pytest.mark.parametrize("kind", ["chain", "wedge", "grid"])
+def test_regular_formations_are_valid_and_spaced(kind: str) -> None:
+    """Kills: links built from the wrong angle convention (the desired positions would
+    not be where the generator put them), robots closer than the spacing."""
+    from swarm.config.generate import MIN_SPACING, generate_formation
+
+    sc = generate_formation(kind, 9, seed=2, obstacles=0)
+    assert len(sc.robots) == 9 and sc.obstacles == () and sc.graph.root == 0
+    offsets = sc.desired_offsets()
+    pts = np.array([offsets[i] for i in [0, *sc.robot_ids]])
+    assert _min_pairwise(pts) >= MIN_SPACING - 1e-9
+    assert all(p[0] < 0 for p in pts[1:])          # every robot behind the leader
+    if kind == "chain":
+        assert [sc.graph.parent(i) for i in sc.robot_ids] == list(range(9))
+
+
+def test_obstacle_count_is_exact_or_an_error() -> None:
+    """--obstacles K gives K spheres, or says there is no room (never silently fewer)."""
+    from swarm.config.generate import generate_formation
+
+    assert len(generate_formation("tree", 12, seed=1, obstacles=4).obstacles) == 4
+    with pytest.raises(ValueError, match="room for only"):
+        generate_formation("chain", 2, seed=1, obstacles=40)
+
+
+def test_generate_command_writes_a_file_simulate_and_compose_run(tmp_path: Path) -> None:
+    """``swarm generate grid --robots 6 -o F``: the file loads to the same scenario, runs in
+    ``swarm simulate`` with every robot converged (exit 0), and ``swarm compose`` lists a
+    camera service per tile. Kills: a YAML dump that does not round-trip, a generated
+    scenario that fails its own verdict."""
+    import subprocess
+    import sys
+
+    out = tmp_path / "g.yaml"
+    gen = subprocess.run([sys.executable, "-m", "swarm", "generate", "grid", "--robots", "6",
+                          "--seed", "4", "-o", str(out)], capture_output=True, text=True,
+                         timeout=60)
+    assert gen.returncode == 0, gen.stderr
+    sc = load_scenario(out)
+    assert sc.name == "grid6" and len(sc.robots) == 6
+    sim = subprocess.run([sys.executable, "-m", "swarm", "simulate", str(out), "--quiet"],
+                         capture_output=True, text=True, timeout=120)
+    assert sim.returncode == 0, sim.stdout + sim.stderr
+    comp = subprocess.run([sys.executable, "-m", "swarm", "compose", str(out)],
+                          capture_output=True, text=True, timeout=60)
+    assert comp.returncode == 0, comp.stderr
+    services = yaml.safe_load(comp.stdout)["services"]
+    cams = [name for name in services if name.startswith("camera")]
+    assert len(cams) == len(sc.cameras)
+    assert {f"robot{i}" for i in sc.robot_ids} <= set(services)

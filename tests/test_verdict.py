@@ -1,0 +1,87 @@
+"""Honest run summaries (swarm/ops/verdict.py): failure lines, reduction over executed ticks."""
+
+from __future__ import annotations
+
+import copy
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from simulator.engine import Engine
+from swarm.config.scenario import load_scenario, parse_scenario
+from swarm.ops.verdict import failures, fmt_reduction, reduction, robot_failures
+
+GOOD = {"ticks": 840, "executed_ticks": 835, "waiting_ticks": 5, "missed_ticks": 0,
+        "localized_t": 0.1, "final_error_m": 0.01}
+
+
+def test_a_robot_that_flew_has_no_failure() -> None:
+    assert robot_failures(3, GOOD, duration_s=42.0) == []
+
+
+def test_never_localized_is_one_line_naming_the_robot_and_why() -> None:
+    """Kills: a robot without fixes passing (the issue: 21 robots at '99.9 %'), or one
+    line per consequence instead of the cause."""
+    r = {**GOOD, "localized_t": None, "executed_ticks": 0, "waiting_ticks": 840,
+         "final_error_m": 9.0}
+    assert robot_failures(7, r, duration_s=42.0) == [
+        "robot 7 never localized: no camera fix in 42 s"]
+
+
+def test_too_few_executed_ticks_and_no_convergence_are_reported() -> None:
+    """Kills: the 90 % rule off by the waiting or missed ticks, a tolerance compared the
+    wrong way round."""
+    r = {**GOOD, "executed_ticks": 700, "waiting_ticks": 40, "missed_ticks": 100}
+    (line,) = robot_failures(2, r, duration_s=42.0)
+    assert line.startswith("robot 2 ran control on 83 % of its ticks (700 of 840;")
+    assert "40 waiting" in line and "100 missed" in line
+    assert robot_failures(2, {**GOOD, "executed_ticks": 756}, duration_s=42.0) == []
+    lines = robot_failures(2, {**GOOD, "final_error_m": 0.3}, duration_s=42.0,
+                           tolerance_m=0.2)
+    assert lines == ["robot 2 did not converge: final error 0.300 m > tolerance 0.2 m"]
+    assert robot_failures(2, {**GOOD, "final_error_m": 0.15}, duration_s=42.0,
+                          tolerance_m=0.2) == []
+    assert "left no summary" in robot_failures(4, {"summary_missing": True},
+                                               duration_s=1.0)[0]
+
+
+def test_reduction_counts_only_ticks_that_ran_control() -> None:
+    """Kills: reduction over scheduled ticks (a robot that never ran would show ~100 %)."""
+    assert reduction(20, 100, per_tick=2) == pytest.approx(0.9)
+    assert reduction(0, 0) is None
+    assert fmt_reduction(None) == "—"
+    assert fmt_reduction(0.986) == "98.6 %"
+
+
+def test_failures_of_a_summary_in_robot_order() -> None:
+    summary = {"duration_s": 10.0, "robots": {
+        "1": GOOD, "2": {**GOOD, "localized_t": None}, "3": {**GOOD, "final_error_m": 1.0}}}
+    assert [f["robot"] for f in failures(summary)] == [2, 3]
+
+
+def test_engine_summary_and_simulate_exit_code_follow_the_tolerance(tmp_path: Path) -> None:
+    """The engine's summary carries executed/waiting ticks and failures; ``swarm
+    simulate`` exits 1 with a FAIL line when a robot ends above the scenario's
+    tolerance_m, 0 otherwise. Kills: a summary or exit code that ignores the verdict."""
+    sc = load_scenario("paper_sim")
+    s = Engine(sc).run(20.0).summary
+    r = s["robots"]["1"]
+    assert r["executed_ticks"] + r["waiting_ticks"] + r["missed_ticks"] == r["ticks"] == 2000
+    assert r["localized_t"] == 0.0
+    raw = copy.deepcopy(dict(sc.raw))
+    raw["tolerance_m"] = 1e-6
+    path = tmp_path / "strict.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    strict = parse_scenario(raw, "strict.yaml")
+    assert {f["robot"] for f in Engine(strict).run(20.0).summary["failures"]} == {1, 2, 3}
+    out = tmp_path / "s.json"
+    proc = subprocess.run([sys.executable, "-m", "swarm", "simulate", str(path), "--quiet",
+                           "--duration", "20", "--json", str(out)], capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 1, proc.stderr
+    assert "FAIL robot 1 did not converge" in proc.stderr
+    assert len(json.loads(out.read_text())["failures"]) == 3
