@@ -17,6 +17,9 @@ def register_dashboard(sub: Subparsers) -> None:
                    help="wall seconds (default: until Ctrl-C or SIGTERM)")
     p.add_argument("--refresh", type=positive_float, default=5.0, metavar="HZ",
                    help="frames per second, 1..60 (default: 5)")
+    p.add_argument("--end-t", type=positive_float, default=None, metavar="S",
+                   help="simulated second the mission ends (default: the scenario's); "
+                        "tokens that go after it finished, they were not lost")
     p.set_defaults(func=lazy("dashboards.live"))
 
 

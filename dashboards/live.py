@@ -139,7 +139,8 @@ def main(conf: zenoh.Config, ns: str, scenario: Scenario | None = None,
          duration: float | None = None, stop: threading.Event | None = None, *,
          refresh_hz: float = REFRESH_HZ, ring: int = RING_CAPACITY,
          size: Callable[[], tuple[int, int] | None] | None = None,
-         on_frame: Callable[[DashboardModel], Any] | None = None) -> DashboardModel:
+         on_frame: Callable[[DashboardModel], Any] | None = None,
+         end_t: float | None = None) -> DashboardModel:
     """Show the dashboard of namespace ``ns`` until ``duration`` or ``stop``.
 
     Parameters
@@ -180,7 +181,7 @@ def main(conf: zenoh.Config, ns: str, scenario: Scenario | None = None,
         raise ValueError(f"refresh_hz: expected 1..60, got {refresh_hz}")
     console = console if console is not None else Console()
     stop = stop if stop is not None else threading.Event()
-    model = DashboardModel(scenario, ns=ns)
+    model = DashboardModel(scenario, ns=ns, end_t=end_t)
     feeder = Feeder(model, clock)
     tokens: deque[tuple[str, bool]] = deque()
 
@@ -241,5 +242,6 @@ def run(args: argparse.Namespace) -> int:
     stop = threading.Event()
     with handle_stop_signals(stop):
         main(conf, args.ns, scenario, duration=args.duration, stop=stop,
-             refresh_hz=getattr(args, "refresh", None) or REFRESH_HZ, size=terminal_size)
+             refresh_hz=getattr(args, "refresh", None) or REFRESH_HZ, size=terminal_size,
+             end_t=getattr(args, "end_t", None))
     return 0

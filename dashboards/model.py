@@ -166,6 +166,7 @@ class RobotView:
     fix_t: float | None = None
     fixes: int = 0
     alive: bool | None = None             # liveliness token present (None: never seen)
+    ended: bool = False                   # its token went when the run had finished
     trail: deque[tuple[float, float]] = field(default_factory=lambda: deque(maxlen=TRAIL_LEN))
     _trail_t: float = -math.inf
 
@@ -246,8 +247,13 @@ class DashboardModel:
     """
 
     def __init__(self, scenario: Scenario | None = None, *, ns: str | None = None,
-                 window: float = RATE_WINDOW_S) -> None:
+                 window: float = RATE_WINDOW_S, end_t: float | None = None) -> None:
         self.scenario = scenario
+        # When the mission ends (simulation s): tokens that go after it are processes
+        # that finished, not lost ones.
+        self.end_t = end_t if end_t is not None else (
+            scenario.duration_s if scenario is not None else None)
+        self.ended: set[tuple[str, str]] = set()
         self.ns = ns
         self.now = 0.0
         self.t: float | None = None           # latest simulation time seen
@@ -406,6 +412,11 @@ class DashboardModel:
                 self.leader_id = rid
             v.alive = alive
         name = f"{role} {ident}"
+        if not alive and self.finished:
+            self.ended.add(key)         # the run is over: it finished, it was not lost
+            if rid is not None and role in ("robot", "leader"):
+                self._view(rid).ended = True
+            return
         if not alive and before is not False:
             self._alert("error", f"{name} lost (liveliness token gone)")
         elif alive and before is False:
@@ -499,11 +510,44 @@ class DashboardModel:
         continuous = 2.0 * ticks * n
         return 1.0 - self.control_msgs / continuous, self.control_msgs, continuous
 
+    @property
+    def finished(self) -> bool:
+        """Whether the mission is over (simulation time within 0.5 s of its end)."""
+        return self.end_t is not None and self.t is not None and self.t >= self.end_t - 0.5
+
+    def failure(self, v: RobotView) -> str | None:
+        """Why a real robot did not fly, once the run has finished (None: it flew).
+
+        The launcher's rules (swarm/ops/verdict.py) on what the dashboard sees: no camera
+        fix and no telemetry at all (never localized); fewer ticks than 90 % of the
+        mission's (a late start, or a process behind its rate); a link error above the
+        scenario's tolerance in its last telemetry (the robot's own estimate: the
+        launcher's summary has the referee's true error).
+        """
+        if v.role == "leader" or not self.finished or self.t is None:
+            return None
+        if v.fixes == 0 and v.telemetry_t is None:
+            return f"never localized: no camera fix in {self.t:.0f} s"
+        hz = self.tick_hz
+        if hz and v.ticks is not None and v.ticks < 0.9 * self.t * hz:
+            return f"ran control on {100 * v.ticks / (self.t * hz):.0f} % of its ticks"
+        tol = self.scenario.tolerance_m if self.scenario is not None else None
+        if tol is not None and v.err is not None and v.err > tol:
+            return f"did not converge: link error {v.err:.3f} m > tolerance {tol:g} m"
+        return None
+
     def alerts(self, now: float | None = None) -> list[Alert]:
-        """What the alerts line shows: lost processes, then recent events, newest first."""
+        """What the alerts line shows: failed robots once the run finished, lost
+        processes, then recent events, newest first."""
         now = self.now if now is None else now
-        out = [Alert(now, self.t, "error", f"{role} {ident} lost")
-               for (role, ident), ok in sorted(self.processes.items()) if not ok]
+        out = []
+        for v in self.real_robots:
+            why = self.failure(v)
+            if why is not None:
+                out.append(Alert(now, self.t, "error", f"robot {v.id} {why}"))
+        out += [Alert(now, self.t, "error", f"{role} {ident} lost")
+                for (role, ident), ok in sorted(self.processes.items())
+                if not ok and (role, ident) not in self.ended]
         lost_names = {a.text.removesuffix(" lost") for a in out}
         for a in reversed(self.alert_log):
             if now - a.now > ALERT_TTL_S:
@@ -514,8 +558,10 @@ class DashboardModel:
         return out
 
     def alive_count(self) -> tuple[int, int]:
-        """``(alive, known)`` processes (liveliness tokens)."""
-        return sum(self.processes.values()), len(self.processes)
+        """``(alive, known)`` processes (liveliness tokens); one that finished with the
+        run counts as alive."""
+        ok = sum(1 for k, v in self.processes.items() if v or k in self.ended)
+        return ok, len(self.processes)
 
     def desired(self, v: RobotView) -> Vec3 | None:
         """Desired position of a robot: its telemetry's, else nominal offset + leader."""

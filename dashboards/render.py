@@ -72,7 +72,11 @@ _MAP_MIN_W = 16
 _NONE = "–"
 
 
-def _mode_style(v: RobotView) -> str:
+def _mode_style(v: RobotView, model: DashboardModel | None = None) -> str:
+    if model is not None and model.failure(v) is not None:
+        return STYLE_LOST
+    if v.ended:
+        return STYLE_UNKNOWN
     if v.alive is False:
         return STYLE_LOST
     if v.role == "leader":
@@ -84,7 +88,11 @@ def _mode_style(v: RobotView) -> str:
     return STYLE_UNKNOWN
 
 
-def _mode_name(v: RobotView) -> str:
+def _mode_name(v: RobotView, model: DashboardModel | None = None) -> str:
+    if model is not None and model.failure(v) is not None:
+        return "FAIL"
+    if v.ended:
+        return "done"
     if v.alive is False:
         return "lost"
     if v.role == "leader":
@@ -227,7 +235,7 @@ def draw_map(model: DashboardModel, max_w: int, max_h: int) -> list[Text]:
     for v in sorted(rows, key=lambda v: v.role != "leader"):   # robots over the leader
         p = v.position(t)
         if p is not None:
-            g.label(p[0], p[1], str(v.id), _mode_style(v))
+            g.label(p[0], p[1], str(v.id), _mode_style(v, model))
     frame = STYLE_WALL if is_tank else STYLE_BOUNDS
     name = sc.name if sc is not None else (model.ns or "swarm")
     what = "tank" if is_tank else "bounds seen"
@@ -445,7 +453,7 @@ def _pos(k: int) -> Callable[[DashboardModel, RobotView], str]:
 
 _COLUMNS: tuple[_Col, ...] = (
     _Col("id", 3, lambda m, v: str(v.id)),
-    _Col("mode", 6, lambda m, v: _mode_name(v), "left"),
+    _Col("mode", 6, lambda m, v: _mode_name(v, m), "left"),
     _Col("ev", 4, lambda m, v: _i(v.events)),
     _Col("upd", 4, lambda m, v: _i(v.updates)),
     _Col("red", 4, _reduction),
@@ -504,7 +512,7 @@ def robot_table(model: DashboardModel, width: int, max_rows: int | None = None) 
     if max_rows is not None:
         rows = rows[: max(0, max_rows)]
     for v in rows:
-        style = _mode_style(v)
+        style = _mode_style(v, model)
         line = Text(style="grey62" if v.role == "leader" else "")
         for k, c in enumerate(cols):
             if k:
@@ -529,6 +537,11 @@ def header_line(model: DashboardModel, width: int) -> Text:
         t.append(f"  {model.scenario.name}")
     t.append("  t ")
     t.append(_NONE if model.t is None else f"{model.t:.1f} s", style="bold")
+    if model.finished:
+        failed = sum(model.failure(v) is not None for v in model.real_robots)
+        t.append("  run finished", style="bold red" if failed else "bold green")
+        if failed:
+            t.append(f" ({failed} failed)", style="bold red")
     alive, known = model.alive_count()
     t.append("  alive ")
     t.append(f"{alive}/{known}", style="bold green" if alive == known and known else "bold red")

@@ -135,7 +135,7 @@ def test_a_camera_that_misses_the_path_is_rejected_naming_the_region() -> None:
         parse_scenario(raw, "pool.yaml")
     raw = copy.deepcopy(load_scenario("paper_sim").raw)
     raw["camera"]["view_m"] = [2.0, 2.0]
-    with pytest.raises(ScenarioError, match="following view.*cannot hold robots"):
+    with pytest.raises(ScenarioError, match=r"following view.*cannot hold robots"):
         parse_scenario(raw, "sim.yaml")
 
 

@@ -288,3 +288,34 @@ def test_feeder_drops_bad_messages_but_counts_their_bytes():
     assert m.robots[2].alive is False and m.processes[("camera", "0")] is True
     text = "\n".join(capture(m, 80, 24))
     assert "dropped here 2" in text
+
+
+def test_last_frame_says_finished_and_shows_a_failed_robot_in_red():
+    """At the end of the mission the tokens go: the processes finished (no "lost"), the
+    header says the run finished, and a robot that never got a fix is a FAIL row with
+    its reason on the alerts line. Kills: every process shown "lost" at shutdown (the
+    issue), a failed robot that looks like the others."""
+    sc = load_scenario("paper_pool")
+    m = DashboardModel(sc, ns="test", end_t=4.0)
+    for role, ident in (("physics", 0), ("leader", 3), ("robot", 1), ("robot", 2)):
+        m.on_alive(role, str(ident), True, now=0.0)
+    for k in range(0, 201):
+        t = k / 50
+        m.on_truth(Truth(k, t, (1, 2), ((-1.2, 0.1, 0.0), (3.5, -1.0, 0.0)),
+                         ((0, 0, 0), (0, 0, 0)), 0, 0.3), now=t)
+        if k % 5 == 0:        # only robot 1 is seen by the camera
+            m.on_camera(CameraFix(1, k, t, (-1.2, 0.1, 0.0), (0.003, 0.003, 0.005)), now=t)
+        if k % 10 == 0:
+            m.on_telemetry(telemetry(1, t), now=t)
+    assert m.finished
+    for role, ident in (("physics", 0), ("leader", 3), ("robot", 1), ("robot", 2)):
+        m.on_alive(role, str(ident), False, now=4.1)
+    lines = capture(m, 120, 40)
+    assert "run finished (1 failed)" in lines[0]
+    assert "alive 4/4" in lines[0]
+    rows = table_rows(lines)
+    assert "FAIL" in rows[2] and "done" in rows[1]
+    assert "lost" not in "".join(lines)
+    alerts = next(line for line in lines if line.startswith("alerts:"))
+    assert "robot 2 never localized: no camera fix in 4 s" in alerts
+    assert m.failure(m.robots[1]) is None

@@ -395,7 +395,8 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
                             essential=False)
             _wait_for_line(rec, "record listening", 15.0)
         if dashboard:
-            sup.start("dashboard", ["dashboard", *common, "--scenario", scenario_arg],
+            sup.start("dashboard", ["dashboard", *common, "--scenario", scenario_arg,
+                                    "--end-t", repr(duration)],
                       essential=False, inherit_stdout=True)
         worker_names = {"physics", "leader", *(c.name for c in scenario.cameras),
                         *(f"robot{r.id}" for r in scenario.robots)}
