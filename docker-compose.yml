@@ -32,7 +32,7 @@ services:
     build:
       context: .
       dockerfile: Dockerfile
-    command: [physics, paper_pool, --config, /etc/zenoh/client.json5, --connect, 'tcp/router:7447', --ns, paper_pool]
+    command: [physics, paper_pool, --barrier, --config, /etc/zenoh/client.json5, --connect, 'tcp/router:7447', --ns, paper_pool]
     init: true
     networks: [swarm]
     depends_on:

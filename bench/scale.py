@@ -60,12 +60,21 @@ from _common import (
 HOLD = 0.01     # largest fraction of skipped control ticks that still counts as real time
 
 
-def one(n: int, steady_s: float, allowance_per_robot: float, seed: int) -> dict[str, Any]:
-    """Launch a tree of ``n`` robots for ``steady_s`` plus a start-up allowance, measure."""
+def one(n: int, steady_s: float | None, allowance_per_robot: float, seed: int,
+        hand_camera: bool = False) -> dict[str, Any]:
+    """Launch a tree of ``n`` robots cold and measure.
+
+    Default settings: the generated scenario as ``swarm generate tree`` writes it (no
+    camera section: the derived camera tiles), for its whole mission. ``steady_s``
+    instead runs that many seconds plus a start-up allowance; ``hand_camera`` puts back
+    the hand-made following camera of the earlier measurements (``with_camera``).
+    """
     raw, gen = tree_scenario(n, seed)
-    raw = with_camera(raw)
+    if hand_camera:
+        raw = with_camera(raw)
     sc = build(raw)
-    duration = min(steady_s + allowance_per_robot * n, sc.duration_s + 59.0)
+    duration = (sc.duration_s if steady_s is None
+                else min(steady_s + allowance_per_robot * n, sc.duration_s + 59.0))
     path = write_temp_yaml(raw, f"tree{n}")
     try:
         s = launch(path, trigger="event", duration=duration, seed=seed, timeout=900,
@@ -135,7 +144,9 @@ def one(n: int, steady_s: float, allowance_per_robot: float, seed: int) -> dict[
         "loadavg_before": s["bench"]["loadavg_before"],
         "loadavg_after": s["bench"]["loadavg_after"],
         "deaths": s["deaths"], "collisions": s["collisions"],
-        "scheduled_ticks_per_robot": scheduled, "camera_view_m": raw["camera"]["view_m"],
+        "scheduled_ticks_per_robot": scheduled,
+        "camera_view_m": [list(c.spec.view_m) for c in sc.cameras],
+        "targets": targets(s, sc, sums, dur),
         "steady_window_s": max(0.0, dur - 1.0 - t_from),
         "missed_ticks": missed, "missed_frac": skipped / (scheduled * n),
         "missed_incl_late_frac": missed / (scheduled * n),
@@ -152,7 +163,8 @@ def one(n: int, steady_s: float, allowance_per_robot: float, seed: int) -> dict[
                                                              "dropped_on_purpose")},
         "cpu_pct": {"robot_mean": float(np.nanmean(robot_cpu)), "robot_max": float(np.nanmax(
             robot_cpu)), "robots_sum": float(np.nansum(robot_cpu)),
-            **{k: cpu_pct(k) for k in ("router", "wire", "physics", "camera", "leader")}},
+            **{k: cpu_pct(k) for k in ("router", "wire", "physics", "camera", "leader")},
+            "cameras_sum": float(np.nansum([cpu_pct(c.name) for c in sc.cameras]))},
         "cpu_pct_lifetime": {"robot_mean": float(np.nanmean([lifetime_pct(x)
                                                               for x in robot_names])),
                              **{k: lifetime_pct(k) for k in ("router", "wire", "physics",
@@ -181,6 +193,82 @@ def one(n: int, steady_s: float, allowance_per_robot: float, seed: int) -> dict[
         "reduction_mean": float(np.mean([r["reduction"] for r in robots.values()])),
         "processes": procs, "logdir": s["logdir"],
     }
+
+
+def targets(s: dict[str, Any], sc: Any, sums: dict[str, Any], dur: float) -> dict[str, Any]:
+    """The issue's targets at a size: late starts, missed ticks, frames and steps kept,
+    fix lateness, localized / converged robots, RMS error, wire reduction."""
+    robots = s["robots"]
+    started = {rid: (s["robot_logs"].get(rid, {}).get("started_t") or 0.0) for rid in robots}
+    physics = sums.get("physics", {})
+    expected_steps = dur * sc.physics.rate_hz
+    cams = {}
+    for c in sc.cameras:
+        cs = s.get("cameras", {}).get(c.name) or sums.get(c.name, {})
+        expected = dur * c.spec.rate_hz
+        handled = (cs.get("frames") or 0) + (cs.get("empty_frames") or 0)
+        cams[c.name] = {"frames": cs.get("frames"), "empty_frames": cs.get("empty_frames"),
+                        "missed": cs.get("missed_ticks"), "expected": expected,
+                        "kept": handled / expected if expected else math.nan,
+                        "fixes": cs.get("fixes")}
+    probe = s.get("probe") or {}
+    epoch = physics.get("epoch")
+    lateness = (world_rates(probe.get("camera", []), epoch, s["speed"], 0.0, dur)
+                if epoch and probe.get("camera") else {})
+    rms = [r["rms_error_last10pct_m"] for r in robots.values()]
+    red = [r["reduction"] for r in robots.values() if r.get("reduction") is not None]
+    ticks = sum(r["ticks"] for r in robots.values())
+    return {
+        "late_starts": sum(1 for t in started.values() if t > 0.0),
+        "barrier": s.get("barrier", {}),
+        "missed_ticks": sum(r["missed_ticks"] for r in robots.values()),
+        "executed_frac": sum(r["executed_ticks"] for r in robots.values()) / ticks,
+        "min_executed_frac": min(r["executed_ticks"] / r["ticks"] for r in robots.values()),
+        "physics_steps_kept": (physics.get("truth_msgs", 0) / expected_steps
+                               if expected_steps else math.nan),
+        "physics_steps_caught_up": physics.get("steps_caught_up"),
+        "cameras": cams,
+        "camera_frames_kept_min": min((c["kept"] for c in cams.values()), default=math.nan),
+        "fix_lateness_ms": {k: lateness.get(k) for k in ("lag_p50_ms", "lag_p99_ms",
+                                                         "lag_max_ms")},
+        "localized": sum(1 for r in robots.values() if r.get("localized_t") is not None),
+        "failures": s.get("failures", []),
+        "converged": len(robots) - len({f["robot"] for f in s.get("failures", [])}),
+        "rms_max_m": max(rms), "rms_mean_m": float(np.mean(rms)),
+        "wire_reduction_mean": float(np.mean(red)) if red else math.nan,
+        "contacts": s["collisions"], "exit_code": s["bench"]["exit_code"],
+    }
+
+
+def targets_table(data: dict[str, Any]) -> str:
+    """The issue's table: one row per size."""
+    rows = []
+    for r in sorted(data["runs"], key=lambda r: r["n_robots"]):
+        tg = r.get("targets")
+        if not tg:
+            continue
+        lat = tg["fix_lateness_ms"]
+        robot_names = [f"robot{rid}" for rid in range(1, r["n_robots"] + 1)]
+        pss = [r["steady"].get(x, {}).get("pss_mb", math.nan) for x in robot_names]
+        rows.append([
+            r["n_robots"], len(tg["cameras"]),
+            f"{tg['barrier'].get('wait_s', math.nan):.1f}", tg["late_starts"],
+            tg["missed_ticks"], f"{100 * tg['min_executed_frac']:.1f} %",
+            f"{100 * tg['physics_steps_kept']:.1f} %",
+            " / ".join(f"{100 * c['kept']:.0f}" for c in tg["cameras"].values()) + " %",
+            f"{fnum(lat.get('lag_p50_ms'), '.0f')} / {fnum(lat.get('lag_p99_ms'), '.0f')}",
+            f"{r['cpu_pct']['robot_mean']:.1f}", f"{r['robot_startup_cpu_s_mean']:.2f}",
+            fnum(float(np.nanmean(pss)), ".0f"),
+            f"{100 * tg['wire_reduction_mean']:.1f} %",
+            f"{tg['rms_max_m']:.3f}", f"{tg['localized']}/{r['n_robots']}",
+            f"{tg['converged']}/{r['n_robots']}", tg["contacts"], tg["exit_code"],
+            f"{r['loadavg_before'][0] if r['loadavg_before'] else '?'}"])
+    return md_table(["robots", "camera processes", "barrier wait s", "late starts",
+                     "missed ticks", "ticks run, worst robot", "physics steps kept",
+                     "camera frames kept, per camera", "fix lateness ms p50 / p99",
+                     "CPU %/robot", "start-up CPU s/robot", "PSS MB/robot",
+                     "wire reduction", "RMS last 10 %, worst (m)", "localized",
+                     "converged", "contacts", "exit", "load before"], rows)
 
 
 def fit(xs: list[float], ys: list[float]) -> tuple[float, float]:
@@ -277,8 +365,8 @@ def plot(data: dict[str, Any], path: Path) -> None:
         ax[2].plot(ns, [r["wire_bytes_per_s"].get(k, 0.0) / 1e3 for r in runs], "o-", label=k)
     ax[2].set(xlabel="robots", ylabel="kB/s (payload)", title="wire traffic per class")
     ax[2].legend(fontsize=8)
-    fig.suptitle(f"swarm launch, generated trees, real time ({data['duration_s']:g} s of steady "
-                 f"state after the last robot started), {data['machine']['nproc']} cores")
+    fig.suptitle(f"swarm launch, generated trees, real time, cold start "
+                 f"({data['duration_s'] or 'whole mission'} s), {data['machine']['nproc']} cores")
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -351,7 +439,8 @@ def report(data: dict[str, Any]) -> str:
     a = data["analysis"]
     f = a["fits_a_plus_b_n"]
     fits = "\n".join(f"- {k}: {v[0]:.3g} + {v[1]:.3g}·N" for k, v in f.items())
-    return (f"{t1}\n\n{t2}\n\n{t3}\n\nlargest swarm holding real time once running (skipped < "
+    return (f"{targets_table(data)}\n\n{t1}\n\n{t2}\n\n{t3}\n\n"
+            f"largest swarm holding real time once running (skipped < "
             f"{100 * a['hold_threshold']:g} % of control ticks): {a['largest_holding']} robots;"
             f" sizes failing: {a['sizes_failing']}; counting the ticks lost to late starts "
             f"too: {a.get('largest_holding_incl_startup')} robots; with physics and camera at "
@@ -362,9 +451,13 @@ def report(data: dict[str, Any]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--sizes", type=int, nargs="+", default=[4, 8, 12, 16, 24, 32, 48, 64])
-    ap.add_argument("--duration", type=float, default=25.0,
-                    help="s of steady state wanted after the last robot started")
+    ap.add_argument("--sizes", type=int, nargs="+", default=[8, 16, 32, 64])
+    ap.add_argument("--duration", type=float, default=None,
+                    help="s of steady state wanted after the last robot started (default: "
+                         "the generated scenario's whole mission)")
+    ap.add_argument("--hand-camera", action="store_true",
+                    help="the hand-made following camera of the earlier runs, not the "
+                         "derived tiles")
     ap.add_argument("--startup-allowance", type=float, default=0.5, metavar="S",
                     help="s per robot added to the run for late starts (default 0.5: "
                          "start-up takes ~1.3 CPU s per robot, 2 cores, and the launcher's "
@@ -397,9 +490,11 @@ def main(argv: list[str] | None = None) -> int:
         for k in range(args.repeat):
             if data["runs"]:
                 time.sleep(args.cooldown)
-            print(f"scale: launch tree of {n} robots for {args.duration:g} s, run {k + 1} "
+            print(f"scale: launch tree of {n} robots ({args.duration or 'whole mission'} s), "
+                  f"run {k + 1} "
                   f"(load {loadavg()})", file=sys.stderr, flush=True)
-            r = one(n, args.duration, args.startup_allowance, args.seed + k)
+            r = one(n, args.duration, args.startup_allowance, args.seed + k,
+                    hand_camera=args.hand_camera)
             print(f"scale:   skipped {100 * r['missed_frac']:.2f} % of control ticks, "
                   f"{r['cores_used_steady']:.2f} cores in the run", file=sys.stderr, flush=True)
             data["runs"].append(r)

@@ -39,6 +39,9 @@ def register_physics(sub: Subparsers) -> None:
     p.add_argument("--follow-clock", action="store_true",
                    help="without --epoch: take the clock from the master (swarm launch's "
                         "start-up barrier) instead of being it")
+    p.add_argument("--barrier", action="store_true",
+                   help="as clock master: fix t = 0 only once every camera, the leader and "
+                        "every robot of the scenario declared its token (docker compose)")
     p.set_defaults(func=lazy("simulator.physics_node"))
 
 

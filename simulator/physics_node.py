@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 import threading
 import time
 from typing import Any
@@ -41,6 +42,13 @@ from swarm.net.node import (
     summary_line,
 )
 from swarm.net.transport import open_session
+from swarm.ops.barrier import (
+    LEAD_PER_WORKER_S,
+    LEAD_S,
+    StartBarrier,
+    barrier_timeout,
+    process_name,
+)
 from swarm.ops.router import handle_stop_signals
 
 __all__ = ["FormationReferee", "main", "run"]
@@ -103,15 +111,50 @@ class FormationReferee:
         return out
 
 
+def wait_for_workers(session: zenoh.Session, ns: str, scenario: Scenario,
+                     stop: threading.Event) -> float:
+    """Wait until every camera, the leader and every robot declared its token (or the
+    barrier's time limit, swarm/ops/barrier.py); return the epoch to use."""
+    names = {c.index: c.name for c in scenario.cameras}
+    expected = ["leader", *names.values(), *(f"robot{r.id}" for r in scenario.robots)]
+    barrier = StartBarrier(expected, time.time(), barrier_timeout(len(expected) + 1))
+    seen: list[tuple[str, float]] = []
+
+    def on_token(sample: zenoh.Sample) -> None:
+        name = process_name(str(sample.key_expr), names)
+        if name is not None and sample.kind == zenoh.SampleKind.PUT:
+            seen.append((name, time.time()))
+
+    sub = session.liveliness().declare_subscriber(keys.alive_key(ns, keys.ANY, keys.ANY),
+                                                  on_token, history=True)
+    try:
+        while not stop.is_set():
+            for name, at in list(seen):
+                barrier.ready(name, at)
+            if barrier.done(time.time()):
+                break
+            stop.wait(0.05)
+    finally:
+        sub.undeclare()
+    missing = barrier.missing
+    print(f"physics: {len(expected) - len(missing)}/{len(expected)} workers ready after "
+          f"{time.time() - barrier.started:.1f} s" + (f"; not ready: {missing}" if missing
+                                                       else ""), file=sys.stderr, flush=True)
+    return time.time() + LEAD_S + LEAD_PER_WORKER_S * len(expected)
+
+
 def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
          epoch: float | None = None, speed: float | None = None, seed: int = 0,
          duration: float | None = None, watchdog_s: float = WATCHDOG_S,
-         stop: threading.Event | None = None, follow_clock: bool = False) -> dict[str, Any]:
+         stop: threading.Event | None = None, follow_clock: bool = False,
+         barrier: bool = False) -> dict[str, Any]:
     """Run the pool until ``duration`` (simulated s) or ``stop``; return its summary.
 
     Without ``epoch`` physics is the clock master (t = 0 a second from now), unless
     ``follow_clock``: then it declares its token and takes the clock from the master
-    (``swarm launch``'s start-up barrier) like every other process.
+    (``swarm launch``'s start-up barrier) like every other process; or ``barrier``:
+    as master, it fixes t = 0 only once every worker of the scenario is ready
+    (:func:`wait_for_workers`; a compose deployment, whose containers start in any order).
     """
     stop = stop or threading.Event()
     clock = SimClock(epoch if epoch is not None else time.time() + 1.0,
@@ -148,6 +191,10 @@ def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
         token = session.liveliness().declare_token(keys.alive_key(ns, "physics", 0))
         if follow_clock and epoch is None:      # ready: wait at the launcher's barrier
             clock = resolve_clock(session, ns, None, speed, stop=stop)
+            clock_payload[0] = ClockInfo(clock.epoch, clock.speed).encode()
+        elif barrier and epoch is None:         # the clock master holds its own barrier
+            clock = SimClock(wait_for_workers(session, ns, scenario, stop),
+                             speed if speed is not None else 1.0)
             clock_payload[0] = ClockInfo(clock.epoch, clock.speed).encode()
         queryable = session.declare_queryable(keys.clock_key(ns), answer_clock)
         sched = TickSchedule(clock, dt, start_tick=max(0, math.ceil(clock.now() / dt)))
@@ -222,6 +269,7 @@ def run(args: argparse.Namespace) -> int:
     with handle_stop_signals(stop):
         summary = main(session_config(args), scenario, ns=args.ns, epoch=args.epoch,
                        speed=args.speed, seed=args.seed, duration=args.duration,
-                       watchdog_s=args.watchdog, stop=stop, follow_clock=args.follow_clock)
+                       watchdog_s=args.watchdog, stop=stop, follow_clock=args.follow_clock,
+                       barrier=args.barrier)
     print(summary_line("physics", None, summary), flush=True)
     return 0

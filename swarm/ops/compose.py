@@ -5,9 +5,10 @@ service per process of the swarm (router, physics, camera, leader, one per robot
 dashboard), all on one network, each running the project image's ``swarm`` entry
 point as a Zenoh client of ``tcp/router:7447`` in a fixed namespace (the scenario's
 name). Physics is the clock master: in compose the processes start at different
-times, so no ``--epoch`` is given and every other process asks physics' clock
-queryable (``swarm/<ns>/sim/clock``). The committed ``docker-compose.yml`` is this
-output for the default scenario (a test checks it).
+times, so no ``--epoch`` is given; physics fixes t = 0 once every worker of the
+scenario declared its token (``--barrier``, swarm/ops/barrier.py) and every other
+process asks physics' clock queryable (``swarm/<ns>/sim/clock``). The committed
+``docker-compose.yml`` is this output for the default scenario (a test checks it).
 
 The same process table gives the router's access-control policy (docs/DEPLOYMENT.md,
 "Security"): robot ids come from the scenario, so the policy is generated, never
@@ -168,7 +169,8 @@ def services(scenario_arg: str, scenario: Scenario | None = None, *,
         return [*(["--config", conf] if conf else []), "--connect", endpoint, "--ns", ns]
 
     out = [Service("router", "router", ("router", "--config", router_config))]
-    out.append(Service("physics", "physics", ("physics", scenario_arg, *common("physics"))))
+    out.append(Service("physics", "physics", ("physics", scenario_arg, "--barrier",
+                                              *common("physics"))))
     for cam in sc.cameras:      # one process per camera tile (swarm/config/coverage.py)
         tile = ["--tile", str(cam.index)] if len(sc.cameras) > 1 else []
         out.append(Service(cam.name, "camera",
