@@ -422,10 +422,11 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
         barrier_info = barrier.report()
         if not quiet:
             print(f"launch: {barrier_info['ready']}/{barrier_info['expected']} workers ready "
-                  f"after {barrier_info['wait_s']:.1f} s; clock epoch {epoch!r} speed "
-                  f"{speed!r} (simulated t = 0 at the epoch, {duration:g} s of mission)"
+                  f"after {barrier_info['wait_s']:.1f} s"
                   + (f"; not ready: {barrier_info['not_ready']}"
                      if barrier_info["not_ready"] else ""), file=sys.stderr, flush=True)
+            print(f"launch: clock epoch {epoch!r} speed {speed!r} (simulated t = 0 at the "
+                  f"epoch, {duration:g} s of mission)", file=sys.stderr, flush=True)
         workers = ["physics", *(c.name for c in scenario.cameras), "leader",
                    *(f"robot{r.id}" for r in scenario.robots)]
         end_wall = epoch + duration / speed
