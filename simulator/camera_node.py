@@ -20,13 +20,13 @@ import numpy as np
 import zenoh
 
 from simulator.camera import CameraModel, within
-from swarm.config.coverage import split_frame
+from swarm.config.coverage import fix_seq, split_frame
 from swarm.config.scenario import Scenario, load_scenario
 from swarm.errors import SwarmError
 from swarm.net import keys
 from swarm.net.clock import TickSchedule
 from swarm.net.messages import CameraFix, Truth
-from swarm.net.node import Inbox, SeqCounter, resolve_clock, session_config, summary_line
+from swarm.net.node import Inbox, resolve_clock, session_config, summary_line
 from swarm.net.transport import open_session
 from swarm.ops.router import handle_stop_signals
 
@@ -50,7 +50,8 @@ def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
     d_sen = scenario.apf.d_sen
     end_t = scenario.duration_s if duration is None else duration
     inbox = Inbox()
-    seqs = {rid: SeqCounter() for rid in scenario.robot_ids}   # one per key
+    # Sequence numbers from the frame instant (fix_seq): the same in every camera
+    # process, so a robot handed over between tiles keeps its fixes.
     published = 0
     frames = empty = 0
     with open_session(conf) as session:
@@ -80,8 +81,8 @@ def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
                 near = [(j, *map(float, p)) for j, p in within(rid, fixes, d_sen).items()]
                 seen = [o.name for o in scenario.obstacles
                         if o.distance(fix.p, 0.0)[0] < d_sen]
-                pubs[rid].put(CameraFix(rid, seqs[rid](), truth.t, tuple(fix.p), tuple(fix.std),
-                                        near, seen).encode())
+                pubs[rid].put(CameraFix(rid, fix_seq(clock.wall_of(truth.t)), truth.t,
+                                        tuple(fix.p), tuple(fix.std), near, seen).encode())
                 published += 1
         token.undeclare()
         sub.undeclare()

@@ -14,6 +14,7 @@ from simulator.camera import CameraModel
 from swarm.config.camera import CameraSpec
 from swarm.config.coverage import (
     CameraTile,
+    fix_seq,
     marker_half_m,
     required_points,
     sample_path,
@@ -23,6 +24,7 @@ from swarm.config.coverage import (
 from swarm.config.generate import generate_tree
 from swarm.config.scenario import load_scenario, parse_scenario
 from swarm.errors import ScenarioError
+from swarm.net.receive import SeqGuard
 
 POOL = yaml.safe_load((Path(__file__).resolve().parent.parent / "swarm" / "config"
                        / "scenarios" / "paper_pool.yaml").read_text(encoding="utf-8"))
@@ -60,14 +62,18 @@ def test_every_point_has_exactly_one_owner_and_views_overlap() -> None:
 def test_a_robot_crossing_tiles_keeps_one_fix_per_frame() -> None:
     """A robot driven across the boundary of two tiles, each its own CameraModel: every
     frame exactly one camera reports it (in the overlap both detect it, only the owner
-    reports), and the fix is accurate. Kills: reporting every detection (two fixes in
-    the overlap), ownership by view instead of core (a gap or a double), a view not
-    grown by the margin (no detection near the edge)."""
+    reports), the fix is accurate, and the robot's receiver accepts it after the hand-
+    over. Kills: reporting every detection (two fixes in the overlap), ownership by view
+    instead of core (a gap or a double), a view not grown by the margin (no detection
+    near the edge), a fix_seq that is not the frame instant's (the new camera's fixes
+    dropped as stale after the hand-over; camera_node numbers its fixes with it)."""
     tiles = _two_tiles()
     models = [CameraModel(t.spec, 5, seed=k) for k, t in enumerate(tiles)]
+    guard = SeqGuard()      # the robot's receiver: drops a fix not newer than the last
     both_detected = 0
-    for x in np.linspace(-2.0, 2.0, 41):           # the cores meet at x = 0
+    for k, x in enumerate(np.linspace(-2.0, 2.0, 41)):     # the cores meet at x = 0
         truth = {3: np.array([x, 0.3, 0.0])}
+        frame_wall = 1.8e9 + 0.1 * k
         reported = []
         detected = 0
         for tile, model in zip(tiles, models):
@@ -77,6 +83,9 @@ def test_a_robot_crossing_tiles_keeps_one_fix_per_frame() -> None:
             fixes = model.observe({i: np.asarray(p) for i, p in in_view.items()})
             detected += 3 in fixes
             reported += [fixes[i] for i in fixes if i in owned]
+            # ... and the robot accepts each reported fix, whichever camera sent it
+            assert all(guard.accept(("camera", 3), fix_seq(frame_wall))
+                       for i in fixes if i in owned), x
         assert len(reported) == 1, x
         assert np.linalg.norm(reported[0].p[:2] - truth[3][:2]) < 0.02, x
         both_detected += detected == 2

@@ -53,6 +53,7 @@ __all__ = [
     "CameraTile",
     "camera_setup",
     "check_coverage",
+    "fix_seq",
     "marker_half_m",
     "required_points",
     "sample_path",
@@ -136,6 +137,19 @@ def split_frame(tile: CameraTile, positions: Mapping[int, Sequence[float]]
     in_view = {i: p for i, p in positions.items() if tile.sees(float(p[0]), float(p[1]), m)}
     owned = {i for i, p in in_view.items() if tile.owns(float(p[0]), float(p[1]))}
     return in_view, owned
+
+
+def fix_seq(frame_wall_s: float) -> int:
+    """Sequence number of a camera fix: the frame instant's wall time in µs.
+
+    The same for every camera process, so that a robot handed over from one tile's
+    camera to the next keeps having its fixes accepted (receivers drop a sample whose
+    sequence number is not above the last one of its key, swarm/net/receive.py): per
+    process counters would start at unrelated values, and the new camera's fixes would
+    all look stale. Increasing across a camera's restart too (wall time), and a second
+    fix of the same frame instant is dropped as a duplicate.
+    """
+    return int(round(frame_wall_s * 1e6))
 
 
 def marker_half_m(spec: CameraSpec) -> float:
