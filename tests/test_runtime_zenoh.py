@@ -74,8 +74,9 @@ def test_continuous_trigger_sends_state_every_tick(tmp_path: Path) -> None:
     for rid, r in s["robots"].items():
         # Against the control ticks the robot ran; a loaded machine may make a process
         # skip ticks it is late for, which the summary reports separately.
-        # Ticks before its first camera fix and its parent's first state it only waits.
-        ran = r["executed_ticks"] - r["waiting_ticks"]
+        # Ticks before its first camera fix and its parent's first state it only waits
+        # (executed_ticks counts the ticks that ran control only).
+        ran = r["executed_ticks"]
         assert r["waiting_ticks"] <= 0.05 * r["ticks"], (rid, r)
         assert abs(r["state_msgs"] - ran) <= 0.02 * ran, (rid, r)
         assert r["missed_ticks"] <= 0.1 * r["ticks"], (rid, r)

@@ -47,6 +47,10 @@ def test_too_few_executed_ticks_and_no_convergence_are_reported() -> None:
                           tolerance_m=0.2) == []
     assert "left no summary" in robot_failures(4, {"summary_missing": True},
                                                duration_s=1.0)[0]
+    # restarted at tick 100: judged over its last process' 740 ticks (700 run: 95 %)
+    restarted = {**GOOD, "executed_ticks": 700, "missed_ticks": 100, "unjudged_ticks": 100,
+                 "waiting_ticks": 40}
+    assert robot_failures(2, restarted, duration_s=42.0) == []
 
 
 def test_reduction_counts_only_ticks_that_ran_control() -> None:

@@ -477,6 +477,7 @@ def build_summary(scenario: Scenario, trigger: str, duration: float, speed: floa
         wire = json.loads(wire_file.read_text())
     wire_robots = wire.get("robots", {})
     ticks = int(round(duration * scenario.tick_hz))
+    restarts = {c.name: c.restarts for c in sup.children}
     robots: dict[str, Any] = {}
     triggering: set[str] = set()
     for r in scenario.robots:
@@ -503,6 +504,8 @@ def build_summary(scenario: Scenario, trigger: str, duration: float, speed: floa
             "localized_t": own.get("localized_t"),
             "summary_missing": not own,
             "started_t": own.get("started_t"),
+            "unjudged_ticks": (int(round((own.get("started_t") or 0.0) * scenario.tick_hz))
+                               if restarts.get(f"robot{r.id}") else 0),
             "own_state_msgs": own.get("state_msgs", 0),
             "keepalive_msgs": own.get("keepalive_msgs", 0),
             "injected_loss": own.get("injected_loss", 0),

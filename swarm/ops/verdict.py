@@ -75,7 +75,8 @@ def robot_failures(robot_id: int | str, r: Mapping[str, Any], *, duration_s: flo
     r : Mapping
         The robot's summary: ``ticks``, ``executed_ticks``, ``waiting_ticks``,
         ``missed_ticks`` (optional), ``localized_t`` (optional: absent means localized,
-        as in an engine run without a camera), ``final_error_m``.
+        as in an engine run without a camera), ``final_error_m``; ``unjudged_ticks``
+        (optional): ticks before the start of a restarted robot's last process.
     duration_s : float
         Simulated length of the run, s (for "no camera fix in 42 s").
     tolerance_m : float
@@ -96,11 +97,14 @@ def robot_failures(robot_id: int | str, r: Mapping[str, Any], *, duration_s: flo
     if "localized_t" in r and r["localized_t"] is None:
         return [f"{name} never localized: no camera fix in {duration_s:.0f} s"]
     out = []
-    ticks = int(r.get("ticks", 0))
+    # A robot the supervisor restarted is judged over its last process' ticks: the killed
+    # one left no counts (its death and restart are in the summary, and printed).
+    unjudged = int(r.get("unjudged_ticks", 0))
+    ticks = int(r.get("ticks", 0)) - unjudged
     executed = int(r.get("executed_ticks", 0))
     if ticks > 0 and executed < min_executed * ticks:
         waiting = int(r.get("waiting_ticks", 0))
-        missed = int(r.get("missed_ticks", max(0, ticks - executed - waiting)))
+        missed = int(r.get("missed_ticks", max(0, ticks - executed - waiting))) - unjudged
         why = []
         if waiting:
             why.append(f"{waiting} waiting for a fix or its parent's state")
