@@ -24,6 +24,7 @@ import yaml
 
 from swarm.config import schema
 from swarm.config.camera import CameraSpec
+from swarm.config.coverage import CameraTile, camera_setup, sample_path
 from swarm.config.validate import convert, drop_nulls, parse_angle
 from swarm.control.controller import RobotController
 from swarm.control.graph import FormationGraph, Link, gamma_bound
@@ -36,6 +37,7 @@ from swarm.control.trigger import TriggerParams, parse_policy
 from swarm.errors import ConfigError, GraphError, ScenarioError
 
 __all__ = [
+    "DEFAULT_TOLERANCE_M",
     "LeaderSpec",
     "LocalizationSpec",
     "PhysicsSpec",
@@ -45,6 +47,11 @@ __all__ = [
     "load_scenario",
     "parse_scenario",
 ]
+
+
+DEFAULT_TOLERANCE_M = schema.DEFAULT_TOLERANCE_M
+"""Final formation error (m) below which a robot counts as converged, unless the scenario
+gives ``tolerance_m``."""
 
 
 @dataclass(frozen=True)
@@ -154,6 +161,10 @@ class Scenario:
     localization: LocalizationSpec
     camera: CameraSpec
     raw: Mapping[str, Any] = field(repr=False, compare=False, default_factory=dict)
+    tolerance_m: float = DEFAULT_TOLERANCE_M
+    cameras: tuple[CameraTile, ...] = ()
+    """The camera processes (swarm/config/coverage.py): one, or the tiles of a large pool;
+    ``camera`` is the first one's spec."""
 
     @property
     def tick(self) -> float:
@@ -347,13 +358,21 @@ def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
     localization = LocalizationSpec(**msgspec.structs.asdict(f.localization))
     camera_values = msgspec.structs.asdict(f.camera)
     camera = CameraSpec.from_mapping(camera_values, f"{source}.camera")
+    # The derived set-up needs what the file gave (not the defaults filled in).
+    camera_section = dict(data.get("camera") or {})
+    offsets = desired_positions(graph, link_specs)
+    cameras = camera_setup(
+        camera_section, camera, tank=tank, path=sample_path(leader.trajectory()),
+        offsets={r.id: offsets[r.id] for r in robots},
+        initial={r.id: r.initial for r in robots}, d_r=apf.d_r,
+        max_radius=max(r.radius for r in robots), where=f"{source}.camera")
     return Scenario(
         name=f.name, description=f.description, source=source, tick_hz=f.tick_hz,
         settle_s=f.settle_s, planar=f.planar, robots=tuple(robots), leader=leader,
         link_ends=tuple(link_ends), links=tuple(link_specs), graph=graph,
         obstacles=tuple(obstacles), tank=tank, control=control, apf=apf, trigger=trigger,
-        pendulum=pendulum, physics=physics, localization=localization, camera=camera,
-        raw=dict(data))
+        pendulum=pendulum, physics=physics, localization=localization,
+        camera=cameras[0].spec, raw=dict(data), tolerance_m=f.tolerance_m, cameras=cameras)
 
 
 def _robots(f: schema.ScenarioFile, source: str) -> list[RobotSpec]:
