@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 import threading
 import time
 from contextlib import ExitStack
@@ -33,13 +34,60 @@ from swarm.control.linkage import cumulative_angles, desired_edge
 from swarm.net import keys
 from swarm.net.clock import SimClock, TickSchedule
 from swarm.net.messages import POS_MAX, ClockInfo, Command, RobotState, Truth
-from swarm.net.node import Inbox, Liveness, SeqCounter, session_config, summary_line
+from swarm.net.node import (
+    Inbox,
+    Liveness,
+    SeqCounter,
+    resolve_clock,
+    session_config,
+    summary_line,
+)
 from swarm.net.transport import open_session
+from swarm.ops.barrier import (
+    LEAD_PER_WORKER_S,
+    LEAD_S,
+    StartBarrier,
+    barrier_timeout,
+    process_name,
+)
 from swarm.ops.router import handle_stop_signals
 
 __all__ = ["FormationReferee", "PhysicsProcess", "main", "run"]
 
 WATCHDOG_S = 0.2  # s of simulated time after a robot's liveliness loss before it is stopped
+MAX_CATCHUP = 50  # physics steps integrated at once after the process fell behind
+
+
+def wait_for_workers(session: zenoh.Session, ns: str, scenario: Scenario,
+                     stop: threading.Event) -> float:
+    """Wait until every camera, the leader and every robot declared its token (or the
+    barrier's time limit, swarm/ops/barrier.py); return the epoch to use."""
+    names = {c.index: c.name for c in scenario.cameras}
+    expected = ["leader", *names.values(), *(f"robot{r.id}" for r in scenario.robots)]
+    barrier = StartBarrier(expected, time.time(), barrier_timeout(len(expected) + 1))
+    seen: list[tuple[str, float]] = []
+
+    def on_token(sample: zenoh.Sample) -> None:
+        name = process_name(str(sample.key_expr), names)
+        if name is not None and sample.kind == zenoh.SampleKind.PUT:
+            seen.append((name, time.time()))
+
+    sub = session.liveliness().declare_subscriber(keys.alive_key(ns, keys.ANY, keys.ANY),
+                                                  on_token, history=True)
+    try:
+        while not stop.is_set():
+            for name, at in list(seen):
+                barrier.ready(name, at)
+            if barrier.done(time.time()):
+                break
+            stop.wait(0.05)
+    finally:
+        sub.undeclare()
+    missing = barrier.missing
+    print(f"physics: {len(expected) - len(missing)}/{len(expected)} workers ready after "
+          f"{time.time() - barrier.started:.1f} s" + (f"; not ready: {missing}" if missing
+                                                       else ""), file=sys.stderr, flush=True)
+    return time.time() + LEAD_S + LEAD_PER_WORKER_S * len(expected)
 
 
 class FormationReferee:
@@ -107,12 +155,23 @@ class PhysicsProcess:
     ----------
     watchdog_s : float
         Simulated s after a robot's liveliness loss before it is brought to a stop.
+    clock_from : {None, "master", "barrier"}
+        None: ``clock`` is final (physics is the clock master). ``"master"``: take the
+        clock from the master once declared (``swarm launch``'s start-up barrier).
+        ``"barrier"``: as master, fix t = 0 only once every worker of the scenario is
+        ready (:func:`wait_for_workers`; a compose deployment). Until then the clock
+        queryable answers nothing.
     """
 
     def __init__(self, scenario: Scenario, clock: SimClock, *, ns: str = "default",
-                 seed: int = 0, watchdog_s: float = WATCHDOG_S) -> None:
+                 seed: int = 0, watchdog_s: float = WATCHDOG_S,
+                 clock_from: str | None = None) -> None:
         self.scenario = scenario
         self.clock = clock
+        self.clock_from = clock_from
+        self.clock_final = clock_from is None
+        self.t_prev: float | None = None
+        self.caught_up = 0
         self.ns = ns
         self.watchdog_s = watchdog_s
         self.physics = build_physics(scenario, seed)
@@ -135,7 +194,18 @@ class PhysicsProcess:
         self.sched: TickSchedule | None = None
 
     def _answer_clock(self, query: zenoh.Query) -> None:
-        query.reply(keys.clock_key(self.ns), self.clock_payload)
+        if self.clock_final:
+            query.reply(keys.clock_key(self.ns), self.clock_payload)
+
+    def settle_clock(self, session: zenoh.Session, stop: threading.Event) -> None:
+        """Fix the clock as ``clock_from`` says (after :meth:`declare`: the token is up)."""
+        if self.clock_from == "master":
+            self.clock = resolve_clock(session, self.ns, None, self.clock.speed, stop=stop)
+        elif self.clock_from == "barrier":
+            self.clock = SimClock(wait_for_workers(session, self.ns, self.scenario, stop),
+                                  self.clock.speed)
+        self.clock_payload = ClockInfo(self.clock.epoch, self.clock.speed).encode()
+        self.clock_final = True
 
     def declare(self, session: zenoh.Session, stack: ExitStack) -> None:
         """Declare the subscribers, clock queryable, truth publisher and token into ``stack``."""
@@ -170,10 +240,17 @@ class PhysicsProcess:
         """One tick: actuate, step the pool, publish the truth, score the formation."""
         self.actuate()
         dt, state, physics = self.dt, self.state, self.physics
-        report = physics.step(state, self.u, dt)
-        for a, b in report.new_contacts:
-            if len(self.contact_log) < 50:
-                self.contact_log.append({"t": t + dt, "a": a, "b": b})
+        # A late process skips ticks (TickSchedule); the pool must not stand still
+        # meanwhile: integrate the skipped steps too (at most MAX_CATCHUP).
+        steps = (1 if self.t_prev is None
+                 else max(1, min(MAX_CATCHUP, round((t - self.t_prev) / dt))))
+        self.caught_up += steps - 1
+        self.t_prev = t
+        for _ in range(steps):
+            report = physics.step(state, self.u, dt)
+            for a, b in report.new_contacts:
+                if len(self.contact_log) < 50:
+                    self.contact_log.append({"t": t + dt, "a": a, "b": b})
         assert self.pub is not None
         self.pub.put(Truth(self.seq(), t + dt, self.ids, [tuple(p) for p in state.p],
                            [tuple(v) for v in state.v], physics.contacts,
@@ -201,6 +278,7 @@ class PhysicsProcess:
         with ExitStack() as stack:
             session = stack.enter_context(open_session(conf))
             self.declare(session, stack)
+            self.settle_clock(session, stop)
             self.sched = TickSchedule(self.clock, self.dt,
                                       start_tick=max(0, math.ceil(self.clock.now() / self.dt)))
             while True:
@@ -218,6 +296,7 @@ class PhysicsProcess:
             "min_clearance_m": float(self.physics.min_clearance),
             "truth_msgs": self.truth_msgs,
             "missed_ticks": self.sched.missed if self.sched is not None else 0,
+            "steps_caught_up": self.caught_up,
             "watchdog_stops": self.watchdog_stops,
             "dropped": self.inbox.drops.as_dict(),
             "robots": self.referee.summary(end_t),
@@ -229,12 +308,21 @@ class PhysicsProcess:
 def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
          epoch: float | None = None, speed: float | None = None, seed: int = 0,
          duration: float | None = None, watchdog_s: float = WATCHDOG_S,
-         stop: threading.Event | None = None) -> dict[str, Any]:
-    """Run the pool until ``duration`` (simulated s) or ``stop``; return its summary."""
+         stop: threading.Event | None = None, follow_clock: bool = False,
+         barrier: bool = False) -> dict[str, Any]:
+    """Run the pool until ``duration`` (simulated s) or ``stop``; return its summary.
+
+    Without ``epoch`` physics is the clock master (t = 0 a second from now), unless
+    ``follow_clock`` (take it from ``swarm launch``'s barrier) or ``barrier`` (as master,
+    wait for every worker first); see :class:`PhysicsProcess`.
+    """
     clock = SimClock(epoch if epoch is not None else time.time() + 1.0,
                      speed if speed is not None else 1.0)
     end_t = scenario.duration_s if duration is None else duration
-    pool = PhysicsProcess(scenario, clock, ns=ns, seed=seed, watchdog_s=watchdog_s)
+    clock_from = None if epoch is not None else (
+        "master" if follow_clock else "barrier" if barrier else None)
+    pool = PhysicsProcess(scenario, clock, ns=ns, seed=seed, watchdog_s=watchdog_s,
+                          clock_from=clock_from)
     return pool.run(conf, end_t, stop=stop)
 
 
@@ -245,6 +333,7 @@ def run(args: argparse.Namespace) -> int:
     with handle_stop_signals(stop):
         summary = main(session_config(args), scenario, ns=args.ns, epoch=args.epoch,
                        speed=args.speed, seed=args.seed, duration=args.duration,
-                       watchdog_s=args.watchdog, stop=stop)
+                       watchdog_s=args.watchdog, stop=stop, follow_clock=args.follow_clock,
+                       barrier=args.barrier)
     print(summary_line("physics", None, summary), flush=True)
     return 0
