@@ -164,6 +164,7 @@ class RobotProcess:
         self.last_event: tuple | None = None   # fields of the last state sent at an event
         self.last_event_t = self.last_sent_t = -1.0
         self.rejoined_t: float | None = None
+        self.localized_t: float | None = None   # tick of the first camera fix
 
     # -- Zenoh --------------------------------------------------------------------------
     def _on_parent_state(self, msg: Any) -> None:
@@ -219,6 +220,8 @@ class RobotProcess:
                 self.kf.update(z, np.maximum(np.array(fix.std), 1e-4))
             near = fix.near
             frame_t = fix.t
+            if self.localized_t is None:
+                self.localized_t = t
         if not near:
             latest = self.inbox.get("camera", self.robot_id)
             near = latest.near if isinstance(latest, CameraFix) else ()
@@ -279,7 +282,7 @@ class RobotProcess:
         p_hat = loc.p_hat
         if p_hat is None or parent is None:
             self.counts.waiting_ticks += 1      # not localized, or no parent state yet
-        if p_hat is None:
+        if p_hat is None:       # not localized: hold still (never steer blind)
             d = self.ctrl.step(t, np.array(self.spec.initial), None, children, near)
         else:
             d = self.ctrl.step(t, p_hat, parent, children, near)
@@ -373,6 +376,8 @@ class RobotProcess:
         return {
             "ticks": c.ticks, "scheduled_ticks": int(round(end_t * self.scenario.tick_hz)),
             "missed_ticks": self.sched.missed if self.sched is not None else 0,
+            "executed_ticks": c.ticks - self.counts.waiting_ticks,
+            "localized_t": self.localized_t,
             "events": c.events, "avoidance_ticks": c.avoidance_ticks, "updates": ctrl.updates,
             **asdict(self.counts), "dropped": self.inbox.drops.as_dict(),
             "injected_loss": self.loss.dropped if self.loss is not None else 0,
