@@ -11,8 +11,8 @@ engine. Around it, this shell does the I/O of a real robot:
 * neighbours: the last state its parent broadcast (and its children's, which law (14)
   needs in avoidance mode); a late joiner asks the publishers' queryables for them;
 * output: its state **only at an event** (every tick in avoidance mode), an actuation
-  command **only when its control changes**, telemetry at a low rate, and a liveliness
-  token while it lives.
+  command **only when its control changes**, telemetry on a mode change or every 5 s,
+  and a liveliness token while it lives.
 """
 
 from __future__ import annotations
@@ -44,12 +44,12 @@ from swarm.net.node import (
     session_config,
     summary_line,
 )
+from swarm.net.telemetry import TelemetryGate
 from swarm.net.transport import open_session
 from swarm.ops.router import handle_stop_signals
 
 __all__ = ["LatencyStats", "main", "neighbour_state", "run"]
 
-TELEMETRY_HZ = 5.0  # Hz of simulated time
 REJOIN_M = 0.1      # m: a (re)started robot has joined once its link error is below this
 
 
@@ -185,7 +185,7 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
         first_tick = max(0, math.ceil(clock.now() / dt))
         sched = TickSchedule(clock, dt, start_tick=first_tick)
         sched.missed = first_tick       # a late start misses the ticks before it
-        next_tel = 0.0
+        tel_gate = TelemetryGate()      # on mode change, else a 5 s heartbeat
         last_event_t = last_sent_t = -1.0
         rejoined_t: float | None = None
         while True:
@@ -269,8 +269,7 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
                 if frame_t is not None:
                     frame_latency.add(time.time() - clock.wall_of(frame_t))
             u_prev = np.array(d.u)
-            if t >= next_tel and p_hat is not None and parent is not None:
-                next_tel = t + 1.0 / TELEMETRY_HZ
+            if p_hat is not None and parent is not None and tel_gate.due(t, int(d.avoidance)):
                 c = ctrl.counters
                 link = ctrl.link_display(p_hat, parent, t)
                 pub_tel.put(Telemetry(

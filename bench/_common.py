@@ -195,6 +195,46 @@ def with_turns(raw: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def chain_scenario(n_robots: int, seed: int = 0) -> tuple[dict[str, Any], str]:
+    """A generated chain of ``n_robots`` (``generate_tree(n, seed, branching=1)``)."""
+    from swarm.config.generate import generate_tree
+
+    raw = copy.deepcopy(dict(generate_tree(n_robots, seed, branching=1).raw))
+    raw["name"] = f"chain{n_robots}"
+    return raw, f"swarm.config.generate.generate_tree({n_robots}, {seed}, branching=1)"
+
+
+CROSS_CURRENT = (0.0, 0.03, 0.0)
+"""m/s: a steady current across the generated trees' straight path (+x), for
+:func:`with_current`."""
+
+
+def with_current(raw: dict[str, Any], mean: Sequence[float] = CROSS_CURRENT) -> dict[str, Any]:
+    """A copy of a scenario with a steady current ``mean`` (m/s, no random part)."""
+    out = copy.deepcopy(raw)
+    phys = out.setdefault("physics", {})
+    phys["current"] = {**phys.get("current", {}), "mean": [float(v) for v in mean], "std": 0.0}
+    out["name"] = f"{out['name']}cross"
+    return out
+
+
+def frontier_scenario(name: str, seed: int = 0) -> tuple[dict[str, Any], str]:
+    """A frontier scenario by name: a shipped one, ``treeN``, ``treeNturn``, ``treeNcross``
+    (steady cross current :data:`CROSS_CURRENT`) or ``chainN``."""
+    if name.startswith("chain"):
+        return chain_scenario(int(name[5:]), seed)
+    if name.startswith("tree"):
+        body = name[4:]
+        mod = next((m for m in ("turn", "cross") if body.endswith(m)), "")
+        raw, gen = tree_scenario(int(body.removesuffix(mod) if mod else body), seed)
+        if mod == "turn":
+            return with_turns(raw), f"{gen} + bench._common.with_turns"
+        if mod == "cross":
+            return with_current(raw), f"{gen} + bench._common.with_current{CROSS_CURRENT}"
+        return raw, gen
+    return raw_scenario(name), f"swarm/config/scenarios/{name}.yaml"
+
+
 def fallback_tree(n_robots: int, seed: int = 0, spacing: float = 1.2) -> dict[str, Any]:
     """A wedge of ``n_robots`` behind a virtual leader, each row hanging off the one ahead.
 

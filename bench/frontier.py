@@ -2,11 +2,14 @@
 
 For each scenario (``paper_sim``; ``tree20``, a generated tree of 20 robots
 (``swarm.config.generate.generate_tree(20, 0)``, straight leader path); ``tree20turn``, the same
-tree with a leader path of four 45° turns), the in-process engine runs the whole mission
-for
+tree with a leader path of four 45° turns; ``chain10``, a generated chain of 10;
+``tree20cross``, tree20 in a steady 3 cm/s current across its path), the in-process engine
+runs the whole mission for
 
 - the **event** trigger over a grid of ``σ``, ``γ`` (up to the graph's bound, eq. (10))
   and the floor ``c0``;
+- the **predictive** trigger (docs/PREDICTIVE.md) over a grid of its ``ρ``, ``floor``,
+  ``pred`` (fractions of the link length) and static / dynamic (``θ``);
 - **periodic** sampling over a sweep of periods;
 - **continuous** control (an update every tick).
 
@@ -20,7 +23,7 @@ errors, the mean error over the whole run (transient included).
 front (the fewest messages periodic needs for a given error, log-log linear between its
 points) at each event point's error: ``ratio = periodic messages / event messages``.
 
-    .venv/bin/python bench/frontier.py            # full sweep, three scenarios (~4 min on 2 cores)
+    .venv/bin/python bench/frontier.py            # full sweep, five scenarios (~15 min on 2 cores)
     .venv/bin/python bench/frontier.py --quick    # small sweep, paper_sim only (~10 s)
 
 Writes ``bench/results/frontier[_quick].json`` and ``frontier[_quick].png``, prints a
@@ -45,16 +48,23 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import (
     RESULTS,
     build,
+    frontier_scenario,
     machine_info,
     md_table,
-    raw_scenario,
-    tree_scenario,
     variant,
-    with_turns,
     write_results,
 )
 
 from swarm.control.graph import gamma_bound
+from swarm.control.trigger import PredictiveParams
+
+FAMILIES = ("event", "predictive", "periodic", "continuous")
+SCENARIOS = ["paper_sim", "tree20", "tree20turn", "chain10", "tree20cross"]
+PRED_KEYS = ("rho", "floor", "pred", "theta")
+_PD = PredictiveParams()
+DEFAULT_PREDICTIVE = {"rho": _PD.rho, "floor": _PD.floor, "pred": _PD.pred,
+                      "theta": None if math.isinf(_PD.theta) else _PD.theta}
+"""The predictive trigger's documented defaults (``theta`` None = the static rule)."""
 
 FULL = {
     "sigma": [0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0],
@@ -62,12 +72,20 @@ FULL = {
     "c0": [0.0, 0.005, 0.01, 0.02, 0.05, 0.1],
     "periods": [0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.6, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0,
                 2.5, 3.0, 4.0, 5.0],
+    "rho": [0.25, 0.5, 1.0],
+    "floor": [0.002, 0.005, 0.01, 0.02, 0.04],
+    "pred": [0.005, 0.01, 0.02],
+    "theta": [None, 1.0],
 }
 QUICK = {
     "sigma": [0.1, 1.0],
     "gamma": [0.2],
     "c0": [0.005, 0.02],
     "periods": [0.2, 1.0, 3.0],
+    "rho": [0.5],
+    "floor": [0.005, 0.01],
+    "pred": [0.01],
+    "theta": [None],
 }
 
 
@@ -85,10 +103,12 @@ def run_point(task: dict[str, Any]) -> dict[str, Any]:
     errs = np.array(eng.err_hist)                      # (ticks, robots)
     updates = np.array([r["updates"] for r in robots], dtype=float)
     ticks = np.array([r["ticks"] for r in robots], dtype=float)
+    wire = np.array([r["publishes"] + r["commands"] for r in robots], dtype=float)
     return {
         "scenario": task["scenario"], "family": task["family"], "trigger": task["trigger"],
         **task["params"],
         "msgs_per_robot": float(updates.mean()),
+        "wire_msgs_per_robot": float(wire.mean()),          # state + command messages
         "msgs_total": int(updates.sum()),
         "ticks_per_robot": float(ticks.mean()),
         "reduction": float(1.0 - updates.sum() / ticks.sum()),
@@ -101,27 +121,51 @@ def run_point(task: dict[str, Any]) -> dict[str, Any]:
     }
 
 
-def tasks_for(name: str, raw: dict[str, Any], grid: dict[str, list[float]], noise: bool,
-              seed: int) -> list[dict[str, Any]]:
-    """Every run of one scenario: event grid, periodic sweep, continuous."""
+def predictive_variant(raw: dict[str, Any], params: dict[str, Any]) -> dict[str, Any]:
+    """A copy of a scenario mapping with ``trigger.predictive`` set to ``params``."""
+    out = variant(raw)
+    out["trigger"]["predictive"] = {k: v for k, v in params.items()}
+    return out
+
+
+def tasks_for(name: str, raw: dict[str, Any], grid: dict[str, list[Any]], noise: bool,
+              seed: int, families: tuple[str, ...] = FAMILIES) -> list[dict[str, Any]]:
+    """Every run of one scenario: event grid, predictive grid, periodic sweep, continuous."""
     sc = build(raw)
     bound = gamma_bound(sc.graph.laplacian())
     gammas = sorted({min(g, bound) for g in grid["gamma"]})
     base = {"scenario": name, "seed": seed, "noise": noise}
     out = []
-    for sigma, gamma, c0 in itertools.product(grid["sigma"], gammas, grid["c0"]):
-        out.append({**base, "family": "event", "trigger": "event",
-                    "raw": variant(raw, sigma=sigma, gamma=gamma, c0=c0),
-                    "params": {"sigma": sigma, "gamma": gamma, "c0": c0}})
+    if "event" in families:
+        for sigma, gamma, c0 in itertools.product(grid["sigma"], gammas, grid["c0"]):
+            out.append({**base, "family": "event", "trigger": "event",
+                        "raw": variant(raw, sigma=sigma, gamma=gamma, c0=c0),
+                        "params": {"sigma": sigma, "gamma": gamma, "c0": c0}})
+    if "predictive" in families:
+        combos = [dict(zip(PRED_KEYS, c)) for c in itertools.product(
+            *(grid[k] for k in PRED_KEYS))]
+        if DEFAULT_PREDICTIVE not in combos:
+            combos.append(dict(DEFAULT_PREDICTIVE))
+        for params in combos:
+            out.append({**base, "family": "predictive", "trigger": "predictive",
+                        "raw": predictive_variant(raw, params), "params": params})
     tick = 1.0 / sc.tick_hz
-    for period in grid["periods"]:
+    for period in (grid["periods"] if "periodic" in families else ()):
         if period < tick - 1e-12:
             continue
         out.append({**base, "family": "periodic", "trigger": f"periodic:{period:g}",
                     "raw": raw, "params": {"period": period}})
-    out.append({**base, "family": "continuous", "trigger": "continuous", "raw": raw,
-                "params": {}})
+    if "continuous" in families:
+        out.append({**base, "family": "continuous", "trigger": "continuous", "raw": raw,
+                    "params": {}})
     return out
+
+
+def is_default(p: dict[str, Any], default: dict[str, Any]) -> bool:
+    """Whether a point was run at the given parameters (None matches None)."""
+    return all((p.get(k) is None and v is None) or (
+        p.get(k) is not None and v is not None and abs(p[k] - v) < 1e-12)
+        for k, v in default.items())
 
 
 def pareto(points: list[dict[str, Any]], err_key: str) -> list[dict[str, Any]]:
@@ -165,34 +209,44 @@ def periodic_err_at(points: list[dict[str, Any]], msgs: float, err_key: str) -> 
     return float(math.exp(np.interp(math.log(msgs), xs, ys)))
 
 
-def compare(points: list[dict[str, Any]], err_key: str,
-            default: dict[str, float]) -> dict[str, Any]:
-    """How many times fewer messages the event trigger needs than periodic, at equal error."""
-    per_front = pareto([p for p in points if p["family"] == "periodic"], err_key)
-    ev = [p for p in points if p["family"] == "event"]
+def compare(points: list[dict[str, Any]], err_key: str, default: dict[str, Any],
+            family: str = "event", msgs_key: str = "msgs_per_robot") -> dict[str, Any]:
+    """How many times fewer messages ``family`` needs than periodic, at equal error.
+
+    For each point of the family's Pareto front, periodic's messages at the same error
+    (its own Pareto front, log-log interpolation, no extrapolation), ``ratio = periodic /
+    family``. ``default`` picks the family's point at its default parameters.
+    """
+    per_pts = [p for p in points if p["family"] == "periodic"]
+    if msgs_key != "msgs_per_robot":
+        per_pts = [{**p, "msgs_per_robot": p[msgs_key]} for p in per_pts]
+    per_front = pareto(per_pts, err_key)
+    ev = [p if msgs_key == "msgs_per_robot" else {**p, "msgs_per_robot": p[msgs_key]}
+          for p in points if p["family"] == family]
+    keys = list(default)
     ev_front = pareto(ev, err_key)
+    all_pts = [p for p in points if p["family"] != "periodic"] + per_pts
     rows = []
     for p in ev_front:
         m = periodic_msgs_at(per_front, p[err_key], err_key)
-        e = periodic_err_at(points, p["msgs_per_robot"], err_key)
-        rows.append({"sigma": p["sigma"], "gamma": p["gamma"], "c0": p["c0"],
+        e = periodic_err_at(all_pts, p["msgs_per_robot"], err_key)
+        rows.append({**{k: p.get(k) for k in keys},
                      "err": p[err_key], "event_msgs": p["msgs_per_robot"],
                      "periodic_msgs": m, "ratio": None if m is None else m / p["msgs_per_robot"],
                      "periodic_err_same_msgs": e,
                      "err_ratio": None if e is None else e / max(p[err_key], 1e-9)})
     ratios = [r["ratio"] for r in rows if r["ratio"] is not None]
     err_ratios = [r["err_ratio"] for r in rows if r["err_ratio"] is not None]
-    dflt = next((p for p in ev if all(abs(p[k] - v) < 1e-12 for k, v in default.items())),
-                None)
+    dflt = next((p for p in ev if is_default(p, default)), None)
     dflt_cmp = None
     if dflt is not None:
         m = periodic_msgs_at(per_front, dflt[err_key], err_key)
-        e = periodic_err_at(points, dflt["msgs_per_robot"], err_key)
+        e = periodic_err_at(all_pts, dflt["msgs_per_robot"], err_key)
         dflt_cmp = {"err": dflt[err_key], "event_msgs": dflt["msgs_per_robot"],
                     "periodic_msgs": m, "ratio": None if m is None else m / dflt["msgs_per_robot"],
                     "periodic_err_same_msgs": e,
                     "err_ratio": None if e is None else e / max(dflt[err_key], 1e-9)}
-    return {"event_front": rows, "periodic_front": [
+    return {"family": family, "msgs_key": msgs_key, "event_front": rows, "periodic_front": [
                 {"period": p["period"], "err": p[err_key], "msgs": p["msgs_per_robot"]}
                 for p in per_front],
             "ratio_min": min(ratios) if ratios else None,
@@ -203,6 +257,43 @@ def compare(points: list[dict[str, Any]], err_key: str,
             "err_ratio_min": min(err_ratios) if err_ratios else None,
             "err_ratio_max": max(err_ratios) if err_ratios else None,
             "n_err_compared": len(err_ratios)}
+
+
+def predictive_table(data: dict[str, Any]) -> str:
+    """The predictive family against periodic and against the paper's trigger (§1 table)."""
+    rows = []
+    for name, sd in data["scenarios"].items():
+        pts = sd["points"]
+        if not any(p["family"] == "predictive" for p in pts):
+            continue
+        dp = next((p for p in pts if p["family"] == "predictive"
+                   and is_default(p, DEFAULT_PREDICTIVE)), None)
+        de = next((p for p in pts if p["family"] == "event"
+                   and is_default(p, sd["default_event"])), None)
+        cells = [name + (" (noise)" if data["noise"] else "")]
+        for ek in ("err_last10_m", "err_run_mean_m"):
+            for mk in ("msgs_per_robot", "wire_msgs_per_robot"):
+                c = compare(pts, ek, DEFAULT_PREDICTIVE, "predictive", mk)
+                r = c["ratio_median"]
+                mark = "" if r is None else (" ✓" if r >= 2.0 else " ✗")
+                cells.append(f"{fmt(r, '.2f')}×{mark} ({c['n_compared']}/{c['n_front']})")
+        if dp is not None and de is not None:
+            ok = (dp["msgs_per_robot"] < de["msgs_per_robot"]
+                  and dp["err_last10_m"] <= de["err_last10_m"]
+                  and dp["err_run_mean_m"] <= de["err_run_mean_m"])
+            cells.append(f"{dp['msgs_per_robot']:.1f} / {dp['err_last10_m']:.4f} / "
+                         f"{dp['err_run_mean_m']:.4f}")
+            cells.append(f"{de['msgs_per_robot']:.1f} / {de['err_last10_m']:.4f} / "
+                         f"{de['err_run_mean_m']:.4f}")
+            cells.append("yes" if ok else "**no**")
+        else:
+            cells += ["–", "–", "–"]
+        rows.append(cells)
+    return md_table(["scenario", "periodic/predictive, last 10 %, state msgs (front pts)",
+                     "… last 10 %, state + cmd", "… whole run, state msgs",
+                     "… whole run, state + cmd",
+                     "predictive default: msgs / err10 / mean err",
+                     "paper's trigger (scenario's σ, γ, c0)", "default beats paper's"], rows)
 
 
 def plot(data: dict[str, Any], path: Path) -> None:
@@ -239,6 +330,14 @@ def plot(data: dict[str, Any], path: Path) -> None:
                 if p["family"] == "continuous":
                     ax.plot(p["msgs_per_robot"], p[ek], "*", color="black", ms=14,
                             label="continuous")
+            pr = [p for p in pts if p["family"] == "predictive"]
+            if pr:
+                ax.scatter([p["msgs_per_robot"] for p in pr], [p[ek] for p in pr],
+                           marker="^", s=26, color="tab:purple", alpha=0.6,
+                           label="predictive (this project)")
+                pf = pareto(pr, ek)
+                ax.plot([p["msgs_per_robot"] for p in pf], [p[ek] for p in pf], "-",
+                        color="tab:purple", lw=1.5, label="predictive Pareto front")
             d = sd["default_event"]
             dp = [p for p in ev if all(abs(p[k] - v) < 1e-12 for k, v in d.items())]
             if dp:
@@ -279,6 +378,8 @@ def report(data: dict[str, Any]) -> str:
             is_default = p["family"] == "event" and all(abs(p[k] - v) < 1e-12
                                                         for k, v in d.items())
             if p["family"] == "event" and id(p) not in front_ids and not is_default:
+                continue
+            if p["family"] == "predictive":
                 continue
             if p["family"] == "event":
                 what = f"σ={p['sigma']:g} γ={p['gamma']:g} c0={p['c0']:g}"
@@ -368,8 +469,11 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="small sweep, paper_sim only")
     ap.add_argument("--scenarios", nargs="+", default=None,
-                    help="shipped scenario names and/or treeN, treeNturn (default: paper_sim "
-                         "tree20 tree20turn; --quick: paper_sim)")
+                    help="shipped scenario names and/or treeN, treeNturn, treeNcross, chainN "
+                         "(default: paper_sim tree20 tree20turn chain10 tree20cross; --quick: "
+                         "paper_sim)")
+    ap.add_argument("--families", nargs="+", default=list(FAMILIES), choices=FAMILIES,
+                    help="families to run (default: all)")
     ap.add_argument("--noise", action="store_true", help="engine's localization noise on")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
@@ -382,8 +486,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
 
     grid = QUICK if args.quick else FULL
-    names = args.scenarios or (["paper_sim"] if args.quick
-                               else ["paper_sim", "tree20", "tree20turn"])
+    names = args.scenarios or (["paper_sim"] if args.quick else SCENARIOS)
     out_name = args.out or ("frontier_quick" if args.quick else "frontier") + (
         "_noise" if args.noise else "")
     if args.report:
@@ -394,6 +497,7 @@ def main(argv: list[str] | None = None) -> int:
         if not args.no_plot:
             plot(data, RESULTS / f"{out_name}.png")
         print(brief(data) if args.brief else report(data))
+        print("\n" + predictive_table(data))
         return 0
     machine = machine_info()
     data: dict[str, Any] = {"bench": "frontier", "argv": sys.argv[1:], "grid": grid,
@@ -401,15 +505,9 @@ def main(argv: list[str] | None = None) -> int:
                             "machine": machine, "scenarios": {}}
     t0 = time.time()
     for name in names:
-        if name.startswith("tree"):
-            turns = name.endswith("turn")
-            raw, gen = tree_scenario(int(name[4:].removesuffix("turn")), args.seed)
-            if turns:
-                raw, gen = with_turns(raw), f"{gen} + bench._common.with_turns"
-        else:
-            raw, gen = raw_scenario(name), f"swarm/config/scenarios/{name}.yaml"
+        raw, gen = frontier_scenario(name, args.seed)
         sc = build(raw)
-        tasks = tasks_for(name, raw, grid, args.noise, args.seed)
+        tasks = tasks_for(name, raw, grid, args.noise, args.seed, tuple(args.families))
         print(f"frontier: {name}: {len(tasks)} runs of {sc.duration_s:.1f} s "
               f"({len(sc.robots)} robots) on {args.jobs} workers", file=sys.stderr, flush=True)
         if args.jobs > 1:
@@ -425,12 +523,18 @@ def main(argv: list[str] | None = None) -> int:
             "points": points,
             "compare": {ek: compare(points, ek, default)
                         for ek in ("err_last10_m", "err_run_mean_m")},
+            "default_predictive": DEFAULT_PREDICTIVE,
+            "compare_predictive": {
+                f"{ek}|{mk}": compare(points, ek, DEFAULT_PREDICTIVE, "predictive", mk)
+                for ek in ("err_last10_m", "err_run_mean_m")
+                for mk in ("msgs_per_robot", "wire_msgs_per_robot")},
         }
     data["wall_s"] = time.time() - t0
     path = write_results(out_name, data)
     if not args.no_plot:
         plot(data, RESULTS / f"{out_name}.png")
     print(report(data))
+    print("\n" + predictive_table(data))
     print(f"wrote {path}" + ("" if args.no_plot else f" and {RESULTS / out_name}.png"),
           f"in {data['wall_s']:.0f} s", file=sys.stderr)
     return 0

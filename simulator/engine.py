@@ -79,7 +79,7 @@ class Engine:
     ----------
     scenario : Scenario
     trigger : str
-        ``event`` | ``continuous`` | ``periodic:SECONDS``.
+        ``event`` | ``continuous`` | ``periodic:SECONDS`` | ``predictive``.
     seed : int
         Seeds the current and the localization noise.
     noise : bool
@@ -269,12 +269,14 @@ class Engine:
         for rid in self.ids:
             c = self.ctrl[rid].counters
             row = self._row[rid]
-            updates = c.events + c.avoidance_ticks
+            updates = self.ctrl[rid].updates     # events + avoidance ticks (SPEC §9)
             robots[str(rid)] = {
                 "ticks": c.ticks,
                 "events": c.events,
                 "avoidance_ticks": c.avoidance_ticks,
                 "updates": updates,
+                "publishes": c.publishes,           # state messages
+                "commands": c.commands,             # command messages
                 "reduction": 1.0 - updates / c.ticks if c.ticks else 0.0,
                 "final_error_m": float(errs[-1, row]) if len(errs) else math.nan,
                 "rms_error_last10pct_m": float(np.sqrt(np.mean(errs[-tail:, row] ** 2)))

@@ -15,7 +15,7 @@ import zenoh
 from swarm.errors import ConfigError
 from swarm.net import keys, messages, transport
 from swarm.ops.router import READY_PREFIX, serve
-from swarm.ops.wire import DATA_CLASSES, WireCounter, listen
+from swarm.ops.wire import DATA_CLASSES, FRAME_BYTES, ROBOT_CLASSES, WireCounter, listen
 
 pytestmark = pytest.mark.zenoh
 
@@ -230,6 +230,18 @@ def _publish_known_traffic(endpoint: str, ns: str) -> dict:
     return sent
 
 
+def _with_totals(robots: dict) -> dict:
+    """Per robot, what it published in total (state, cmd, telemetry, alive; not camera
+    fixes, which the camera publishes about it) and its estimated link bytes."""
+    out = {}
+    for rid, per in robots.items():
+        msgs = sum(c["msgs"] for k, c in per.items() if k in ROBOT_CLASSES)
+        nbytes = sum(c["bytes"] for k, c in per.items() if k in ROBOT_CLASSES)
+        out[rid] = {**per, "total": {"msgs": msgs, "bytes": nbytes},
+                    "link_bytes_est": nbytes + FRAME_BYTES * msgs}
+    return out
+
+
 def _expected_wire(sent_wire: dict) -> dict:
     expected = {k: {"msgs": 0, "bytes": 0} for k in DATA_CLASSES}
     expected.update(sent_wire)
@@ -248,7 +260,7 @@ def test_wire_counts_exactly_what_was_published(zenoh_router, procs, tmp_path):
     assert set(summary) == {"duration_s", "wire", "robots"}
     assert 5.5 <= summary["duration_s"] <= 10.0
     assert summary["wire"] == _expected_wire(sent["wire"])
-    assert summary["robots"] == sent["robots"]
+    assert summary["robots"] == _with_totals(sent["robots"])
     assert any("state" in line for line in wire.stdout_lines)  # the printed summary
 
 
@@ -263,7 +275,7 @@ def test_wire_stops_on_sigterm_and_still_writes_its_summary(zenoh_router, procs,
     assert wire.wait(timeout=20) == 0, wire.output()
     summary = json.loads(out.read_text())
     assert summary["wire"] == _expected_wire(sent["wire"])
-    assert summary["robots"] == sent["robots"]
+    assert summary["robots"] == _with_totals(sent["robots"])
 
 
 def test_wire_without_router_fails_with_status_2(procs, free_port):
@@ -292,7 +304,8 @@ def test_wire_counter_totals_robots_and_rates():
     wc.observe("swarm/a/robot/2/cmd", 20)
     wc.observe("swarm/a/camera/2", 50)
     wc.observe("swarm/a/sim/truth", 400)
-    wc.observe("swarm/a/alive/robot/2", 0)
+    wc.observe("swarm/a/alive/robot/2", 21)
+    wc.observe("swarm/a/alive/leader/0", 22)
     wc.observe("elsewhere", 7)
     clock.now = 101.0
     summary = wc.summary()
@@ -300,11 +313,16 @@ def test_wire_counter_totals_robots_and_rates():
     assert summary["wire"]["state"] == {"msgs": 10, "bytes": 1000}
     assert summary["wire"]["telemetry"] == {"msgs": 0, "bytes": 0}
     assert summary["wire"]["other"] == {"msgs": 1, "bytes": 7}
-    assert summary["wire"]["alive"] == {"msgs": 1, "bytes": 0}
+    assert summary["wire"]["alive"] == {"msgs": 2, "bytes": 43}
     assert list(summary["wire"])[:5] == list(DATA_CLASSES)
+    # Kills: a robot's total counting the camera's fixes about it, or missing its token,
+    # or the leader's token counted under a robot.
     assert summary["robots"] == {
-        "1": {"state": {"msgs": 10, "bytes": 1000}},
-        "2": {"cmd": {"msgs": 1, "bytes": 20}, "camera": {"msgs": 1, "bytes": 50}},
+        "1": {"state": {"msgs": 10, "bytes": 1000}, "total": {"msgs": 10, "bytes": 1000},
+              "link_bytes_est": 1000 + 10 * FRAME_BYTES},
+        "2": {"cmd": {"msgs": 1, "bytes": 20}, "camera": {"msgs": 1, "bytes": 50},
+              "alive": {"msgs": 1, "bytes": 21}, "total": {"msgs": 2, "bytes": 41},
+              "link_bytes_est": 41 + 2 * FRAME_BYTES},
     }
     rates = wc.rates()
     # window [100.1, 101.0]: state samples at 100.1 .. 100.9 (the one at 100.0 left)

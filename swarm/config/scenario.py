@@ -29,7 +29,7 @@ from swarm.control.leader import ReferenceTrajectory
 from swarm.control.linkage import LinkSpec, desired_positions
 from swarm.control.pendulum import PendulumParams
 from swarm.control.potential import APFParams, Box, Obstacle, Plane, Sphere
-from swarm.control.trigger import TriggerParams, parse_policy
+from swarm.control.trigger import PredictiveParams, TriggerParams, parse_policy
 from swarm.errors import ConfigError, GraphError, ScenarioError
 
 __all__ = [
@@ -187,7 +187,7 @@ class Scenario:
         robot_id : int
             A real robot of the scenario.
         trigger : str
-            ``event`` | ``continuous`` | ``periodic:SECONDS``.
+            ``event`` | ``continuous`` | ``periodic:SECONDS`` | ``predictive``.
         """
         spec = self.robot(robot_id)
         policy, period = parse_policy(trigger)
@@ -400,6 +400,26 @@ def _params(cls: Any, where: str, **kwargs: Any) -> Any:
         raise ScenarioError(where, str(exc)) from None
 
 
+def _predictive_params(r: _Reader) -> PredictiveParams:
+    """``trigger.predictive``: parameters of ``--trigger predictive`` (docs/PREDICTIVE.md).
+
+    Every key is optional (the defaults are :class:`PredictiveParams`'); ``theta`` and
+    ``heartbeat_s`` may be ``null`` for "none" (the static rule, no heartbeat).
+    """
+    d = PredictiveParams()
+    kw: dict[str, float] = {}
+    for key in ("rho", "floor", "pred", "lam", "cmd_deadband"):
+        kw[key] = r.num(key, getattr(d, key))
+    for key in ("theta", "heartbeat_s"):
+        if key in r.data and r.data[key] is None:
+            r.raw(key, None)            # null: none (marks the key as read)
+            kw[key] = math.inf
+        else:
+            kw[key] = r.num(key, getattr(d, key)) if r.has(key) else getattr(d, key)
+    r.done()
+    return _params(PredictiveParams, r.where, **kw)
+
+
 def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
     """Validate a scenario mapping (as loaded from YAML) and build a :class:`Scenario`."""
     top = _Reader(data, source)
@@ -513,9 +533,10 @@ def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
                   delta=ar.num("delta"))
     ar.done()
     gr = top.sub("trigger")
+    predictive = _predictive_params(gr.sub("predictive"))
     trigger = _params(TriggerParams, gr.where, sigma=gr.num("sigma"), gamma=gr.num("gamma"),
                       c0=gr.num("c0", 0.0), reset_on_cruise=gr.boolean("reset_on_cruise", True),
-                      min_interval=gr.num("min_interval", 0.0))
+                      min_interval=gr.num("min_interval", 0.0), predictive=predictive)
     gr.done()
     bound = gamma_bound(graph.laplacian())
     if trigger.gamma > bound + 1e-12:

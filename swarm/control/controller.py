@@ -16,6 +16,12 @@ Per tick (section III-B, Fig. 5):
 4. avoidance mode: law (13)–(14) every tick, state published every tick;
    cruise mode: communication trigger (10)–(11); at an event ``Δê_l := Δe_l``, law (12),
    state published; otherwise nothing is sent and the control is held.
+
+With ``policy="predictive"`` step 4 is decided by
+:class:`~swarm.control.trigger.PredictiveTrigger` instead (docs/PREDICTIVE.md): the same
+laws (12)–(14), but a broadcast when the receivers' prediction of the robot is off, when
+its link error moved relative to its size, or on a heartbeat, and in avoidance mode only
+when the command moved by a dead band.
 """
 
 from __future__ import annotations
@@ -31,7 +37,13 @@ from swarm.control.laws import ControlParams, avoidance_control, cruise_control
 from swarm.control.linkage import LinkSpec, desired_edge_xyz, link_state, wrap
 from swarm.control.pendulum import PendulumLink, PendulumParams
 from swarm.control.potential import APFParams, Obstacle, Repulsion, repulsion_xyz
-from swarm.control.trigger import CommTrigger, ModeTrigger, Policy, TriggerParams
+from swarm.control.trigger import (
+    CommTrigger,
+    ModeTrigger,
+    Policy,
+    PredictiveTrigger,
+    TriggerParams,
+)
 
 __all__ = ["Decision", "NeighbourState", "RobotController"]
 
@@ -169,7 +181,7 @@ class RobotController:
         Static obstacles (the scenario's, tank walls included).
     tick : float
         Control period, s.
-    policy : {"event", "continuous", "periodic"}
+    policy : {"event", "continuous", "periodic", "predictive"}
     period : float
         Period of the periodic policy, s.
     planar : bool
@@ -204,6 +216,10 @@ class RobotController:
         self.tick = tick
         self.mode = ModeTrigger(apf.delta)
         self.comm = CommTrigger(trigger, policy, period)
+        # the predictive family (docs/PREDICTIVE.md) replaces the trigger decision only
+        self.pred = (PredictiveTrigger(trigger.predictive, link.d,
+                                       max(self.children.values(), default=0.0))
+                     if policy == "predictive" else None)
         self.adapt = PendulumLink(link.alpha, link.beta, link.d, pendulum, planar=planar)
         self.u = np.zeros(3)
         self.u_sent: np.ndarray | None = None
@@ -234,11 +250,17 @@ class RobotController:
     @property
     def delta_e_hat(self) -> np.ndarray:
         """``Δê_l``: link error held since the last event, m."""
-        return self.comm.delta_e_hat
+        return self.comm.delta_e_hat if self.pred is None else self.pred.delta_e_hat
 
     @property
     def updates(self) -> int:
-        """Control updates: cruise events + ticks in avoidance mode (SPEC §9)."""
+        """Control updates: cruise events + ticks in avoidance mode (SPEC §9).
+
+        Under the predictive policy, which does not publish every avoidance tick, the
+        broadcasts (docs/PREDICTIVE.md §7).
+        """
+        if self.pred is not None:
+            return self.counters.publishes
         return self.counters.events + self.counters.avoidance_ticks
 
     def link_display(self, p: np.ndarray, parent: NeighbourState, t: float) -> tuple[float, ...]:
@@ -282,6 +304,7 @@ class RobotController:
             px, py, pz, self.radius, self.obstacles, neighbours, self.apf)
         force = (fx, fy, fz)                    # F_i^o
         c.violations += violations
+        switches = self.mode.switches
         avoid, to_cruise = self.mode.update(t, math.sqrt(fx * fx + fy * fy + fz * fz))
         # Re-attached to an ancestor: the desired edges of the lost links come first.
         A0, B0 = parent.A, parent.B
@@ -311,8 +334,29 @@ class RobotController:
                     qx, qy, qz = ch.position_at_xyz(t)
                     cdx, cdy, cdz = desired_edge_xyz(ch.A, ch.B, self.children[cid])
                     de_children.append(((qx - px) - cdx, (qy - py) - cdy, (qz - pz) - cdz))
-            self.u = avoidance_control(v_ff, delta_e, de_children, force, e, self.control)
-            publish = True
+            u_new = avoidance_control(v_ff, delta_e, de_children, force, e, self.control)
+            if self.pred is None:
+                self.u = u_new
+                publish = True
+            else:                               # docs/PREDICTIVE.md §6
+                pos = (px, py, pz)
+                reason = ("mode" if self.mode.switches != switches else
+                          self.pred.avoidance_reason(t, pos, A, B, _floats(u_new),
+                                                     _floats(self.u)))
+                publish = reason is not None
+                if reason is not None:
+                    self.u = u_new
+                    self.pred.fire(t, pos, _floats(u_new), A, B, reason)
+        elif self.pred is not None:             # docs/PREDICTIVE.md §2-§5
+            pos = (px, py, pz)
+            reason = "mode" if to_cruise else self.pred.cruise_reason(t, pos, delta_e, A, B,
+                                                                       self.tick)
+            publish = reason is not None
+            if reason is not None:
+                c.events += 1
+                event = True
+                self.u = cruise_control(v_ff, delta_e, self.control)
+                self.pred.fire(t, pos, _floats(self.u), A, B, reason, delta_e, v_ff)
         elif to_cruise or self.comm.due(t, delta_e, self.mode.t_cruise, self.tick):
             self.comm.fire(t, delta_e)          # Δê_l := Δe_l at the event
             c.events += 1

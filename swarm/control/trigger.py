@@ -14,12 +14,19 @@ localization noise from firing events forever once the exponential has decayed, 
 episode is not followed by near-continuous events. ``min_interval`` is an optional Zeno
 guard. The baselines the runtime compares against are the same trigger with
 ``policy="continuous"`` (an event every tick) or ``"periodic"`` (every ``period`` s).
+
+Beside the paper's trigger, ``policy="predictive"`` is this project's model-based family
+(:class:`PredictiveTrigger`, docs/PREDICTIVE.md): each robot runs its receivers' predictor
+of its own broadcast state and publishes when that prediction is off, when its own link
+error has moved relative to its size (a dynamic trigger in Girard's sense), or when a
+heartbeat bound on its silence expires; in avoidance mode it publishes at command
+changes instead of every tick.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
@@ -27,22 +34,31 @@ import numpy as np
 from swarm.errors import ConfigError
 
 __all__ = [
+    "POLICIES",
     "CommTrigger",
     "ModeTrigger",
+    "PredictiveParams",
+    "PredictiveTrigger",
     "TriggerParams",
     "comm_threshold",
     "parse_policy",
 ]
 
-Policy = Literal["event", "continuous", "periodic"]
+Policy = Literal["event", "continuous", "periodic", "predictive"]
+POLICIES = ("event", "continuous", "periodic:SECONDS", "predictive")
 
 
 def parse_policy(spec: str) -> tuple[Policy, float]:
-    """Parse ``event`` | ``continuous`` | ``periodic:SECONDS`` into (policy, period)."""
+    """Parse ``event`` | ``continuous`` | ``periodic:SECONDS`` | ``predictive``.
+
+    Returns (policy, period); the period is 0 except for ``periodic``.
+    """
     if spec == "event":
         return "event", 0.0
     if spec == "continuous":
         return "continuous", 0.0
+    if spec == "predictive":
+        return "predictive", 0.0
     if spec.startswith("periodic:"):
         try:
             period = float(spec.split(":", 1)[1])
@@ -51,7 +67,8 @@ def parse_policy(spec: str) -> tuple[Policy, float]:
         if not (period > 0 and math.isfinite(period)):
             raise ConfigError(f"trigger: expected periodic:SECONDS with SECONDS > 0, got {spec!r}")
         return "periodic", period
-    raise ConfigError(f"trigger: expected event, continuous or periodic:SECONDS, got {spec!r}")
+    raise ConfigError(f"trigger: expected event, continuous, periodic:SECONDS or predictive, "
+                      f"got {spec!r}")
 
 
 @dataclass(frozen=True)
@@ -70,6 +87,9 @@ class TriggerParams:
         ``t_s`` = last switch into cruise (True) or 0 as in the paper (False).
     min_interval : float
         Minimum time between two events, s (Zeno guard; 0 = none).
+    predictive : PredictiveParams
+        Parameters of ``policy="predictive"`` (the scenario's ``trigger.predictive``
+        block); unused by the paper's trigger.
     """
 
     sigma: float
@@ -77,6 +97,7 @@ class TriggerParams:
     c0: float = 0.0
     reset_on_cruise: bool = True
     min_interval: float = 0.0
+    predictive: PredictiveParams = field(default_factory=lambda: PredictiveParams())
 
     def __post_init__(self) -> None:
         if not self.sigma > 0:
@@ -189,3 +210,248 @@ class CommTrigger:
         self.delta_e_hat = np.array(delta_e, dtype=float)
         self.t_event = t
         self.events += 1
+
+
+# --------------------------------------------------------------------------------------
+# The predictive (model-based) family: docs/PREDICTIVE.md
+# --------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class PredictiveParams:
+    """Parameters of the predictive trigger (docs/PREDICTIVE.md §2–§6).
+
+    Lengths are fractions of the robot's incoming link length ``d`` (so one parameter set
+    fits any tree); times are seconds.
+
+    Attributes
+    ----------
+    rho : float
+        ``ρ ≥ 0``: deviation rule, an event when the link error is off the held command's
+        prediction by more than ``ρ ‖Δê‖ + c`` (§3).
+    floor : float
+        ``c / d``: absolute part of the link-error rules, a fraction of ``d``.
+    pred : float
+        ``θ_p / d``: prediction-error threshold, a fraction of ``d`` (§2).
+    heartbeat_s : float
+        Longest silence in cruise mode, s (§5; ``inf`` = none).
+    lam : float
+        ``λ > 0``: decay rate of the dynamic variable η, 1/s (§4).
+    theta : float
+        ``θ > 0``: weight of the dynamic variable, s (``inf`` = the static rule, §4).
+    cmd_deadband : float
+        Avoidance mode: a new command (and state) when the control law's output moves
+        this far from the held command, m/s (§6; 0 = every tick, as the paper).
+    """
+
+    rho: float = 0.5
+    floor: float = 0.01
+    pred: float = 0.01
+    heartbeat_s: float = 10.0
+    lam: float = 1.0
+    theta: float = math.inf
+    cmd_deadband: float = 0.02
+
+    def __post_init__(self) -> None:
+        for name in ("rho", "floor", "pred", "cmd_deadband"):
+            v = getattr(self, name)
+            if not (v >= 0 and math.isfinite(v)):
+                raise ConfigError(f"trigger.predictive.{name}: expected a finite value >= 0, "
+                                  f"got {v}")
+        for name in ("heartbeat_s", "lam", "theta"):
+            v = getattr(self, name)
+            if not v > 0:
+                raise ConfigError(f"trigger.predictive.{name}: expected > 0, got {v}")
+        if self.floor == 0 and self.pred == 0:
+            raise ConfigError("trigger.predictive: floor and pred both 0 would fire on every "
+                              "tick; give one of them a value > 0")
+
+
+def _norm3(x: float, y: float, z: float) -> float:
+    return math.sqrt(x * x + y * y + z * z)
+
+
+class PredictiveTrigger:
+    """Model-based communication trigger of one robot (docs/PREDICTIVE.md).
+
+    The robot's receivers (its children, and its parent in avoidance mode) predict it
+    from its last broadcast ``(t_k, p_k, u_k, A_k, B_k)`` as ``p_k + u_k (t − t_k)``
+    (:meth:`NeighbourState.position_at <swarm.control.controller.NeighbourState>`). This
+    object keeps that broadcast and evaluates, every tick, the rules that decide a new
+    one. It is pure: no clock, no I/O.
+
+    Parameters
+    ----------
+    params : PredictiveParams
+    d : float
+        The robot's incoming link length, m (scales the thresholds).
+    child_d : float
+        Longest outgoing link, m (0 for a leaf): a change of the broadcast angles moves a
+        child's desired position by up to ``child_d`` times the angle change.
+
+    Attributes
+    ----------
+    t_k : float
+        Time of the last broadcast, s (−inf before the first).
+    p_k, u_k : tuple of float
+        Position and velocity of the last broadcast.
+    A_k, B_k : float
+        Angles of the last broadcast, rad.
+    delta_e_hat : ndarray, shape (3,)
+        ``Δê``: link error at the last event (held by the cruise law (12)).
+    eta : float
+        Girard's dynamic variable ``η ≥ 0``, m.
+    reasons : dict of str to int
+        How many broadcasts each rule caused.
+    """
+
+    REASONS = ("first", "mode", "prediction", "angles", "link", "arrival", "growth",
+               "heartbeat", "command")
+
+    def __init__(self, params: PredictiveParams, d: float, child_d: float = 0.0) -> None:
+        if not d > 0:
+            raise ConfigError(f"predictive trigger: link length must be > 0, got {d}")
+        self.params = params
+        self.d = d
+        self.child_d = child_d
+        self.c = params.floor * d            # c of the link-error rule, m
+        self.theta_p = params.pred * d       # θ_p, m
+        self.t_k = -math.inf
+        self.p_k: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        self.u_k: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        self.A_k = 0.0
+        self.B_k = 0.0
+        self.delta_e_hat = np.zeros(3)
+        self.held_norm = 0.0                 # ‖Δê‖
+        self.w: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        self.s_star = math.inf               # time from t_k to the model's closest approach
+        self.eta = 0.0
+        self.events = 0
+        self.reasons = dict.fromkeys(self.REASONS, 0)
+
+    # -- the rules ------------------------------------------------------------------
+    def prediction_error(self, t: float, p: tuple[float, float, float]) -> float:
+        """``‖p(t) − (p_k + u_k (t − t_k))‖``: how far the receivers' prediction is off, m."""
+        dt = t - self.t_k
+        (x, y, z), (ux, uy, uz) = self.p_k, self.u_k
+        return _norm3(p[0] - x - ux * dt, p[1] - y - uy * dt, p[2] - z - uz * dt)
+
+    def angle_error(self, A: float, B: float) -> float:
+        """Largest displacement of a child's desired position since the broadcast, m."""
+        return self.child_d * (abs(_wrap(A - self.A_k)) + abs(B - self.B_k))
+
+    def model_error(self, t: float) -> tuple[float, float, float]:
+        """The link error the held control predicts: ``Δê + w (t − t_k)``, m (§3).
+
+        ``w = u_k − v_ff`` is the rate at which the held command closes the error while
+        the parent moves as its last broadcast says.
+        """
+        s = t - self.t_k
+        (hx, hy, hz), (wx, wy, wz) = self.delta_e_hat.tolist(), self.w
+        return hx + wx * s, hy + wy * s, hz + wz * s
+
+    def link_margin(self, t: float, delta_e: tuple[float, float, float]) -> float:
+        """Deviation rule's margin ``ρ ‖Δê‖ + c − ‖Δe − Δe_m(t)‖`` (< 0: violated), m (§3)."""
+        mx, my, mz = self.model_error(t)
+        dev = _norm3(delta_e[0] - mx, delta_e[1] - my, delta_e[2] - mz)
+        return self.params.rho * self.held_norm + self.c - dev
+
+    def link_due(self, t: float, delta_e: tuple[float, float, float], dt: float) -> bool:
+        """The deviation rule, static or dynamic (Girard), advancing η by ``dt`` (§3–§4).
+
+        Static (``θ = inf``): an event when the margin ``m`` is < 0. Dynamic:
+        ``η̇ = −λ η + m`` (explicit Euler, η clipped at 0), an event when ``η + θ m < 0``:
+        the margin may go negative for a while, paid for by what it saved before.
+        """
+        m = self.link_margin(t, delta_e)
+        if math.isinf(self.params.theta):
+            return m < 0.0
+        due = self.eta + self.params.theta * m < 0.0
+        self.eta = max(0.0, self.eta + dt * (-self.params.lam * self.eta + m))
+        return due
+
+    def arrived(self, t: float) -> bool:
+        """Arrival rule: the held command has closed the held error (``t − t_k ≥ s*``)
+        and that error was larger than ``c`` (§3)."""
+        return self.held_norm > self.c and t - self.t_k >= self.s_star
+
+    def grown(self, delta_e: tuple[float, float, float]) -> bool:
+        """Growth rule: ``‖Δe‖ ≥ ‖Δê‖ + c`` (§3)."""
+        return _norm3(*delta_e) >= self.held_norm + self.c
+
+    def cruise_reason(self, t: float, p: tuple[float, float, float],
+                      delta_e: tuple[float, float, float], A: float, B: float,
+                      dt: float) -> str | None:
+        """Which rule fires this cruise tick (None: stay silent).
+
+        Order: first broadcast, prediction error ≥ θ_p (§2), angles (§2), link error
+        (§3–§4), heartbeat (§5). The link rule is evaluated every tick (η integrates).
+        """
+        link = self.link_due(t, delta_e, dt)
+        if self.t_k == -math.inf:
+            return "first"
+        if self.prediction_error(t, p) >= self.theta_p:
+            return "prediction"
+        if self.child_d > 0 and self.angle_error(A, B) >= self.theta_p:
+            return "angles"
+        if link:
+            return "link"
+        if self.arrived(t):
+            return "arrival"
+        if self.grown(delta_e):
+            return "growth"
+        if t - self.t_k >= self.params.heartbeat_s:
+            return "heartbeat"
+        return None
+
+    def avoidance_reason(self, t: float, p: tuple[float, float, float], A: float, B: float,
+                         u_new: tuple[float, float, float],
+                         u_held: tuple[float, float, float]) -> str | None:
+        """Which rule fires this avoidance tick (None: hold command, send nothing).
+
+        The control law (13) is evaluated every tick, but the command and the state go
+        out only when its output moved ``cmd_deadband`` from the held command, or when
+        the receivers' prediction (or the angles they derive from) is off (§6).
+        """
+        if self.t_k == -math.inf:
+            return "first"
+        du = _norm3(u_new[0] - u_held[0], u_new[1] - u_held[1], u_new[2] - u_held[2])
+        if du >= self.params.cmd_deadband:
+            return "command"
+        if self.prediction_error(t, p) >= self.theta_p:
+            return "prediction"
+        if self.child_d > 0 and self.angle_error(A, B) >= self.theta_p:
+            return "angles"
+        if t - self.t_k >= self.params.heartbeat_s:
+            return "heartbeat"
+        return None
+
+    def fire(self, t: float, p: tuple[float, float, float], u: tuple[float, float, float],
+             A: float, B: float, reason: str,
+             delta_e: tuple[float, float, float] | None = None,
+             v_ff: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
+        """Record a broadcast: what the receivers now predict from.
+
+        With ``delta_e`` (a cruise event): ``Δê := Δe`` and the model of §3 restarts from
+        it, with ``w = u − v_ff``.
+        """
+        self.t_k = t
+        self.p_k = (float(p[0]), float(p[1]), float(p[2]))
+        self.u_k = (float(u[0]), float(u[1]), float(u[2]))
+        self.A_k, self.B_k = A, B
+        if delta_e is not None:
+            hx, hy, hz = (float(delta_e[0]), float(delta_e[1]), float(delta_e[2]))
+            self.delta_e_hat = np.array((hx, hy, hz))
+            self.held_norm = _norm3(hx, hy, hz)
+            wx, wy, wz = u[0] - v_ff[0], u[1] - v_ff[1], u[2] - v_ff[2]
+            self.w = (float(wx), float(wy), float(wz))
+            w2 = wx * wx + wy * wy + wz * wz
+            # closest approach of Δê + w s to 0: s* = −(Δê · w) / ‖w‖²
+            self.s_star = (-(hx * wx + hy * wy + hz * wz) / w2) if w2 > 1e-18 else math.inf
+            if self.s_star <= 0.0:
+                self.s_star = math.inf
+        self.events += 1
+        self.reasons[reason] = self.reasons.get(reason, 0) + 1
+
+
+def _wrap(a: float) -> float:
+    """An angle difference into (−π, π]."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi

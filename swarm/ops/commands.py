@@ -67,8 +67,8 @@ def probability(text: str) -> float:
 
 
 def trigger_spec(text: str) -> str:
-    """argparse type: ``event``, ``continuous`` or ``periodic:SECONDS``."""
-    if text in ("event", "continuous"):
+    """argparse type: ``event``, ``continuous``, ``periodic:SECONDS`` or ``predictive``."""
+    if text in ("event", "continuous", "predictive"):
         return text
     if text.startswith("periodic:"):
         try:
@@ -78,7 +78,7 @@ def trigger_spec(text: str) -> str:
                 f"expected periodic:SECONDS with SECONDS a number > 0, got {text!r}") from None
         return text
     raise argparse.ArgumentTypeError(
-        f"expected event, continuous or periodic:SECONDS, got {text!r}"
+        f"expected event, continuous, periodic:SECONDS or predictive, got {text!r}"
     )
 
 

@@ -10,7 +10,11 @@ it started, by PID, leaving none behind.
 
 Its summary extends the ``swarm simulate`` JSON with what the wire monitor saw:
 ``"wire": {"<class>": {"msgs", "bytes"}}`` and, per robot, ``state_msgs``, ``cmd_msgs``
-(on the wire) and ``reduction = 1 − (state + cmd) / (2 × control ticks)`` (SPEC §9).
+(on the wire), ``reduction = 1 − (state + cmd) / (2 × control ticks)`` (SPEC §9), the
+bytes of everything the robot published (``bytes`` per class, ``total_bytes``) and
+``link_bytes_est``, what its TCP link to the router carries for them. With
+``--compare`` each robot also gets ``byte_saving`` and ``msg_saving``: 1 − its bytes
+(link estimate) / messages (everything it published) over the continuous run's.
 """
 
 from __future__ import annotations
@@ -34,6 +38,7 @@ from swarm.config.scenario import Scenario, load_scenario
 from swarm.errors import SwarmError
 from swarm.net.node import parse_summary_line
 from swarm.net.transport import free_tcp_port
+from swarm.ops.wire import ROBOT_CLASSES
 
 __all__ = ["Child", "RestartPolicy", "Supervisor", "launch", "proc_usage", "run"]
 
@@ -381,6 +386,12 @@ def build_summary(scenario: Scenario, trigger: str, duration: float, speed: floa
             "dropped": own.get("dropped", {}),
             "final_error_m": ref.get("final_error_m", float("nan")),
             "rms_error_last10pct_m": ref.get("rms_error_last10pct_m", float("nan")),
+            # everything the robot published, as the wire monitor saw it (swarm.ops.wire)
+            "telemetry_msgs": seen.get("telemetry", {}).get("msgs", 0),
+            "bytes": {k: seen.get(k, {}).get("bytes", 0) for k in ROBOT_CLASSES},
+            "total_msgs": seen.get("total", {}).get("msgs", 0),
+            "total_bytes": seen.get("total", {}).get("bytes", 0),
+            "link_bytes_est": seen.get("link_bytes_est", 0),
         }
     return {
         "scenario": scenario.name,
@@ -409,6 +420,21 @@ def build_summary(scenario: Scenario, trigger: str, duration: float, speed: floa
     }
 
 
+def _pct(x: float | None) -> str:
+    return "–" if x is None else f"{100 * x:.1f} %"
+
+
+def add_savings(summary: dict[str, Any], baseline: dict[str, Any]) -> None:
+    """Per robot, ``msg_saving`` and ``byte_saving`` against the continuous ``baseline``:
+    1 − (all messages the robot published) / baseline's, and the same for its link bytes.
+    None when the baseline saw nothing of that robot (no ratio to report)."""
+    for rid, r in summary["robots"].items():
+        b = baseline["robots"].get(rid, {})
+        bm, bb = b.get("total_msgs", 0), b.get("link_bytes_est", 0)
+        r["msg_saving"] = 1.0 - r.get("total_msgs", 0) / bm if bm else None
+        r["byte_saving"] = 1.0 - r.get("link_bytes_est", 0) / bb if bb else None
+
+
 def print_summary(summary: dict[str, Any], other: dict[str, Any] | None = None) -> None:
     """A table of a launched run; with ``other``, the two side by side."""
     from rich.console import Console
@@ -418,18 +444,27 @@ def print_summary(summary: dict[str, Any], other: dict[str, Any] | None = None) 
     table = Table(title=f"{summary['scenario']} on Zenoh — {summary['duration_s']:.1f} s at "
                         f"{summary['tick_hz']:g} Hz, speed {summary['speed']:g}",
                   caption="messages seen on the wire; reduction = 1 − (state + cmd) / "
-                          "(2 × control ticks); err = RMS formation error, last 10 %")
+                          "(2 × control ticks); kB = the robot's link bytes (everything it "
+                          "published: state, cmd, telemetry, liveliness, with framing); "
+                          "err = RMS formation error, last 10 %")
     table.add_column("robot", justify="right")
     for run_ in runs:
         tag = run_["trigger_spec"].replace("continuous", "cont.").replace("periodic", "per.")
-        for col in ("state", "cmd", "reduction", "err (m)"):
+        for col in ("state", "cmd", "reduction", "kB", "err (m)"):
             table.add_column(f"{tag}\n{col}", justify="right")
+    if other is not None:
+        table.add_column("msgs saved\nvs cont.", justify="right")
+        table.add_column("bytes saved\nvs cont.", justify="right")
     for rid in summary["robots"]:
         row = [rid]
         for run_ in runs:
             r = run_["robots"][rid]
             row += [str(r["state_msgs"]), str(r["cmd_msgs"]), f"{100 * r['reduction']:.1f} %",
+                    f"{r.get('link_bytes_est', 0) / 1000:.1f}",
                     f"{r['rms_error_last10pct_m']:.3f}"]
+        if other is not None:
+            r = summary["robots"][rid]
+            row += [_pct(r.get("msg_saving")), _pct(r.get("byte_saving"))]
         table.add_row(*row)
     console = Console()
     console.print(table)
@@ -466,6 +501,7 @@ def run(args: argparse.Namespace) -> int:
         summary = launch(args.scenario, scenario, trigger=args.trigger, ns=args.ns,
                          dashboard=dashboard, **common)
     if baseline is not None:
+        add_savings(summary, baseline)
         summary["baseline"] = baseline
     print_summary(summary, baseline)
     if args.summary_json:

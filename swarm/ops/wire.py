@@ -6,9 +6,14 @@ subscribes to ``swarm/<ns>/**`` and counts messages and payload bytes per class
 :mod:`swarm.net.keys`) and per robot. It only listens, so it does not change the traffic
 it measures (the router forwards each sample once more, to it).
 
-Bytes are payload bytes (``len(sample.payload)``). The Zenoh framing adds about 11
-bytes per message of a declared publisher, plus IPv4/TCP headers per segment
-(ZENOH-NOTES); no per-transport counters exist in this build of Zenoh.
+Bytes are payload bytes (``len(sample.payload)``). The Zenoh framing adds a few bytes
+per message of a declared publisher, plus IPv4/TCP headers per segment; no
+per-transport counters exist in this build of Zenoh. Liveliness tokens carry no
+payload: each token appearing or going away is counted in class ``alive`` (for robot
+tokens, under that robot) with the length of its key as its bytes. Per robot, the
+summary adds ``total`` (everything it published: state, cmd, telemetry, alive) and
+``link_bytes_est``, the bytes its connection to the router carries for them, payload
+plus :data:`FRAME_BYTES` per message (measured: bench/link_bytes.py, BENCHMARKS.md §6).
 
 Output contract of :func:`run` (for launchers and tests): once subscribed, one line on
 stderr, flushed::
@@ -20,7 +25,8 @@ stdout and, with ``--json FILE``::
 
     {"duration_s": float,
      "wire": {"<class>": {"msgs": int, "bytes": int}},
-     "robots": {"<id>": {"<class>": {"msgs": int, "bytes": int}}}}
+     "robots": {"<id>": {"<class>": {"msgs": int, "bytes": int},
+                        "total": {"msgs": int, "bytes": int}, "link_bytes_est": int}}}
 
 ``wire`` always has the data classes (``state cmd telemetry camera truth``), zeros
 included, plus any other class seen; ``robots`` has, for each robot seen, the classes
@@ -47,7 +53,9 @@ from swarm.net.transport import handle_stop_signals, load_config, open_session
 
 __all__ = [
     "DATA_CLASSES",
+    "FRAME_BYTES",
     "READY_PREFIX",
+    "ROBOT_CLASSES",
     "WireCounter",
     "listen",
     "render_table",
@@ -57,6 +65,13 @@ __all__ = [
 
 DATA_CLASSES: tuple[str, ...] = ("state", "cmd", "telemetry", "camera", "truth")
 """Classes always present in :meth:`WireCounter.summary` ``["wire"]``."""
+
+ROBOT_CLASSES: tuple[str, ...] = ("state", "cmd", "telemetry", "alive")
+"""What a robot publishes: the classes of its per-robot ``total``."""
+
+FRAME_BYTES = 9
+"""Zenoh framing per message on a robot's TCP link beyond the payload, bytes (measured by
+bench/link_bytes.py with a counting proxy, BENCHMARKS.md §6)."""
 
 READY_PREFIX = "wire listening on "
 """Start of the stderr line :func:`run` prints once subscribed."""
@@ -110,7 +125,10 @@ class WireCounter:
         hit = self._cache.get(key)
         if hit is None:
             info = keys.parse(key)
-            hit = (info.klass, info.robot_id if info.klass != "alive" else None)
+            robot = info.robot_id
+            if info.klass == "alive" and info.role != "robot":
+                robot = None                    # the leader's or a process's token
+            hit = (info.klass, robot)
             if len(self._cache) >= _CACHE_MAX:
                 self._cache.clear()
             self._cache[key] = hit
@@ -157,12 +175,18 @@ class WireCounter:
         """``{class: {"msgs": n, "bytes": n}}`` since the start, for the classes seen."""
         return {k: {"msgs": v[0], "bytes": v[1]} for k, v in self._totals.items()}
 
-    def robots(self) -> dict[int, dict[str, dict[str, int]]]:
-        """``{robot_id: {class: {"msgs": n, "bytes": n}}}`` since the start."""
-        return {
-            rid: {k: {"msgs": v[0], "bytes": v[1]} for k, v in per.items()}
-            for rid, per in sorted(self._robots.items())
-        }
+    def robots(self) -> dict[int, dict[str, Any]]:
+        """``{robot_id: {class: {"msgs": n, "bytes": n}, "total": ..., "link_bytes_est": n}}``
+        since the start (``total`` over :data:`ROBOT_CLASSES`)."""
+        out: dict[int, dict[str, Any]] = {}
+        for rid, per in sorted(self._robots.items()):
+            row: dict[str, Any] = {k: {"msgs": v[0], "bytes": v[1]} for k, v in per.items()}
+            msgs = sum(per[k][0] for k in ROBOT_CLASSES if k in per)
+            nbytes = sum(per[k][1] for k in ROBOT_CLASSES if k in per)
+            row["total"] = {"msgs": msgs, "bytes": nbytes}
+            row["link_bytes_est"] = nbytes + FRAME_BYTES * msgs
+            out[rid] = row
+        return out
 
     def rates(self, now: float | None = None) -> dict[str, dict[str, float]]:
         """``{class: {"msgs_per_s": r, "bytes_per_s": r}}`` over the last ``window`` s.
@@ -257,8 +281,15 @@ def listen(
             key, nbytes = popleft()
             counter.observe(key, nbytes, now)
 
+    def on_token(sample: zenoh.Sample) -> None:
+        # a token appearing (PUT) or going away (DELETE): no payload, its key's length
+        key = str(sample.key_expr)
+        append((key, len(key)))
+
     with open_session(config) as session:
         subscriber = session.declare_subscriber(key_expr, on_sample)
+        tokens = session.liveliness().declare_subscriber(keys.alive_key(ns, keys.ANY, keys.ANY),
+                                                         on_token, history=True)
         try:
             counter.restart()
             if on_ready is not None:
@@ -280,6 +311,7 @@ def listen(
                     next_update += update_interval
         finally:
             subscriber.undeclare()
+            tokens.undeclare()
     drain()
     return counter.summary()
 
@@ -318,14 +350,16 @@ def render_table(
     robots = summary["robots"]
     if not robots:
         return by_class
-    classes = [k for k in keys.CLASSES if any(k in per for per in robots.values())]
+    classes = [k for k in keys.CLASSES if any(k in per for per in robots.values())
+               and k in (*ROBOT_CLASSES, "camera")]
     by_robot = Table(title="per robot (msgs)", title_justify="left")
     by_robot.add_column("robot", justify="right")
     for klass in classes:
         by_robot.add_column(klass, justify="right")
     by_robot.add_column("bytes", justify="right")
     for rid, per in sorted(robots.items(), key=lambda kv: int(kv[0])):
-        total = sum(c["bytes"] for c in per.values())
+        total = per["total"]["bytes"] if "total" in per else sum(
+            c["bytes"] for k, c in per.items() if k in ROBOT_CLASSES)
         by_robot.add_row(rid, *(str(per.get(k, {}).get("msgs", 0)) for k in classes),
                          _fmt_bytes(total))
     return Group(by_class, by_robot)
