@@ -249,7 +249,7 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
                 triggering.update(s for s in d.repulsion.sources if s not in robot_names)
             # -- output: state at events / in avoidance, command when it changes
             if d.publish and p_hat is not None:
-                fields = (t, tuple(p_hat), tuple(d.u), d.A, d.B, int(d.avoidance),
+                fields = (t, tuple(p_hat), tuple(d.u_broadcast), d.A, d.B, int(d.avoidance),
                           ctrl.counters.events)
                 payload = RobotState(robot_id, state_seq(), *fields).encode()
                 pub_state.put(payload)

@@ -60,10 +60,11 @@ from swarm.control.trigger import PredictiveParams
 
 FAMILIES = ("event", "predictive", "periodic", "continuous")
 SCENARIOS = ["paper_sim", "tree20", "tree20turn", "chain10", "tree20cross"]
-PRED_KEYS = ("rho", "floor", "pred", "theta")
+PRED_KEYS = ("rho", "floor", "pred", "theta", "drift_gain")
 _PD = PredictiveParams()
 DEFAULT_PREDICTIVE = {"rho": _PD.rho, "floor": _PD.floor, "pred": _PD.pred,
-                      "theta": None if math.isinf(_PD.theta) else _PD.theta}
+                      "theta": None if math.isinf(_PD.theta) else _PD.theta,
+                      "drift_gain": _PD.drift_gain}
 """The predictive trigger's documented defaults (``theta`` None = the static rule)."""
 
 FULL = {
@@ -72,11 +73,14 @@ FULL = {
     "c0": [0.0, 0.005, 0.01, 0.02, 0.05, 0.1],
     "periods": [0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.6, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0,
                 2.5, 3.0, 4.0, 5.0],
-    "rho": [0.25, 0.5, 1.0],
+    "rho": [0.5, 1.0],
     "floor": [0.002, 0.005, 0.01, 0.02, 0.04],
     "pred": [0.005, 0.01, 0.02],
     "theta": [None, 1.0],
+    "drift_gain": [0.0, 0.5],
 }
+MEDIUM = {**FULL, "sigma": [0.05, 0.1, 1.0], "gamma": [0.1, 0.2], "c0": [0.0, 0.005, 0.02]}
+"""FULL with a smaller event grid (18 points, the scenarios' own σ, γ, c0 among them)."""
 QUICK = {
     "sigma": [0.1, 1.0],
     "gamma": [0.2],
@@ -86,6 +90,7 @@ QUICK = {
     "floor": [0.005, 0.01],
     "pred": [0.01],
     "theta": [None],
+    "drift_gain": [0.0],
 }
 
 
@@ -468,6 +473,8 @@ def brief(data: dict[str, Any]) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="small sweep, paper_sim only")
+    ap.add_argument("--medium", action="store_true",
+                    help="the full predictive and periodic sweeps, 18 event points")
     ap.add_argument("--scenarios", nargs="+", default=None,
                     help="shipped scenario names and/or treeN, treeNturn, treeNcross, chainN "
                          "(default: paper_sim tree20 tree20turn chain10 tree20cross; --quick: "
@@ -485,7 +492,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="with --report: one condensed table over the scenarios")
     args = ap.parse_args(argv)
 
-    grid = QUICK if args.quick else FULL
+    grid = QUICK if args.quick else MEDIUM if args.medium else FULL
     names = args.scenarios or (["paper_sim"] if args.quick else SCENARIOS)
     out_name = args.out or ("frontier_quick" if args.quick else "frontier") + (
         "_noise" if args.noise else "")

@@ -182,7 +182,7 @@ class Engine:
             p = est[row]
             d = c.step(t, p, bus.get(c.parent_id), children, perceived[row])
             if d.publish:
-                bus[rid] = NeighbourState(rid, t, np.array(p), d.u.copy(), d.A, d.B,
+                bus[rid] = NeighbourState(rid, t, np.array(p), d.u_broadcast.copy(), d.A, d.B,
                                           int(d.avoidance))
             if d.avoidance and d.repulsion is not None:
                 self.triggering.update(s for s in d.repulsion.sources

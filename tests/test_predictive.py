@@ -177,6 +177,41 @@ def test_dynamic_rule_spends_its_savings_and_never_fires_earlier() -> None:
     assert fired_at is not None and fired_at > 1
 
 
+def test_lag_model_broadcasts_the_asymptote() -> None:
+    """Kills: the lag transient's sign flipped or dropped (the receivers would keep a
+    persistent offset (v − u) τ after every change of command), or applied at the first
+    broadcast (no previous velocity)."""
+    t = PredictiveTrigger(PredictiveParams(lag_tau=0.1), d=1.0)
+    t.fire(0.0, Z, (0.2, 0.0, 0.0), 0.0, 0.0, "first", Z, Z)
+    assert t.p_k == Z and t.lag_k == Z
+    # at t = 1 the robot (moving at 0.2) is commanded 0.0: it coasts 0.2 × 0.1 = 2 cm more
+    t.fire(1.0, (0.2, 0.0, 0.0), Z, 0.0, 0.0, "link", Z, Z)
+    assert t.p_k == pytest.approx((0.22, 0.0, 0.0))
+    assert t.model_position(1.0) == pytest.approx((0.2, 0.0, 0.0))
+    coast = 0.2 + 0.02 * (1.0 - math.exp(-0.5 / 0.1))   # first-order lag, 0.5 s later
+    assert t.model_position(1.5) == pytest.approx((coast, 0.0, 0.0))
+    assert t.prediction_error(1.5, (coast, 0.0, 0.0)) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_drift_estimate_learns_a_steady_current() -> None:
+    """Kills: a drift estimate of the wrong sign or not fed back into the broadcast
+    velocity (the receivers' prediction would stay off by the current)."""
+    t = PredictiveTrigger(PredictiveParams(drift_gain=1.0, drift_min_s=0.5, lag_tau=0.0),
+                          d=1.0)
+    c = (0.0, 0.03, 0.0)
+    t.fire(0.0, Z, (0.1, 0.0, 0.0), 0.0, 0.0, "first", Z, Z)
+    p = (0.1 * 2.0, 0.03 * 2.0, 0.0)                  # 2 s later, carried by the current
+    t.fire(2.0, p, (0.1, 0.0, 0.0), 0.0, 0.0, "prediction", Z, Z)
+    assert t.drift == pytest.approx(c)
+    assert t.u_k == pytest.approx((0.1, 0.03, 0.0))    # velocity over ground
+    q = (p[0] + 0.1 * 3.0, p[1] + 0.03 * 3.0, 0.0)
+    assert t.prediction_error(5.0, q) == pytest.approx(0.0, abs=1e-12)
+    off = PredictiveTrigger(PredictiveParams(drift_gain=0.0, lag_tau=0.0), d=1.0)
+    off.fire(0.0, Z, (0.1, 0.0, 0.0), 0.0, 0.0, "first", Z, Z)
+    off.fire(2.0, p, (0.1, 0.0, 0.0), 0.0, 0.0, "prediction", Z, Z)
+    assert off.drift == Z and off.u_k == (0.1, 0.0, 0.0)
+
+
 # -- §6 avoidance mode ---------------------------------------------------------------------
 def test_avoidance_publishes_on_command_change_not_every_tick() -> None:
     """Kills: publishing every avoidance tick (the paper's rule) or never (the dead band
@@ -200,7 +235,8 @@ def test_scenario_predictive_block_is_parsed_and_validated() -> None:
     sc = parse_scenario(raw)
     p = sc.trigger.predictive
     assert (p.rho, p.floor, p.heartbeat_s, p.theta) == (0.7, 0.02, 4.0, math.inf)
-    assert sc.controller(1, "predictive").pred.params is p
+    used = sc.controller(1, "predictive").pred.params
+    assert used.rho == 0.7 and used.lag_tau == sc.physics.actuator_tau   # the robot's lag
     assert sc.controller(1, "event").pred is None
     bad = copy.deepcopy(raw)
     bad["trigger"]["predictive"] = {"rhoo": 1.0}
@@ -225,7 +261,8 @@ def test_controller_predictive_holds_and_fires_on_its_own_drift() -> None:
     drift = p + np.array([0.0, 0.0, c.pred.theta_p * 1.01])
     d = c.step(1.0, drift, parent, {})
     assert d.publish and c.pred.reasons["prediction"] == 1
-    assert c.pred.p_k == pytest.approx(tuple(drift))
+    # the model starts where the robot is (the broadcast anchor plus the lag transient)
+    assert c.pred.model_position(1.0) == pytest.approx(tuple(drift))
     assert c.updates == c.counters.publishes == 2
 
 

@@ -195,9 +195,14 @@ class Scenario:
         parent = self.graph.parent(robot_id)
         if parent is None:
             raise ScenarioError(f"{self.source}: links", f"robot {robot_id} has no parent")
+        trig = self.trigger
+        if policy == "predictive" and trig.predictive.lag_tau is None:
+            # the predictive model's thruster lag: the robot's own (docs/PREDICTIVE.md §2)
+            trig = replace(trig, predictive=replace(trig.predictive,
+                                                    lag_tau=self.physics.actuator_tau))
         return RobotController(
             robot_id, parent, self.link_of(robot_id), self.child_lengths(robot_id),
-            spec.radius, control, self.trigger, self.apf, self.pendulum,
+            spec.radius, control, trig, self.apf, self.pendulum,
             self.obstacles, self.tick, policy, period, planar=self.planar)
 
     def obstacle_names(self) -> tuple[str, ...]:
@@ -408,8 +413,10 @@ def _predictive_params(r: _Reader) -> PredictiveParams:
     """
     d = PredictiveParams()
     kw: dict[str, float] = {}
-    for key in ("rho", "floor", "pred", "lam", "cmd_deadband"):
+    for key in ("rho", "floor", "pred", "lam", "cmd_deadband", "drift_gain", "drift_min_s"):
         kw[key] = r.num(key, getattr(d, key))
+    if r.has("lag_tau"):
+        kw["lag_tau"] = r.num("lag_tau", lo=0.0)
     for key in ("theta", "heartbeat_s"):
         if key in r.data and r.data[key] is None:
             r.raw(key, None)            # null: none (marks the key as read)

@@ -136,6 +136,9 @@ class Decision:
     A, B : float
         Cumulative desired angles of the incoming link after adaptation, rad.
     repulsion : Repulsion | None
+    u_state : ndarray, shape (3,) or None
+        Velocity to broadcast in the state, when it is not ``u`` (the predictive policy's
+        velocity over ground, docs/PREDICTIVE.md §7); None: broadcast ``u``.
     """
 
     u: np.ndarray
@@ -149,6 +152,12 @@ class Decision:
     A: float
     B: float
     repulsion: Repulsion | None = None
+    u_state: np.ndarray | None = None
+
+    @property
+    def u_broadcast(self) -> np.ndarray:
+        """The velocity a state published this tick carries."""
+        return self.u if self.u_state is None else self.u_state
 
 
 @dataclass
@@ -324,6 +333,10 @@ class RobotController:
         e = (px - ppx, py - ppy, pz - ppz)
         delta_e = (e[0] - edx, e[1] - edy, e[2] - edz)  # Δe_l = e_l − e_l^d   (SPEC §3)
         v_ff = parent.u_xyz if self.control.feedforward else _ZERO_XYZ
+        if self.pred is not None and self.pred.params.drift_gain > 0.0:
+            # docs/PREDICTIVE.md §7: states carry velocities over ground; cancel our drift
+            (fx_, fy_, fz_), (dx_, dy_, dz_) = v_ff, self.pred.drift
+            v_ff = (fx_ - dx_, fy_ - dy_, fz_ - dz_)
         event = False
         if avoid:
             c.avoidance_ticks += 1
@@ -369,8 +382,9 @@ class RobotController:
                         sources)
         p_des = (ppx + edx, ppy + edy, ppz + edz)      # p_parent + e_l^d
         errors = np.array((delta_e, p_des))             # one allocation for both
+        u_state = np.array(self.pred.u_k) if self.pred is not None else None
         return self._finish(Decision(self.u, publish, self._changed(), avoid, event, False,
-                                     errors[0], errors[1], A, B, rep))
+                                     errors[0], errors[1], A, B, rep, u_state))
 
     def _changed(self) -> bool:
         if self.u_sent is None:

@@ -240,6 +240,15 @@ class PredictiveParams:
     cmd_deadband : float
         Avoidance mode: a new command (and state) when the control law's output moves
         this far from the held command, m/s (§6; 0 = every tick, as the paper).
+    drift_gain : float
+        ``g ∈ [0, 1]``: gain of the drift (current) estimate updated at each broadcast
+        from the prediction's own error (§7; 0 = no drift model, the broadcast velocity
+        is the command).
+    drift_min_s : float
+        Shortest interval between two broadcasts that updates the drift estimate, s.
+    lag_tau : float or None
+        Thruster time constant of the sender's model, s (§2; 0 = no lag model; None =
+        the scenario's ``physics.actuator_tau``, filled in by ``Scenario.controller``).
     """
 
     rho: float = 0.5
@@ -249,8 +258,20 @@ class PredictiveParams:
     lam: float = 1.0
     theta: float = math.inf
     cmd_deadband: float = 0.02
+    drift_gain: float = 0.0
+    drift_min_s: float = 0.5
+    lag_tau: float | None = None
 
     def __post_init__(self) -> None:
+        if not 0.0 <= self.drift_gain <= 1.0:
+            raise ConfigError(f"trigger.predictive.drift_gain: expected in [0, 1], "
+                              f"got {self.drift_gain}")
+        if self.lag_tau is not None and not (self.lag_tau >= 0 and math.isfinite(self.lag_tau)):
+            raise ConfigError(f"trigger.predictive.lag_tau: expected a finite value >= 0, "
+                              f"got {self.lag_tau}")
+        if not (self.drift_min_s >= 0 and math.isfinite(self.drift_min_s)):
+            raise ConfigError(f"trigger.predictive.drift_min_s: expected a finite value "
+                              f">= 0, got {self.drift_min_s}")
         for name in ("rho", "floor", "pred", "cmd_deadband"):
             v = getattr(self, name)
             if not (v >= 0 and math.isfinite(v)):
@@ -324,15 +345,32 @@ class PredictiveTrigger:
         self.w: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self.s_star = math.inf               # time from t_k to the model's closest approach
         self.eta = 0.0
+        self.drift: tuple[float, float, float] = (0.0, 0.0, 0.0)   # d̂, m/s (§7)
+        self.tau = params.lag_tau or 0.0
+        self.lag_k: tuple[float, float, float] = (0.0, 0.0, 0.0)   # l_k, m (§2)
         self.events = 0
         self.reasons = dict.fromkeys(self.REASONS, 0)
 
     # -- the rules ------------------------------------------------------------------
+    def model_position(self, t: float) -> tuple[float, float, float]:
+        """Where the sender's model puts it at ``t``: the receivers' extrapolation
+        ``p_k + u_k (t − t_k)`` plus the thruster lag's known transient
+        ``l_k e^{−(t − t_k)/τ}`` (§2; zero without a lag model)."""
+        s = t - self.t_k
+        (x, y, z), (ux, uy, uz), (lx, ly, lz) = self.p_k, self.u_k, self.lag_k
+        if self.tau > 0.0 and (lx or ly or lz):
+            f = math.exp(-s / self.tau)
+            return x + ux * s + lx * f, y + uy * s + ly * f, z + uz * s + lz * f
+        return x + ux * s, y + uy * s, z + uz * s
+
     def prediction_error(self, t: float, p: tuple[float, float, float]) -> float:
-        """``‖p(t) − (p_k + u_k (t − t_k))‖``: how far the receivers' prediction is off, m."""
-        dt = t - self.t_k
-        (x, y, z), (ux, uy, uz) = self.p_k, self.u_k
-        return _norm3(p[0] - x - ux * dt, p[1] - y - uy * dt, p[2] - z - uz * dt)
+        """``‖p(t) − model(t)‖``: how far the sender is off its model, m (§2).
+
+        The receivers' own extrapolation differs from the model only by the lag transient,
+        which decays with ``τ``.
+        """
+        mx, my, mz = self.model_position(t)
+        return _norm3(p[0] - mx, p[1] - my, p[2] - mz)
 
     def angle_error(self, A: float, B: float) -> float:
         """Largest displacement of a child's desired position since the broadcast, m."""
@@ -430,12 +468,30 @@ class PredictiveTrigger:
              v_ff: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
         """Record a broadcast: what the receivers now predict from.
 
-        With ``delta_e`` (a cruise event): ``Δê := Δe`` and the model of §3 restarts from
-        it, with ``w = u − v_ff``.
+        ``u`` is the command; the broadcast velocity is ``u_k = u + d̂`` (§7), with the
+        drift estimate ``d̂`` first corrected by the prediction's error over the interval
+        that ends here: ``d̂ += g (p − p_k − u_k (t − t_k)) / (t − t_k)`` when that interval
+        is at least ``drift_min_s``. With ``delta_e`` (a cruise event): ``Δê := Δe`` and
+        the model of §3 restarts from it, with ``w = u − v_ff``.
         """
+        g, s = self.params.drift_gain, t - self.t_k
+        first = not math.isfinite(s)
+        if g > 0.0 and not first and s >= max(self.params.drift_min_s, 1e-9):
+            (mx, my, mz), (dx, dy, dz) = self.model_position(t), self.drift
+            self.drift = (dx + g * (p[0] - mx) / s, dy + g * (p[1] - my) / s,
+                          dz + g * (p[2] - mz) / s)
+        dx, dy, dz = self.drift
+        u_k = (float(u[0]) + dx, float(u[1]) + dy, float(u[2]) + dz)
+        # Thruster lag (§2): the velocity goes from the old broadcast one v to u_k with
+        # time constant τ, so the position runs (v − u_k) τ (1 − e^{−s/τ}) off the line
+        # p + u_k s. Broadcast the asymptote's anchor p + (v − u_k) τ; the model keeps
+        # the transient l_k = −(v − u_k) τ.
+        ox, oy, oz = ((self.u_k[0] - u_k[0]) * self.tau, (self.u_k[1] - u_k[1]) * self.tau,
+                      (self.u_k[2] - u_k[2]) * self.tau) if not first else (0.0, 0.0, 0.0)
         self.t_k = t
-        self.p_k = (float(p[0]), float(p[1]), float(p[2]))
-        self.u_k = (float(u[0]), float(u[1]), float(u[2]))
+        self.p_k = (float(p[0]) + ox, float(p[1]) + oy, float(p[2]) + oz)
+        self.lag_k = (-ox, -oy, -oz)
+        self.u_k = u_k
         self.A_k, self.B_k = A, B
         if delta_e is not None:
             hx, hy, hz = (float(delta_e[0]), float(delta_e[1]), float(delta_e[2]))
