@@ -243,7 +243,7 @@ def test_scenario_predictive_block_is_parsed_and_validated() -> None:
     with pytest.raises(ScenarioError, match="rhoo"):
         parse_scenario(bad)
     bad["trigger"]["predictive"] = {"pred": -1}
-    with pytest.raises(ScenarioError, match="trigger.predictive"):
+    with pytest.raises(ScenarioError, match=r"trigger\.predictive"):
         parse_scenario(bad)
 
 
@@ -278,7 +278,7 @@ def test_engine_predictive_paper_sim_beats_the_paper_trigger() -> None:
     n_pred = sum(r["publishes"] for r in pred["robots"].values())
     n_event = sum(r["publishes"] for r in event["robots"].values())
     assert n_pred < n_event
-    for rid, r in pred["robots"].items():
+    for r in pred["robots"].values():
         assert r["updates"] == r["publishes"]
         assert r["commands"] <= r["publishes"]
     e_pred = np.mean([r["rms_error_last10pct_m"] for r in pred["robots"].values()])

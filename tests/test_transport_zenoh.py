@@ -15,7 +15,14 @@ import zenoh
 from swarm.errors import ConfigError
 from swarm.net import keys, messages, transport
 from swarm.ops.router import READY_PREFIX, serve
-from swarm.ops.wire import DATA_CLASSES, FRAME_BYTES, ROBOT_CLASSES, WireCounter, listen
+from swarm.ops.wire import (
+    DATA_CLASSES,
+    FRAME_BYTES,
+    ROBOT_CLASSES,
+    SESSION_BYTES,
+    WireCounter,
+    listen,
+)
 
 pytestmark = pytest.mark.zenoh
 
@@ -238,7 +245,7 @@ def _with_totals(robots: dict) -> dict:
         msgs = sum(c["msgs"] for k, c in per.items() if k in ROBOT_CLASSES)
         nbytes = sum(c["bytes"] for k, c in per.items() if k in ROBOT_CLASSES)
         out[rid] = {**per, "total": {"msgs": msgs, "bytes": nbytes},
-                    "link_bytes_est": nbytes + FRAME_BYTES * msgs}
+                    "link_bytes_est": nbytes + FRAME_BYTES * msgs + SESSION_BYTES}
     return out
 
 
@@ -319,10 +326,10 @@ def test_wire_counter_totals_robots_and_rates():
     # or the leader's token counted under a robot.
     assert summary["robots"] == {
         "1": {"state": {"msgs": 10, "bytes": 1000}, "total": {"msgs": 10, "bytes": 1000},
-              "link_bytes_est": 1000 + 10 * FRAME_BYTES},
+              "link_bytes_est": 1000 + 10 * FRAME_BYTES + SESSION_BYTES},
         "2": {"cmd": {"msgs": 1, "bytes": 20}, "camera": {"msgs": 1, "bytes": 50},
               "alive": {"msgs": 1, "bytes": 21}, "total": {"msgs": 2, "bytes": 41},
-              "link_bytes_est": 41 + 2 * FRAME_BYTES},
+              "link_bytes_est": 41 + 2 * FRAME_BYTES + SESSION_BYTES},
     }
     rates = wc.rates()
     # window [100.1, 101.0]: state samples at 100.1 .. 100.9 (the one at 100.0 left)

@@ -29,7 +29,7 @@ import tempfile
 import threading
 import time
 import uuid
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -275,8 +275,13 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
            dashboard: bool = False, record: str | None = None,
            logdir: Path | None = None, stop: threading.Event | None = None,
            quiet: bool = False, restart: RestartPolicy | None = None,
-           keepalive: float = 0.0, drop_state: float = 0.0) -> dict[str, Any]:
-    """Run one swarm to the end of its mission (or ``stop``) and return its summary."""
+           keepalive: float = 0.0, drop_state: float = 0.0,
+           robot_connect: Callable[[int], str] | None = None) -> dict[str, Any]:
+    """Run one swarm to the end of its mission (or ``stop``) and return its summary.
+
+    ``robot_connect(robot_id)``, if given, is the endpoint that robot connects to instead
+    of the router's (a benchmark puts a counting TCP proxy there: bench/link_bytes.py).
+    """
     stop = stop or threading.Event()
     duration = scenario.duration_s if duration is None else duration
     ns = ns or f"run{uuid.uuid4().hex[:8]}"
@@ -309,7 +314,9 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
         for r in scenario.robots:
             faults = ["--keepalive", repr(keepalive), "--drop-state", repr(drop_state),
                       "--seed", str(seed)]
-            sup.start(f"robot{r.id}", ["agent", scenario_arg, "--id", str(r.id), *common,
+            own = common if robot_connect is None else [
+                "--connect", robot_connect(r.id), "--ns", ns]
+            sup.start(f"robot{r.id}", ["agent", scenario_arg, "--id", str(r.id), *own,
                                        *clock, *dur, "--trigger", trigger, *faults])
         if record:
             rec = sup.start("record", ["record", record, *common, "--scenario", scenario_arg],

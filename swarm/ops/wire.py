@@ -12,8 +12,11 @@ per-transport counters exist in this build of Zenoh. Liveliness tokens carry no
 payload: each token appearing or going away is counted in class ``alive`` (for robot
 tokens, under that robot) with the length of its key as its bytes. Per robot, the
 summary adds ``total`` (everything it published: state, cmd, telemetry, alive) and
-``link_bytes_est``, the bytes its connection to the router carries for them, payload
-plus :data:`FRAME_BYTES` per message (measured: bench/link_bytes.py, BENCHMARKS.md §6).
+``link_bytes_est``, the bytes its connection to the router carries upwards: payload,
+plus :data:`FRAME_BYTES` per message, plus :data:`SESSION_BYTES` for its session
+(handshake, declarations, keep-alives, catch-up queries). Both constants were measured
+with a counting TCP proxy on each robot's link (bench/link_bytes.py, BENCHMARKS.md §6)
+on eclipse-zenoh 1.10.2.
 
 Output contract of :func:`run` (for launchers and tests): once subscribed, one line on
 stderr, flushed::
@@ -56,6 +59,7 @@ __all__ = [
     "FRAME_BYTES",
     "READY_PREFIX",
     "ROBOT_CLASSES",
+    "SESSION_BYTES",
     "WireCounter",
     "listen",
     "render_table",
@@ -69,9 +73,13 @@ DATA_CLASSES: tuple[str, ...] = ("state", "cmd", "telemetry", "camera", "truth")
 ROBOT_CLASSES: tuple[str, ...] = ("state", "cmd", "telemetry", "alive")
 """What a robot publishes: the classes of its per-robot ``total``."""
 
-FRAME_BYTES = 9
+FRAME_BYTES = 8
 """Zenoh framing per message on a robot's TCP link beyond the payload, bytes (measured by
 bench/link_bytes.py with a counting proxy, BENCHMARKS.md §6)."""
+
+SESSION_BYTES = 1000
+"""A robot session's own upward traffic over a mission (open, declarations, keep-alives,
+late-join queries), bytes (measured likewise)."""
 
 READY_PREFIX = "wire listening on "
 """Start of the stderr line :func:`run` prints once subscribed."""
@@ -184,7 +192,7 @@ class WireCounter:
             msgs = sum(per[k][0] for k in ROBOT_CLASSES if k in per)
             nbytes = sum(per[k][1] for k in ROBOT_CLASSES if k in per)
             row["total"] = {"msgs": msgs, "bytes": nbytes}
-            row["link_bytes_est"] = nbytes + FRAME_BYTES * msgs
+            row["link_bytes_est"] = nbytes + FRAME_BYTES * msgs + SESSION_BYTES
             out[rid] = row
         return out
 

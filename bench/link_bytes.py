@@ -1,0 +1,251 @@
+"""Bytes on each robot's TCP link to the router: a counting proxy against the wire monitor.
+
+Each robot process of a ``swarm launch`` connects to its own counting TCP proxy
+(:class:`CountingProxy`, Python sockets, loopback only) instead of the router; the proxy
+forwards to the router and counts the bytes in each direction. What a robot's
+connection carries upwards (robot → router) is everything it publishes — states,
+commands, telemetry, its liveliness token — plus Zenoh's framing and session traffic
+(handshake, declarations, keep-alives, its queries for late-join catch-up). The wire
+monitor (``swarm.ops.wire``) sees only the payloads; its per-robot ``link_bytes_est``
+adds ``FRAME_BYTES`` per message and ``SESSION_BYTES`` per session (fitted on
+paper_sim's continuous and predictive runs of this benchmark). This benchmark measures
+how close that estimate is (the issue's bar: within 5 %) and the byte savings of each
+trigger against continuous control, counted on the TCP link itself.
+
+    .venv/bin/python bench/link_bytes.py                         # paper_sim and tree20, ~8 min
+    .venv/bin/python bench/link_bytes.py --scenarios paper_sim --triggers continuous predictive
+    .venv/bin/python bench/link_bytes.py --report
+
+Writes ``bench/results/link_bytes.json`` and prints the tables of BENCHMARKS.md §6.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import socket
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import (
+    RESULTS,
+    frontier_scenario,
+    loadavg,
+    machine_info,
+    md_table,
+    with_camera,
+    write_results,
+    write_temp_yaml,
+)
+
+from swarm.net.transport import free_tcp_port
+from swarm.ops.launch import launch as launch_swarm
+from swarm.ops.wire import FRAME_BYTES, SESSION_BYTES
+
+TOLERANCE = 0.05
+"""The wire monitor's link estimate must be within 5 % of the TCP count."""
+
+
+class CountingProxy:
+    """A TCP forwarder on ``127.0.0.1:port`` to ``127.0.0.1:target`` that counts bytes.
+
+    Attributes
+    ----------
+    up, down : int
+        Bytes client → target and target → client, over every connection so far.
+    connections : int
+    """
+
+    def __init__(self, port: int, target: int) -> None:
+        self.port, self.target = port, target
+        self.up = self.down = self.connections = 0
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._srv = socket.create_server(("127.0.0.1", port))
+        self._srv.settimeout(0.2)
+        self._threads: list[threading.Thread] = []
+        t = threading.Thread(target=self._accept, daemon=True)
+        t.start()
+        self._threads.append(t)
+
+    def _accept(self) -> None:
+        while not self._stop.is_set():
+            try:
+                client, _ = self._srv.accept()
+            except TimeoutError:
+                continue
+            except OSError:
+                return
+            try:
+                server = socket.create_connection(("127.0.0.1", self.target), timeout=5.0)
+            except OSError:
+                client.close()
+                continue
+            server.settimeout(None)
+            client.settimeout(None)
+            with self._lock:
+                self.connections += 1
+            for a, b, up in ((client, server, True), (server, client, False)):
+                t = threading.Thread(target=self._pump, args=(a, b, up), daemon=True)
+                t.start()
+                self._threads.append(t)
+
+    def _pump(self, src: socket.socket, dst: socket.socket, up: bool) -> None:
+        try:
+            while True:
+                data = src.recv(65536)
+                if not data:
+                    break
+                dst.sendall(data)
+                with self._lock:
+                    if up:
+                        self.up += len(data)
+                    else:
+                        self.down += len(data)
+        except OSError:
+            pass
+        finally:
+            for s in (src, dst):
+                try:
+                    s.shutdown(socket.SHUT_RDWR)
+                except OSError:
+                    pass
+                s.close()
+
+    def close(self) -> None:
+        self._stop.set()
+        self._srv.close()
+
+
+def scenario_file(name: str) -> tuple[str, dict[str, Any] | None]:
+    """A launchable scenario: a shipped name as is; a generated one (treeN...) as a temp
+    YAML with a camera that sees the whole formation."""
+    raw, _ = frontier_scenario(name)
+    if name.startswith(("tree", "chain")):
+        return str(write_temp_yaml(with_camera(raw), name)), raw
+    return name, None
+
+
+def run_one(name: str, trigger: str) -> dict[str, Any]:
+    """One launched run with a counting proxy per robot."""
+    arg, _raw = scenario_file(name)
+    from swarm.config.scenario import load_scenario
+
+    sc = load_scenario(arg)
+    router = free_tcp_port()
+    proxies = {r.id: CountingProxy(free_tcp_port(), router) for r in sc.robots}
+    load0 = loadavg()
+    t0 = time.time()
+    try:
+        summary = launch_swarm(arg, sc, trigger=trigger, listen=f"tcp/127.0.0.1:{router}",
+                               quiet=True,
+                               robot_connect=lambda rid: f"tcp/127.0.0.1:{proxies[rid].port}")
+    finally:
+        time.sleep(0.5)
+        for p in proxies.values():
+            p.close()
+    robots = {}
+    for rid, r in summary["robots"].items():
+        px = proxies[int(rid)]
+        est = r["link_bytes_est"]
+        robots[rid] = {
+            "tcp_up": px.up, "tcp_down": px.down, "connections": px.connections,
+            "payload_bytes": r["total_bytes"], "msgs": r["total_msgs"],
+            "bytes": r["bytes"], "link_bytes_est": est,
+            "est_error": (est - px.up) / px.up if px.up else None,
+            "overhead_per_msg": (px.up - r["total_bytes"] - SESSION_BYTES) / r["total_msgs"]
+            if r["total_msgs"] else None,
+            "state_msgs": r["state_msgs"], "cmd_msgs": r["cmd_msgs"],
+            "telemetry_msgs": r.get("telemetry_msgs", 0),
+            "rms_error_last10pct_m": r["rms_error_last10pct_m"],
+            "missed_ticks": r["missed_ticks"],
+        }
+    return {"scenario": name, "trigger": trigger, "wall_s": time.time() - t0,
+            "load_before": load0, "load_after": loadavg(), "collisions": summary["collisions"],
+            "deaths": summary["deaths"], "duration_s": summary["duration_s"],
+            "frame_bytes": FRAME_BYTES, "session_bytes": SESSION_BYTES, "robots": robots}
+
+
+def savings(runs: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per scenario and trigger, each robot's byte saving against the continuous run."""
+    base = {r["scenario"]: r for r in runs if r["trigger"] == "continuous"}
+    out = []
+    for run in runs:
+        b = base.get(run["scenario"])
+        if b is None or run["trigger"] == "continuous":
+            continue
+        tcp = [1 - r["tcp_up"] / b["robots"][rid]["tcp_up"] for rid, r in run["robots"].items()]
+        wire = [1 - r["link_bytes_est"] / b["robots"][rid]["link_bytes_est"]
+                for rid, r in run["robots"].items()]
+        msgs = [1 - r["msgs"] / b["robots"][rid]["msgs"] for rid, r in run["robots"].items()]
+        out.append({"scenario": run["scenario"], "trigger": run["trigger"],
+                    "tcp_saving_min": min(tcp), "tcp_saving_median": float(np.median(tcp)),
+                    "tcp_saving_max": max(tcp), "wire_saving_min": min(wire),
+                    "wire_saving_max": max(wire), "msg_saving_min": min(msgs),
+                    "msg_saving_max": max(msgs)})
+    return out
+
+
+def report(data: dict[str, Any]) -> str:
+    rows = []
+    for run in data["runs"]:
+        rs = run["robots"].values()
+        errs = [abs(r["est_error"]) for r in rs if r["est_error"] is not None]
+        tel = [r["bytes"]["telemetry"] / r["payload_bytes"] for r in rs if r["payload_bytes"]]
+        rows.append([run["scenario"], run["trigger"], len(run["robots"]),
+                     f"{np.mean([r['tcp_up'] for r in rs]) / 1000:.1f}",
+                     f"{np.mean([r['link_bytes_est'] for r in rs]) / 1000:.1f}",
+                     f"{100 * max(errs):.1f} %" + (" ✓" if max(errs) <= TOLERANCE else " ✗"),
+                     f"{np.median([r['overhead_per_msg'] for r in rs]):.1f}",
+                     f"{100 * np.mean(tel):.0f} %",
+                     f"{max(r['rms_error_last10pct_m'] for r in rs):.4f}",
+                     str(run["collisions"]),
+                     f"{run['load_before'][0]:.1f}"])
+    out = [md_table(["scenario", "trigger", "robots", "TCP up kB/robot (proxy)",
+                     "wire estimate kB/robot", "worst |estimate − TCP| / TCP",
+                     "(TCP − payload − session) / msgs, B (median)", "telemetry share of payload",
+                     "worst RMS err last 10 % (m)", "contacts", "load (1 min)"], rows)]
+    srows = [[s["scenario"], s["trigger"],
+              f"{100 * s['tcp_saving_min']:.1f}–{100 * s['tcp_saving_max']:.1f} %",
+              f"{100 * s['wire_saving_min']:.1f}–{100 * s['wire_saving_max']:.1f} %",
+              f"{100 * s['msg_saving_min']:.1f}–{100 * s['msg_saving_max']:.1f} %"]
+             for s in savings(data["runs"])]
+    out.append(md_table(["scenario", "trigger", "bytes saved vs continuous, TCP (per robot)",
+                         "… wire monitor's estimate", "messages saved (all it publishes)"],
+                        srows))
+    return "\n\n".join(out)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--scenarios", nargs="+", default=["paper_sim", "tree20"])
+    ap.add_argument("--triggers", nargs="+", default=["continuous", "event", "predictive"])
+    ap.add_argument("--out", default="link_bytes")
+    ap.add_argument("--report", action="store_true")
+    args = ap.parse_args(argv)
+    if args.report:
+        print(report(json.loads((RESULTS / f"{args.out}.json").read_text())))
+        return 0
+    data: dict[str, Any] = {"bench": "link_bytes", "argv": sys.argv[1:],
+                            "machine": machine_info(), "runs": []}
+    for name in args.scenarios:
+        for trig in args.triggers:
+            print(f"link_bytes: {name} --trigger {trig} (load {loadavg()[0]:.1f})",
+                  file=sys.stderr, flush=True)
+            data["runs"].append(run_one(name, trig))
+            write_results(args.out, data)          # nothing lost if a later run fails
+    data["savings"] = savings(data["runs"])
+    path = write_results(args.out, data)
+    print(report(data))
+    print(f"wrote {path}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
