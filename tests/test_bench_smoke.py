@@ -31,7 +31,7 @@ def test_frontier_quick_runs_and_reports_every_family() -> None:
     assert "| family |" in proc.stdout                      # the markdown table
     points = data["scenarios"]["paper_sim"]["points"]
     families = {p["family"] for p in points}
-    assert families == {"event", "periodic", "continuous"}
+    assert families == {"event", "periodic", "continuous", "predictive"}
     assert {"nproc", "cpu", "python", "numpy", "zenoh"} <= set(data["machine"])
     by_family: dict[str, list[float]] = {}
     for p in points:
@@ -40,6 +40,9 @@ def test_frontier_quick_runs_and_reports_every_family() -> None:
     (continuous,) = by_family["continuous"]
     assert continuous == max(p["msgs_per_robot"] for p in points)
     assert continuous > max(by_family["event"]) and continuous > max(by_family["periodic"])
+    assert continuous > max(by_family["predictive"])
+    assert "predictive default" in proc.stdout               # the predictive table
+    assert data["scenarios"]["paper_sim"]["compare_predictive"]
     assert continuous == points[0]["ticks_per_robot"]     # an update every tick
     cmp = data["scenarios"]["paper_sim"]["compare"]["err_last10_m"]
     assert cmp["n_front"] >= 1

@@ -1,0 +1,72 @@
+"""The byte accounting of issue 11: the counting TCP proxy of bench/link_bytes.py and the
+launcher's savings against a continuous baseline (swarm.ops.launch.add_savings)."""
+
+from __future__ import annotations
+
+import socket
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from swarm.net.transport import free_tcp_port
+from swarm.ops.launch import add_savings
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "bench"))
+from link_bytes import CountingProxy
+
+
+def test_counting_proxy_counts_each_direction_exactly() -> None:
+    """Kills: the proxy counting both directions as one, dropping bytes, or counting
+    what it did not forward (the TCP-level check of the wire monitor rests on it)."""
+    target = free_tcp_port()
+    srv = socket.create_server(("127.0.0.1", target))
+    received = bytearray()
+
+    def serve() -> None:
+        conn, _ = srv.accept()
+        with conn:
+            while len(received) < 70000:
+                data = conn.recv(65536)
+                if not data:
+                    break
+                received.extend(data)
+            conn.sendall(b"r" * 1234)
+
+    th = threading.Thread(target=serve, daemon=True)
+    th.start()
+    proxy = CountingProxy(free_tcp_port(), target)
+    try:
+        with socket.create_connection(("127.0.0.1", proxy.port), timeout=5) as c:
+            c.sendall(b"u" * 70000)
+            got = b""
+            while len(got) < 1234:
+                chunk = c.recv(65536)
+                if not chunk:
+                    break
+                got += chunk
+        th.join(5)
+        deadline = time.monotonic() + 5
+        while proxy.down < 1234 and time.monotonic() < deadline:
+            time.sleep(0.01)
+    finally:
+        proxy.close()
+        srv.close()
+    assert bytes(received) == b"u" * 70000 and got == b"r" * 1234
+    assert (proxy.up, proxy.down, proxy.connections) == (70000, 1234, 1)
+
+
+def test_add_savings_against_the_continuous_run() -> None:
+    """Kills: savings computed on the state messages only, on payload instead of link
+    bytes, against the wrong robot, or a made-up 0 when the baseline saw nothing."""
+    run = {"robots": {"1": {"total_msgs": 30, "link_bytes_est": 9_000},
+                      "2": {"total_msgs": 10, "link_bytes_est": 5_000}}}
+    base = {"robots": {"1": {"total_msgs": 1_000, "link_bytes_est": 100_000},
+                       "2": {"total_msgs": 0, "link_bytes_est": 0}}}
+    add_savings(run, base)
+    assert run["robots"]["1"]["msg_saving"] == pytest.approx(0.97)
+    assert run["robots"]["1"]["byte_saving"] == pytest.approx(0.91)
+    assert run["robots"]["2"]["msg_saving"] is None
+    assert run["robots"]["2"]["byte_saving"] is None
