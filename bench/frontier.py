@@ -490,6 +490,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="print the tables (and redraw the figure) of the recorded result")
     ap.add_argument("--brief", action="store_true",
                     help="with --report: one condensed table over the scenarios")
+    ap.add_argument("--save", action="store_true",
+                    help="with --report: write the recomputed comparisons back to the JSON")
     args = ap.parse_args(argv)
 
     grid = QUICK if args.quick else MEDIUM if args.medium else FULL
@@ -501,8 +503,15 @@ def main(argv: list[str] | None = None) -> int:
         for sd in data["scenarios"].values():     # recomputed: cheap, and follows the code
             sd["compare"] = {ek: compare(sd["points"], ek, sd["default_event"])
                              for ek in ("err_last10_m", "err_run_mean_m")}
+            sd["default_predictive"] = DEFAULT_PREDICTIVE
+            sd["compare_predictive"] = {
+                f"{ek}|{mk}": compare(sd["points"], ek, DEFAULT_PREDICTIVE, "predictive", mk)
+                for ek in ("err_last10_m", "err_run_mean_m")
+                for mk in ("msgs_per_robot", "wire_msgs_per_robot")}
         if not args.no_plot:
             plot(data, RESULTS / f"{out_name}.png")
+        if args.save:
+            write_results(out_name, data)
         print(brief(data) if args.brief else report(data))
         print("\n" + predictive_table(data))
         return 0

@@ -228,12 +228,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--triggers", nargs="+", default=["continuous", "event", "predictive"])
     ap.add_argument("--out", default="link_bytes")
     ap.add_argument("--report", action="store_true")
+    ap.add_argument("--append", action="store_true",
+                    help="keep the recorded runs, replacing those of the same scenario and "
+                         "trigger")
     args = ap.parse_args(argv)
     if args.report:
         print(report(json.loads((RESULTS / f"{args.out}.json").read_text())))
         return 0
     data: dict[str, Any] = {"bench": "link_bytes", "argv": sys.argv[1:],
                             "machine": machine_info(), "runs": []}
+    if args.append and (RESULTS / f"{args.out}.json").is_file():
+        old = json.loads((RESULTS / f"{args.out}.json").read_text())
+        data["runs"] = [r for r in old["runs"] if not (
+            r["scenario"] in args.scenarios and r["trigger"] in args.triggers)]
+        data["argv_before"] = old.get("argv")
     for name in args.scenarios:
         for trig in args.triggers:
             print(f"link_bytes: {name} --trigger {trig} (load {loadavg()[0]:.1f})",

@@ -253,7 +253,7 @@ class PredictiveParams:
 
     rho: float = 0.5
     floor: float = 0.01
-    pred: float = 0.01
+    pred: float = 0.02
     heartbeat_s: float = 10.0
     lam: float = 1.0
     theta: float = math.inf
