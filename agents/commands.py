@@ -19,7 +19,8 @@ def register_agent(sub: Subparsers) -> None:
     p.add_argument("--id", required=True, type=int, help="robot id in the scenario")
     add_zenoh_args(p)
     add_clock_args(p)
-    p.add_argument("--trigger", type=trigger_spec, default="event")
+    p.add_argument("--trigger", type=trigger_spec, default=None,
+                   help="default: the scenario's trigger.policy (event)")
     p.add_argument("--duration", type=float, default=None)
     p.add_argument("--keepalive", type=non_negative_float, default=0.0, metavar="S",
                    help="re-publish the last state after S simulated s of silence (0 = off)")

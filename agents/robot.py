@@ -310,7 +310,8 @@ def run(args: argparse.Namespace) -> int:
         loss = (LossInjector(args.drop_state, {"state"}, seed=args.seed * 1000 + args.id)
                 if args.drop_state > 0 else None)
         summary = main(session_config(args), scenario, args.id, ns=args.ns,
-                       trigger=args.trigger, epoch=args.epoch, speed=args.speed,
+                       trigger=args.trigger or scenario.default_trigger,
+                       epoch=args.epoch, speed=args.speed,
                        duration=args.duration, stop=stop, keepalive_s=args.keepalive,
                        loss=loss)
     print(summary_line("robot", args.id, summary), flush=True)

@@ -16,8 +16,9 @@ def register_simulate(sub: Subparsers) -> None:
     p = sub.add_parser("simulate", help="run a scenario in the fast in-process engine")
     p.add_argument("scenario", help="scenario name or YAML path")
     p.add_argument("--duration", type=positive_float, default=None, help="simulated seconds")
-    p.add_argument("--trigger", type=trigger_spec, default="event",
-                   help="event | continuous | periodic:SECONDS | predictive (default: event)")
+    p.add_argument("--trigger", type=trigger_spec, default=None,
+                   help="event | continuous | periodic:SECONDS | predictive (default: the "
+                        "scenario's trigger.policy, event unless it says otherwise)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", metavar="FILE", help="write the run summary as JSON")
     p.add_argument("--trace", metavar="FILE", help="write a per-tick trace as .npz")

@@ -325,7 +325,8 @@ def run(args: argparse.Namespace) -> int:
     """``swarm simulate``: run a scenario in the engine, print and write its summary."""
     scenario = load_scenario(args.scenario)
     keep_trace = bool(args.trace or args.record)
-    engine = Engine(scenario, args.trigger, args.seed, noise=args.noise, trace=keep_trace)
+    engine = Engine(scenario, args.trigger or scenario.default_trigger, args.seed, noise=args.noise,
+                    trace=keep_trace)
     duration = args.duration if args.duration is not None else scenario.duration_s
     if args.quiet:
         result = engine.run(duration)

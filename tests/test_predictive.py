@@ -247,6 +247,20 @@ def test_scenario_predictive_block_is_parsed_and_validated() -> None:
         parse_scenario(bad)
 
 
+def test_scenario_trigger_policy_selects_the_default_trigger() -> None:
+    """Kills: trigger.policy ignored (the CLI would always default to event) or an invalid
+    policy accepted."""
+    raw = _paper_sim()
+    assert parse_scenario(copy.deepcopy(raw)).default_trigger == "event"   # the paper's
+    raw["trigger"]["policy"] = "predictive"
+    sc = parse_scenario(raw)
+    assert sc.default_trigger == "predictive"
+    assert Engine(sc, sc.default_trigger).ctrl[1].pred is not None
+    raw["trigger"]["policy"] = "sometimes"
+    with pytest.raises(ScenarioError, match="policy"):
+        parse_scenario(raw)
+
+
 def test_controller_predictive_holds_and_fires_on_its_own_drift() -> None:
     """Kills: the controller ignoring the predictive trigger (publishing every tick, or
     only on the paper's ε), or not recording what it broadcast."""

@@ -140,6 +140,8 @@ class Scenario:
     localization: LocalizationSpec
     camera: CameraSpec
     raw: Mapping[str, Any] = field(repr=False, compare=False, default_factory=dict)
+    default_trigger: str = "event"
+    """``trigger.policy``: what ``--trigger`` defaults to (docs/PREDICTIVE.md §9)."""
 
     @property
     def tick(self) -> float:
@@ -541,6 +543,11 @@ def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
     ar.done()
     gr = top.sub("trigger")
     predictive = _predictive_params(gr.sub("predictive"))
+    default_trigger = gr.text("policy", "event")
+    try:
+        parse_policy(default_trigger)
+    except ConfigError as exc:
+        raise ScenarioError(gr.at("policy"), str(exc)) from None
     trigger = _params(TriggerParams, gr.where, sigma=gr.num("sigma"), gamma=gr.num("gamma"),
                       c0=gr.num("c0", 0.0), reset_on_cruise=gr.boolean("reset_on_cruise", True),
                       min_interval=gr.num("min_interval", 0.0), predictive=predictive)
@@ -576,4 +583,5 @@ def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
         planar=planar, robots=tuple(robots), leader=leader, link_ends=tuple(link_ends),
         links=tuple(link_specs), graph=graph, obstacles=tuple(obstacles), tank=tank,
         control=control, apf=apf, trigger=trigger, pendulum=pendulum, physics=physics,
-        localization=localization, camera=camera, raw=dict(data))
+        localization=localization, camera=camera, raw=dict(data),
+        default_trigger=default_trigger)

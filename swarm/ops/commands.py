@@ -125,14 +125,17 @@ def register_launch(sub: Subparsers) -> None:
     p = sub.add_parser("launch", help="run a whole swarm as local processes")
     p.add_argument("scenario", help="scenario name or YAML path")
     p.add_argument("--duration", type=positive_float, default=None, help="simulated seconds")
-    p.add_argument("--trigger", type=trigger_spec, default="event")
+    p.add_argument("--trigger", type=trigger_spec, default=None,
+                   help="event | continuous | periodic:SECONDS | predictive (default: the "
+                        "scenario's trigger.policy, event unless it says otherwise)")
     p.add_argument("--speed", type=positive_float, default=1.0, help="simulated s per wall s")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--headless", action="store_true", help="no dashboard, summary only")
     p.add_argument("--dashboard", action="store_true", help="show the live dashboard (default)")
     p.add_argument("--summary-json", metavar="FILE")
     p.add_argument("--compare", action="store_true",
-                   help="run the continuous baseline, then the event-triggered run")
+                   help="run the continuous baseline, then the --trigger run; show each robot's "
+                        "message and byte savings against it")
     p.add_argument("--record", metavar="FILE", help="record every sample to FILE")
     p.add_argument("--ns", default=None, help="namespace (default: a fresh one)")
     p.add_argument("--listen", metavar="ENDPOINT", default=None,

@@ -505,7 +505,8 @@ def run(args: argparse.Namespace) -> int:
         if args.compare:
             baseline = launch(args.scenario, scenario, trigger="continuous", ns=args.ns,
                               dashboard=False, **common)
-        summary = launch(args.scenario, scenario, trigger=args.trigger, ns=args.ns,
+        summary = launch(args.scenario, scenario, trigger=args.trigger or scenario.default_trigger,
+                         ns=args.ns,
                          dashboard=dashboard, **common)
     if baseline is not None:
         add_savings(summary, baseline)
