@@ -23,7 +23,8 @@ errors, the mean error over the whole run (transient included).
 front (the fewest messages periodic needs for a given error, log-log linear between its
 points) at each event point's error: ``ratio = periodic messages / event messages``.
 
-    .venv/bin/python bench/frontier.py            # full sweep, five scenarios (~15 min on 2 cores)
+    .venv/bin/python bench/frontier.py            # full sweep, five scenarios (~25 min on 2 cores)
+    .venv/bin/python bench/frontier.py --medium   # 18 event points instead of 168 (~12 min idle)
     .venv/bin/python bench/frontier.py --quick    # small sweep, paper_sim only (~10 s)
 
 Writes ``bench/results/frontier[_quick].json`` and ``frontier[_quick].png``, prints a

@@ -22,6 +22,7 @@ FULL = [
     ["frontier.py"],
     ["paper_compare.py", "--repeat", "2"],
     ["latency.py"],
+    ["link_bytes.py"],
     ["scale.py"],
 ]
 QUICK = [
