@@ -295,6 +295,8 @@ def predictive_table(data: dict[str, Any]) -> str:
         else:
             cells += ["–", "–", "–"]
         rows.append(cells)
+    if not rows:
+        return ""
     return md_table(["scenario", "periodic/predictive, last 10 %, state msgs (front pts)",
                      "… last 10 %, state + cmd", "… whole run, state msgs",
                      "… whole run, state + cmd",
