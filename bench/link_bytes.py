@@ -16,7 +16,7 @@ trigger against continuous control, counted on the TCP link itself.
     .venv/bin/python bench/link_bytes.py --scenarios paper_sim --triggers continuous predictive
     .venv/bin/python bench/link_bytes.py --report
 
-Writes ``bench/results/link_bytes.json`` and prints the tables of BENCHMARKS.md §6.
+Writes ``bench/results/link_bytes.json`` and prints the tables of BENCHMARKS.md §7.
 """
 
 from __future__ import annotations

@@ -5,9 +5,10 @@ service per process of the swarm (router, physics, camera, leader, one per robot
 dashboard), all on one network, each running the project image's ``swarm`` entry
 point as a Zenoh client of ``tcp/router:7447`` in a fixed namespace (the scenario's
 name). Physics is the clock master: in compose the processes start at different
-times, so no ``--epoch`` is given and every other process asks physics' clock
-queryable (``swarm/<ns>/sim/clock``). The committed ``docker-compose.yml`` is this
-output for the default scenario (a test checks it).
+times, so no ``--epoch`` is given; physics fixes t = 0 once every worker of the
+scenario declared its token (``--barrier``, swarm/ops/barrier.py) and every other
+process asks physics' clock queryable (``swarm/<ns>/sim/clock``). The committed
+``docker-compose.yml`` is this output for the default scenario (a test checks it).
 
 The same process table gives the router's access-control policy (docs/DEPLOYMENT.md,
 "Security"): robot ids come from the scenario, so the policy is generated, never
@@ -168,8 +169,12 @@ def services(scenario_arg: str, scenario: Scenario | None = None, *,
         return [*(["--config", conf] if conf else []), "--connect", endpoint, "--ns", ns]
 
     out = [Service("router", "router", ("router", "--config", router_config))]
-    out.append(Service("physics", "physics", ("physics", scenario_arg, *common("physics"))))
-    out.append(Service("camera", "camera", ("camera", scenario_arg, *common("camera"))))
+    out.append(Service("physics", "physics", ("physics", scenario_arg, "--barrier",
+                                              *common("physics"))))
+    for cam in sc.cameras:      # one process per camera tile (swarm/config/coverage.py)
+        tile = ["--tile", str(cam.index)] if len(sc.cameras) > 1 else []
+        out.append(Service(cam.name, "camera",
+                           ("camera", scenario_arg, *tile, *common(cam.name))))
     out.append(Service("leader", "leader", ("leader", scenario_arg, *common("leader")),
                        sc.leader.id))
     for r in sc.robots:
@@ -181,7 +186,8 @@ def services(scenario_arg: str, scenario: Scenario | None = None, *,
                        ("dashboard", *common("dashboard"), "--scenario", scenario_arg)))
     if record:
         out.append(Service("record", "record",
-                           ("record", f"/tmp/{ns}.swarmbag", *common("record"))))
+                           ("record", f"/tmp/{ns}.mcap", *common("record"),
+                            "--scenario", scenario_arg)))
     return out
 
 
@@ -299,11 +305,13 @@ def _role_rules(scenario: Scenario, ns: str) -> dict[str, list[dict[str, Any]]]:
         _rule("physics_alive", ["liveliness_token"], ["ingress"],
               [keys.alive_key(ns, "physics", keys.ANY)]),
     ]
-    out["camera"] = [
-        _rule("camera_put", ["put"], ["ingress"], [keys.camera_key(ns, keys.ANY)]),
-        _rule("camera_alive", ["liveliness_token"], ["ingress"],
-              [keys.alive_key(ns, "camera", keys.ANY)]),
-    ]
+    for cam in scenario.cameras:    # every camera tile: the fixes, its own token
+        out[cam.name] = [
+            _rule(f"{cam.name}_put", ["put"], ["ingress"], [keys.camera_key(ns, keys.ANY)]),
+            _rule(f"{cam.name}_alive", ["liveliness_token"], ["ingress"],
+                  [keys.alive_key(ns, "camera", cam.index if cam.core is not None
+                                  else keys.ANY)]),
+        ]
     out["leader"] = [
         _rule("leader_put", ["put"], ["ingress"], [keys.state_key(ns, lid)]),
         _rule("leader_state", ["declare_queryable", "reply"], ["ingress"],

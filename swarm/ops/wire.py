@@ -15,7 +15,7 @@ summary adds ``total`` (everything it published: state, cmd, telemetry, alive) a
 ``link_bytes_est``, the bytes its connection to the router carries upwards: payload,
 plus :data:`FRAME_BYTES` per message, plus :data:`SESSION_BYTES` for its session
 (handshake, declarations, keep-alives, catch-up queries). Both constants were measured
-with a counting TCP proxy on each robot's link (bench/link_bytes.py, BENCHMARKS.md §6)
+with a counting TCP proxy on each robot's link (bench/link_bytes.py, BENCHMARKS.md §7)
 on eclipse-zenoh 1.10.2.
 
 Output contract of :func:`run` (for launchers and tests): once subscribed, one line on
@@ -75,7 +75,7 @@ ROBOT_CLASSES: tuple[str, ...] = ("state", "cmd", "telemetry", "alive")
 
 FRAME_BYTES = 8
 """Zenoh framing per message on a robot's TCP link beyond the payload, bytes (measured by
-bench/link_bytes.py with a counting proxy, BENCHMARKS.md §6)."""
+bench/link_bytes.py with a counting proxy, BENCHMARKS.md §7)."""
 
 SESSION_BYTES = 1000
 """A robot session's own upward traffic over a mission (open, declarations, keep-alives,
