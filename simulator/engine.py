@@ -353,8 +353,8 @@ def run(args: argparse.Namespace) -> int:
     """``swarm simulate``: run a scenario in the engine, print and write its summary."""
     scenario = load_scenario(args.scenario)
     keep_trace = bool(args.trace or args.record)
-    engine = Engine(scenario, args.trigger or scenario.default_trigger, args.seed, noise=args.noise,
-                    trace=keep_trace)
+    trigger = args.trigger or scenario.default_trigger    # the scenario's trigger.policy
+    engine = Engine(scenario, trigger, args.seed, noise=args.noise, trace=keep_trace)
     duration = args.duration if args.duration is not None else scenario.duration_s
     if args.quiet:
         result = engine.run(duration)
@@ -374,7 +374,7 @@ def run(args: argparse.Namespace) -> int:
     if args.record and result.trace is not None:
         from simulator.recording import write_engine_recording
 
-        write_engine_recording(args.record, scenario, result.trace, trigger=args.trigger,
+        write_engine_recording(args.record, scenario, result.trace, trigger=trigger,
                                seed=args.seed)
     for f in result.summary["failures"]:
         if args.quiet:      # the table printed them otherwise
