@@ -81,7 +81,7 @@ class Engine:
     ----------
     scenario : Scenario
     trigger : str
-        ``event`` | ``continuous`` | ``periodic:SECONDS``.
+        ``event`` | ``continuous`` | ``periodic:SECONDS`` | ``predictive``.
     seed : int
         Seeds the current and the localization noise.
     noise : bool
@@ -187,7 +187,7 @@ class Engine:
             if d.waiting:
                 self.waiting[rid] += 1
             if d.publish:
-                bus[rid] = NeighbourState(rid, t, np.array(p), d.u.copy(), d.A, d.B,
+                bus[rid] = NeighbourState(rid, t, np.array(p), d.u_broadcast.copy(), d.A, d.B,
                                           int(d.avoidance))
             if d.avoidance and d.repulsion is not None:
                 self.triggering.update(s for s in d.repulsion.sources
@@ -283,7 +283,7 @@ class Engine:
         for rid in self.ids:
             c = self.ctrl[rid].counters
             row = self._row[rid]
-            updates = c.events + c.avoidance_ticks
+            updates = self.ctrl[rid].updates     # events + avoidance ticks (SPEC §9)
             executed = c.ticks - self.waiting[rid]
             robots[str(rid)] = {
                 "ticks": max(n_ticks, c.ticks),
@@ -294,6 +294,8 @@ class Engine:
                 "events": c.events,
                 "avoidance_ticks": c.avoidance_ticks,
                 "updates": updates,
+                "publishes": c.publishes,           # state messages
+                "commands": c.commands,             # command messages
                 "reduction": reduction(updates, executed),
                 "final_error_m": float(errs[-1, row]) if len(errs) else math.nan,
                 "rms_error_last10pct_m": float(np.sqrt(np.mean(errs[-tail:, row] ** 2)))
@@ -351,7 +353,8 @@ def run(args: argparse.Namespace) -> int:
     """``swarm simulate``: run a scenario in the engine, print and write its summary."""
     scenario = load_scenario(args.scenario)
     keep_trace = bool(args.trace or args.record)
-    engine = Engine(scenario, args.trigger, args.seed, noise=args.noise, trace=keep_trace)
+    trigger = args.trigger or scenario.default_trigger    # the scenario's trigger.policy
+    engine = Engine(scenario, trigger, args.seed, noise=args.noise, trace=keep_trace)
     duration = args.duration if args.duration is not None else scenario.duration_s
     if args.quiet:
         result = engine.run(duration)
@@ -371,7 +374,7 @@ def run(args: argparse.Namespace) -> int:
     if args.record and result.trace is not None:
         from simulator.recording import write_engine_recording
 
-        write_engine_recording(args.record, scenario, result.trace, trigger=args.trigger,
+        write_engine_recording(args.record, scenario, result.trace, trigger=trigger,
                                seed=args.seed)
     for f in result.summary["failures"]:
         if args.quiet:      # the table printed them otherwise

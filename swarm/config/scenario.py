@@ -13,6 +13,7 @@ Angles may be written as numbers (rad) or as strings ``"5pi/4"``, ``"-pi/2"``,
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -33,7 +34,7 @@ from swarm.control.leader import ReferenceTrajectory
 from swarm.control.linkage import LinkSpec, desired_positions
 from swarm.control.pendulum import PendulumParams
 from swarm.control.potential import APFParams, Box, Obstacle, Plane, Sphere
-from swarm.control.trigger import TriggerParams, parse_policy
+from swarm.control.trigger import PredictiveParams, TriggerParams, parse_policy
 from swarm.errors import ConfigError, GraphError, ScenarioError
 
 __all__ = [
@@ -161,6 +162,8 @@ class Scenario:
     localization: LocalizationSpec
     camera: CameraSpec
     raw: Mapping[str, Any] = field(repr=False, compare=False, default_factory=dict)
+    default_trigger: str = "event"
+    """``trigger.policy``: what ``--trigger`` defaults to (docs/PREDICTIVE.md §9)."""
     tolerance_m: float = DEFAULT_TOLERANCE_M
     cameras: tuple[CameraTile, ...] = ()
     """The camera processes (swarm/config/coverage.py): one, or the tiles of a large pool;
@@ -212,7 +215,7 @@ class Scenario:
         robot_id : int
             A real robot of the scenario.
         trigger : str
-            ``event`` | ``continuous`` | ``periodic:SECONDS``.
+            ``event`` | ``continuous`` | ``periodic:SECONDS`` | ``predictive``.
         """
         spec = self.robot(robot_id)
         policy, period = parse_policy(trigger)
@@ -220,9 +223,14 @@ class Scenario:
         parent = self.graph.parent(robot_id)
         if parent is None:
             raise ScenarioError(f"{self.source}: links", f"robot {robot_id} has no parent")
+        trig = self.trigger
+        if policy == "predictive" and trig.predictive.lag_tau is None:
+            # the predictive model's thruster lag: the robot's own (docs/PREDICTIVE.md §2)
+            trig = replace(trig, predictive=replace(trig.predictive,
+                                                    lag_tau=self.physics.actuator_tau))
         return RobotController(
             robot_id, parent, self.link_of(robot_id), self.child_lengths(robot_id),
-            spec.radius, control, self.trigger, self.apf, self.pendulum,
+            spec.radius, control, trig, self.apf, self.pendulum,
             self.obstacles, self.tick, policy, period, planar=self.planar)
 
     def obstacle_names(self) -> tuple[str, ...]:
@@ -305,6 +313,22 @@ def _params(cls: Any, where: str, **kwargs: Any) -> Any:
         raise ScenarioError(where, str(exc)) from None
 
 
+def _trigger(section: Any, where: str) -> tuple[TriggerParams, str]:
+    """``trigger:``: the paper's parameters, the predictive block (docs/PREDICTIVE.md) and
+    the default policy, validated."""
+    tr = msgspec.structs.asdict(section)
+    policy = tr.pop("policy")
+    pr = msgspec.structs.asdict(tr.pop("predictive"))
+    if pr["theta"] is None:
+        pr["theta"] = math.inf          # absent: the static rule
+    predictive = _params(PredictiveParams, f"{where}.predictive", **pr)
+    try:
+        parse_policy(policy)
+    except ConfigError as exc:
+        raise ScenarioError(f"{where}.policy", str(exc)) from None
+    return _params(TriggerParams, where, **tr, predictive=predictive), policy
+
+
 def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
     """Validate a scenario mapping (as loaded from YAML) and build a :class:`Scenario`.
 
@@ -343,7 +367,7 @@ def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
                       omega=f.control.omega, feedforward=f.control.feedforward,
                       max_speed=slowest)
     apf = _params(APFParams, f"{source}.apf", **msgspec.structs.asdict(f.apf))
-    trigger = _params(TriggerParams, f"{source}.trigger", **msgspec.structs.asdict(f.trigger))
+    trigger, default_trigger = _trigger(f.trigger, f"{source}.trigger")
     bound = gamma_bound(graph.laplacian())
     if trigger.gamma > bound + 1e-12:
         raise ScenarioError(f"{source}.trigger.gamma", f"expected <= {bound:g} (min Re λ(L) "
@@ -372,7 +396,8 @@ def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
         link_ends=tuple(link_ends), links=tuple(link_specs), graph=graph,
         obstacles=tuple(obstacles), tank=tank, control=control, apf=apf, trigger=trigger,
         pendulum=pendulum, physics=physics, localization=localization,
-        camera=cameras[0].spec, raw=dict(data), tolerance_m=f.tolerance_m, cameras=cameras)
+        camera=cameras[0].spec, raw=dict(data), tolerance_m=f.tolerance_m, cameras=cameras,
+        default_trigger=default_trigger)
 
 
 def _robots(f: schema.ScenarioFile, source: str) -> list[RobotSpec]:
