@@ -24,6 +24,8 @@ def register_simulate(sub: Subparsers) -> None:
     p.add_argument("--record", metavar="FILE", help="write a recording (swarm record format)")
     p.add_argument("--noise", action="store_true", help="enable the localization-noise model")
     p.add_argument("--quiet", action="store_true", help="no progress bar or table")
+    p.add_argument("--no-safety", action="store_true",
+                   help="the paper's controller: no safety filter, no current rejection")
     p.set_defaults(func=lazy("simulator.engine", "run"))
 
 

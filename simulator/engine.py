@@ -197,8 +197,11 @@ class Engine:
         else:
             self._record(t, lead.p, truth)
         if self.noise:
-            for rid in self.ids:
-                self.filters[rid].predict(u[self._row[rid]], self.dt)
+            for rid, c in self.ctrl.items():
+                if c.observer is not None:      # the filter's model: ṗ = u + ĉ (SAFETY.md §2)
+                    self.filters[rid].predict(u[self._row[rid]] + c.observer.c, self.dt)
+                else:
+                    self.filters[rid].predict(u[self._row[rid]], self.dt)
         self.physics.step(self.state, u, self.dt)
         self.k += 1
 
@@ -264,11 +267,16 @@ class Engine:
     def summary(self, duration: float, wall: float) -> dict[str, Any]:
         """The run summary (the ``swarm simulate --json`` layout)."""
         errs = np.array(self.err_hist) if self.err_hist else np.zeros((0, len(self.ids)))
+        safety: dict[str, Any] = {}
         tail = max(1, int(math.ceil(0.1 * len(errs))))
         robots: dict[str, Any] = {}
+        ph = self.physics
         for rid in self.ids:
             c = self.ctrl[rid].counters
             row = self._row[rid]
+            safety[str(rid)] = {"interventions": c.interventions, "infeasible": c.infeasible,
+                                "min_barrier_m": _finite(c.min_barrier),
+                                "current_estimate": list(self.ctrl[rid].current_estimate)}
             updates = c.events + c.avoidance_ticks
             robots[str(rid)] = {
                 "ticks": c.ticks,
@@ -294,7 +302,20 @@ class Engine:
             "leader": {"events": self.leader.events, "ticks": self.leader.ticks},
             "noise": self.noise,
             "robots": robots,
+            "safety": {"enabled": self.sc.safety.enabled, "filter": self.sc.safety.filter_on,
+                       "current_rejection": self.sc.safety.current_on,
+                       "interventions": sum(v["interventions"] for v in safety.values()),
+                       "infeasible": sum(v["infeasible"] for v in safety.values()),
+                       "robots": safety},
+            "violations": {**ph.violations(),
+                           "min_clearance_m": {k: _finite(v) for k, v in
+                                               ph.violations()["min_clearance_m"].items()}},
         }
+
+
+def _finite(x: float) -> float | None:
+    """A float for JSON: None for inf (nothing was ever in range)."""
+    return float(x) if math.isfinite(x) else None
 
 
 def print_summary(summary: dict[str, Any]) -> None:
@@ -313,6 +334,13 @@ def print_summary(summary: dict[str, Any]) -> None:
                       f"{r['final_error_m']:.4f}", f"{r['rms_error_last10pct_m']:.4f}")
     console = Console()
     console.print(table)
+    viol, safe = summary["violations"], summary["safety"]
+    console.print(f"safety filter {'on' if safe['filter'] else 'off'}, current rejection "
+                  f"{'on' if safe['current_rejection'] else 'off'}: "
+                  f"{safe['interventions']} interventions, {safe['infeasible']} infeasible; "
+                  f"boundary breaches {viol['boundary_breaches']}; contacts " + (", ".join(
+                      f"{c['a']}–{c['b']} at t={c['t']:.2f} s" for c in viol["contacts"][:5])
+                      or "none"))
     console.print(f"collisions {summary['collisions']}   min clearance "
                   f"{summary['min_clearance_m']:.3f} m   obstacles triggering avoidance "
                   f"{summary['obstacles_triggering_avoidance']}   wall {summary['wall_s']:.2f} s "
@@ -322,6 +350,8 @@ def print_summary(summary: dict[str, Any]) -> None:
 def run(args: argparse.Namespace) -> int:
     """``swarm simulate``: run a scenario in the engine, print and write its summary."""
     scenario = load_scenario(args.scenario)
+    if getattr(args, "no_safety", False):
+        scenario = scenario.without_safety()      # the paper's controller (README)
     keep_trace = bool(args.trace or args.record)
     engine = Engine(scenario, args.trigger, args.seed, noise=args.noise, trace=keep_trace)
     duration = args.duration if args.duration is not None else scenario.duration_s

@@ -12,6 +12,12 @@ Contacts (robot–robot, robot–obstacle, robot–wall) are resolved by project
 back onto the surface and are counted once per onset (a pair that stays in contact is
 one contact).
 
+Violation accounting, as Robotarium's simulator reports it every step (docs/SAFETY.md §3):
+every contact onset with its pair and time (:attr:`PoolPhysics.contact_log`), boundary
+breaches (contacts with a plane of the tank: walls, floor, surface), steps each robot
+spent at its actuator limit (its command's speed at or beyond ``max_speed``) and each
+robot's smallest clearance. The accounting only reads the state: the motion is the same.
+
 Speed: a small swarm is stepped on plain floats (numpy's per-call overhead dominates
 3×3 arrays); from :data:`VECTORIZE_FROM` robots on, the step is vectorized and
 robot–robot pairs come from a cell grid (:func:`close_pairs`) instead of all N² pairs.
@@ -23,11 +29,12 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from swarm.config.scenario import Scenario
-from swarm.control.potential import Obstacle
+from swarm.control.potential import Obstacle, Plane
 
 __all__ = [
     "VECTORIZE_FROM",
@@ -41,6 +48,8 @@ __all__ = [
 #: From this many robots on, :class:`PoolPhysics` steps with numpy and a cell grid.
 VECTORIZE_FROM = 16
 _BRUTE_FORCE_UP_TO = 48     # close_pairs compares all pairs up to this many points
+CONTACT_LOG_LEN = 1000      # contact onsets kept with their time (all are counted)
+_AT_LIMIT = 1.0 - 1e-9      # a command this close to max_speed is at the actuator limit
 
 
 def close_pairs(p: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -158,6 +167,8 @@ class PoolPhysics:
     seed: int = 0
     contacts: int = 0
     min_clearance: float = math.inf
+    boundary_breaches: int = 0
+    contact_log: list[tuple[float, str, str]] = field(default_factory=list, repr=False)
     _touching: set[tuple[str, str]] = field(default_factory=set, repr=False)
 
     def __post_init__(self) -> None:
@@ -172,6 +183,27 @@ class PoolPhysics:
         # Robot–robot contacts are searched within this reach (widened when no pair is
         # that close, so that the smallest clearance is still exact).
         self._reach = 2.0 * float(self._r.max()) + 1.0 if len(self._r) else 1.0
+        self._boundaries = {ob.name for ob in self.obstacles if isinstance(ob, Plane)}
+        #: per robot (row): steps with the command at the actuator limit
+        self.limit_steps = [0] * len(self.ids)
+        #: per robot (row): smallest clearance to an obstacle or to a robot within the
+        #: contact reach (2 r_max + 1 m), m
+        self.min_clearance_robot = [math.inf] * len(self.ids)
+
+    def violations(self) -> dict[str, Any]:
+        """The run's violation accounting (JSON-ready; docs/SAFETY.md §3).
+
+        ``contacts`` lists every onset ``{"t", "a", "b"}`` (at most
+        :data:`CONTACT_LOG_LEN`; ``contacts_total`` counts them all).
+        """
+        return {
+            "contacts_total": self.contacts,
+            "contacts": [{"t": t, "a": a, "b": b} for t, a, b in self.contact_log],
+            "boundary_breaches": self.boundary_breaches,
+            "actuator_limit_steps": {str(i): n for i, n in zip(self.ids, self.limit_steps)},
+            "min_clearance_m": {str(i): float(c)
+                                for i, c in zip(self.ids, self.min_clearance_robot)},
+        }
 
     def index(self, robot_id: int) -> int:
         """Row of a robot in the state arrays."""
@@ -209,6 +241,11 @@ class PoolPhysics:
         state.t += dt
         new = tuple(sorted(touching - self._touching)) if touching else ()
         self._touching = touching
+        for a, b in new:
+            if len(self.contact_log) < CONTACT_LOG_LEN:
+                self.contact_log.append((state.t, a, b))
+            if b in self._boundaries:
+                self.boundary_breaches += 1
         self.contacts += len(new)
         self.min_clearance = min(self.min_clearance, clearance)
         return StepReport(new, clearance)
@@ -217,6 +254,8 @@ class PoolPhysics:
     def _move_vectorized(self, state: PhysicsState, u: np.ndarray, dt: float,
                          lag: float) -> None:
         speed = np.sqrt(np.add.reduce(u * u, axis=1))
+        for k in np.flatnonzero(speed >= self._vmax * _AT_LIMIT).tolist():
+            self.limit_steps[k] += 1
         scale = np.minimum(1.0, self._vmax / np.maximum(speed, 1e-12))
         target = u * scale[:, None]                             # sat(u)
         if self.actuator_tau > 0:
@@ -232,6 +271,8 @@ class PoolPhysics:
         ideal = not self.actuator_tau > 0
         for k, ((ux, uy, uz), vmax) in enumerate(zip(u, self._vmax_list)):
             speed = math.sqrt(ux * ux + uy * uy + uz * uz)
+            if speed >= vmax * _AT_LIMIT:
+                self.limit_steps[k] += 1
             scale = min(1.0, vmax / max(speed, 1e-12))
             tx, ty, tz = ux * scale, uy * scale, uz * scale     # sat(u)
             if ideal:
@@ -253,6 +294,7 @@ class PoolPhysics:
         """
         n, r = len(p), self._r_list
         clearance = math.inf
+        mins, reach = self.min_clearance_robot, self._reach
         overlaps = []
         for a in range(n - 1):
             ax, ay, az = p[a]
@@ -263,6 +305,11 @@ class PoolPhysics:
                 gap = dist - (r[a] + r[b])
                 if gap < clearance:
                     clearance = gap
+                if dist < reach:        # per-robot clearance: pairs within the reach
+                    if gap < mins[a]:
+                        mins[a] = gap
+                    if gap < mins[b]:
+                        mins[b] = gap
                 if gap < 0.0:
                     overlaps.append((a, b, dx, dy, dz, dist, gap))
         for a, b, dx, dy, dz, dist, gap in overlaps:
@@ -291,6 +338,11 @@ class PoolPhysics:
         if not len(i):
             return math.inf
         gaps = dist - (self._r[i] + self._r[j])
+        mins = np.array(self.min_clearance_robot)
+        near = dist < self._reach               # as the float path: pairs within the reach
+        np.minimum.at(mins, i[near], gaps[near])
+        np.minimum.at(mins, j[near], gaps[near])
+        self.min_clearance_robot = mins.tolist()
         hit = np.flatnonzero(gaps < 0.0)
         diffs = p[i[hit]] - p[j[hit]]
         for k, diff in zip(hit.tolist(), diffs):
@@ -310,6 +362,7 @@ class PoolPhysics:
         """
         clearance = math.inf
         pushed: list[int] = []
+        mins = self.min_clearance_robot
         if self.obstacles:
             for k, (x, y, z) in enumerate(p):
                 rk = self._r_list[k]
@@ -317,6 +370,8 @@ class PoolPhysics:
                     s, nx, ny, nz = ob.distance_xyz(x, y, z, rk)
                     if s < clearance:
                         clearance = s
+                    if s < mins[k]:
+                        mins[k] = s
                     if s < 0.0:
                         touching.add((self._names[k], ob.name))
                         x, y, z = x + (-s) * nx, y + (-s) * ny, z + (-s) * nz

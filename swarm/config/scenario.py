@@ -29,6 +29,7 @@ from swarm.control.leader import ReferenceTrajectory
 from swarm.control.linkage import LinkSpec, desired_positions
 from swarm.control.pendulum import PendulumParams
 from swarm.control.potential import APFParams, Box, Obstacle, Plane, Sphere
+from swarm.control.safety import SafetyParams
 from swarm.control.trigger import TriggerParams, parse_policy
 from swarm.errors import ConfigError, GraphError, ScenarioError
 
@@ -140,6 +141,7 @@ class Scenario:
     localization: LocalizationSpec
     camera: CameraSpec
     raw: Mapping[str, Any] = field(repr=False, compare=False, default_factory=dict)
+    safety: SafetyParams = field(default_factory=SafetyParams)
 
     @property
     def tick(self) -> float:
@@ -150,6 +152,11 @@ class Scenario:
     def duration_s(self) -> float:
         """The mission's length: the leader's trajectory plus the settling time, s."""
         return self.leader.trajectory().end_time + self.settle_s
+
+    def without_safety(self) -> Scenario:
+        """The same scenario with the safety filter and current rejection off (the paper's
+        controller; ``--no-safety``)."""
+        return replace(self, safety=replace(self.safety, enabled=False))
 
     @property
     def robot_ids(self) -> tuple[int, ...]:
@@ -198,7 +205,9 @@ class Scenario:
         return RobotController(
             robot_id, parent, self.link_of(robot_id), self.child_lengths(robot_id),
             spec.radius, control, self.trigger, self.apf, self.pendulum,
-            self.obstacles, self.tick, policy, period, planar=self.planar)
+            self.obstacles, self.tick, policy, period, planar=self.planar,
+            safety=self.safety, actuator_tau=self.physics.actuator_tau,
+            virtual_ids=(self.leader.id,))
 
     def obstacle_names(self) -> tuple[str, ...]:
         """Names of every obstacle, tank walls included."""
@@ -542,10 +551,17 @@ def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
         rate_hz=zr.num("rate_hz", 10.0, lo=0.0, strict_lo=True), q=zr.num("q", 0.002, lo=0.0))
     zr.done()
     camera = CameraSpec.from_mapping(top.raw("camera", {}), f"{source}.camera")
+    sr = top.sub("safety")          # docs/SAFETY.md: default on; enabled: false = the paper
+    safety = _params(SafetyParams, sr.where, enabled=sr.boolean("enabled", True),
+                     filter=sr.boolean("filter", True), gamma=sr.num("gamma", 2.0),
+                     margin=sr.num("margin", 0.03), current=sr.boolean("current", True),
+                     current_bandwidth=sr.num("current_bandwidth", 0.5),
+                     current_max=sr.num("current_max", 0.2))
+    sr.done()
     top.done()
     return Scenario(
         name=name, description=description, source=where, tick_hz=tick_hz, settle_s=settle_s,
         planar=planar, robots=tuple(robots), leader=leader, link_ends=tuple(link_ends),
         links=tuple(link_specs), graph=graph, obstacles=tuple(obstacles), tank=tank,
         control=control, apf=apf, trigger=trigger, pendulum=pendulum, physics=physics,
-        localization=localization, camera=camera, raw=dict(data))
+        localization=localization, camera=camera, raw=dict(data), safety=safety)

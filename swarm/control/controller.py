@@ -27,10 +27,12 @@ from functools import cached_property
 
 import numpy as np
 
+from swarm.control.disturbance import CurrentObserver
 from swarm.control.laws import ControlParams, avoidance_control, cruise_control
 from swarm.control.linkage import LinkSpec, desired_edge_xyz, link_state, wrap
 from swarm.control.pendulum import PendulumLink, PendulumParams
 from swarm.control.potential import APFParams, Obstacle, Repulsion, repulsion_xyz
+from swarm.control.safety import SafetyParams, SafetyResult, effective_gamma, filter_velocity
 from swarm.control.trigger import CommTrigger, ModeTrigger, Policy, TriggerParams
 
 __all__ = ["Decision", "NeighbourState", "RobotController"]
@@ -124,6 +126,11 @@ class Decision:
     A, B : float
         Cumulative desired angles of the incoming link after adaptation, rad.
     repulsion : Repulsion | None
+    safety : SafetyResult | None
+        What the safety filter did this tick (None when it is off or the robot waits);
+        ``u`` is then its output and ``u_nominal`` the law's.
+    u_nominal : ndarray or None
+        The control law's command before the safety filter (None: ``u`` is the law's).
     """
 
     u: np.ndarray
@@ -137,6 +144,8 @@ class Decision:
     A: float
     B: float
     repulsion: Repulsion | None = None
+    safety: SafetyResult | None = None
+    u_nominal: np.ndarray | None = None
 
 
 @dataclass
@@ -147,6 +156,9 @@ class _Counters:
     commands: int = 0
     publishes: int = 0
     violations: int = 0
+    interventions: int = 0      # ticks the safety filter changed the command
+    infeasible: int = 0         # ticks no safe command existed (safest stop actuated)
+    min_barrier: float = math.inf   # smallest barrier value h seen, m
 
 
 class RobotController:
@@ -174,6 +186,14 @@ class RobotController:
         Period of the periodic policy, s.
     planar : bool
         Keep elevation adaptation off (a robot swimming at a fixed depth).
+    safety : SafetyParams, optional
+        Safety filter and current rejection (docs/SAFETY.md); None or disabled: the
+        paper's controller.
+    actuator_tau : float
+        Thruster lag τ, s (the safety filter's γ cap and the current observer's model).
+    virtual_ids : collection of int
+        Ids that are not in the water (the virtual leader): the current does not move
+        them.
     """
 
     def __init__(
@@ -192,6 +212,9 @@ class RobotController:
         policy: Policy = "event",
         period: float = 0.0,
         planar: bool = False,
+        safety: SafetyParams | None = None,
+        actuator_tau: float = 0.0,
+        virtual_ids: frozenset[int] | set[int] | tuple[int, ...] = (),
     ) -> None:
         self.id = robot_id
         self.parent_id = parent_id
@@ -211,6 +234,14 @@ class RobotController:
         self.last: Decision | None = None
         self.nominal_parent_id = parent_id
         self.via: tuple[LinkSpec, ...] = ()
+        self.safety = safety if safety is not None else SafetyParams(enabled=False)
+        self.virtual_ids = frozenset(virtual_ids)
+        self._filter = self.safety.filter_on
+        self._gamma = effective_gamma(self.safety.gamma, actuator_tau)
+        self.observer = (CurrentObserver(tick, actuator_tau, control.max_speed,
+                                         self.safety.current_bandwidth,
+                                         self.safety.current_max)
+                         if self.safety.current_on else None)
 
     # -- re-attachment (a lost parent) ------------------------------------------------
     def reattach(self, ancestor_id: int, via: Sequence[LinkSpec]) -> None:
@@ -235,6 +266,11 @@ class RobotController:
     def delta_e_hat(self) -> np.ndarray:
         """``Δê_l``: link error held since the last event, m."""
         return self.comm.delta_e_hat
+
+    @property
+    def current_estimate(self) -> Vec3:
+        """``ĉ``: the water current this robot estimates, m/s (0 when rejection is off)."""
+        return self.observer.c if self.observer is not None else _ZERO_XYZ
 
     @property
     def updates(self) -> int:
@@ -274,9 +310,14 @@ class RobotController:
         c.ticks += 1
         if parent is None:
             self.u = np.zeros(3)
+            if self.observer is not None:
+                self.observer.command(_ZERO_XYZ)
             return self._finish(Decision(self.u, False, self._changed(), False, False, True,
                                          _ZERO, np.array(p, dtype=float), 0.0, 0.0))
         px, py, pz = _floats(p)
+        obs = self.observer
+        if obs is not None:                     # ĉ from fixes vs commands (docs/SAFETY.md §2)
+            cx, cy, cz = obs.update((px, py, pz))
         # (7)-(9): monitored state and mode
         fx, fy, fz, violations, clearance, sources = repulsion_xyz(
             px, py, pz, self.radius, self.obstacles, neighbours, self.apf)
@@ -298,9 +339,18 @@ class RobotController:
         edx, edy, edz = desired_edge_xyz(A, B, self.link.d)
         edx, edy, edz = edx + vx, edy + vy, edz + vz
         ppx, ppy, ppz = parent.position_at_xyz(t)
+        v_ff = parent.u_xyz if self.control.feedforward else _ZERO_XYZ
+        if obs is not None:
+            # The parent swims in the same current: it moves with u + c between its
+            # events, and the child's own u + c must match that; the virtual leader
+            # moves with u alone, so following it the child cancels c itself.
+            if self.parent_id not in self.virtual_ids:
+                dtp = t - parent.t
+                ppx, ppy, ppz = ppx + cx * dtp, ppy + cy * dtp, ppz + cz * dtp
+            else:
+                v_ff = (v_ff[0] - cx, v_ff[1] - cy, v_ff[2] - cz)
         e = (px - ppx, py - ppy, pz - ppz)
         delta_e = (e[0] - edx, e[1] - edy, e[2] - edz)  # Δe_l = e_l − e_l^d   (SPEC §3)
-        v_ff = parent.u_xyz if self.control.feedforward else _ZERO_XYZ
         event = False
         if avoid:
             c.avoidance_ticks += 1
@@ -309,6 +359,9 @@ class RobotController:
                 if cid in self.children:
                     # Δe of an outgoing link: (p_child − p_i) − e_child^d
                     qx, qy, qz = ch.position_at_xyz(t)
+                    if obs is not None:          # the child drifts with the current too
+                        dtc = t - ch.t
+                        qx, qy, qz = qx + cx * dtc, qy + cy * dtc, qz + cz * dtc
                     cdx, cdy, cdz = desired_edge_xyz(ch.A, ch.B, self.children[cid])
                     de_children.append(((qx - px) - cdx, (qy - py) - cdy, (qz - pz) - cdz))
             self.u = avoidance_control(v_ff, delta_e, de_children, force, e, self.control)
@@ -325,19 +378,34 @@ class RobotController:
                         sources)
         p_des = (ppx + edx, ppy + edy, ppz + edz)      # p_parent + e_l^d
         errors = np.array((delta_e, p_des))             # one allocation for both
-        return self._finish(Decision(self.u, publish, self._changed(), avoid, event, False,
-                                     errors[0], errors[1], A, B, rep))
+        u_act, safe, u_nom = self.u, None, None
+        if self._filter:
+            safe = filter_velocity(
+                _floats(self.u), px, py, pz, self.radius, self.control.max_speed,
+                self.obstacles, neighbours, self.apf.d_sen, self._gamma,
+                self.safety.margin, self.current_estimate)
+            if safe.min_h < c.min_barrier:
+                c.min_barrier = safe.min_h
+            if safe.intervened:
+                c.interventions += 1
+                c.infeasible += safe.infeasible
+                u_act, u_nom = np.array(safe.u), self.u
+        if obs is not None:
+            obs.command(_floats(u_act))
+        return self._finish(Decision(u_act, publish, self._changed(u_act), avoid, event,
+                                     False, errors[0], errors[1], A, B, rep, safe, u_nom))
 
-    def _changed(self) -> bool:
+    def _changed(self, u: np.ndarray | None = None) -> bool:
         if self.u_sent is None:
             return True
-        (ux, uy, uz), (sx, sy, sz) = self.u.tolist(), self.u_sent.tolist()
+        u = self.u if u is None else u
+        (ux, uy, uz), (sx, sy, sz) = u.tolist(), self.u_sent.tolist()
         return (math.fabs(ux - sx) > 1e-12 or math.fabs(uy - sy) > 1e-12
                 or math.fabs(uz - sz) > 1e-12)
 
     def _finish(self, d: Decision) -> Decision:
         if d.command_changed:
-            self.u_sent = self.u.copy()
+            self.u_sent = d.u.copy()
             self.counters.commands += 1
         if d.publish:
             self.counters.publishes += 1
