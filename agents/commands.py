@@ -26,6 +26,8 @@ def register_agent(sub: Subparsers) -> None:
     p.add_argument("--drop-state", type=probability, default=0.0, metavar="P",
                    help="fault injection: drop incoming state messages with probability P")
     p.add_argument("--seed", type=int, default=0, help="seed of the fault injection")
+    p.add_argument("--no-safety", action="store_true",
+                   help="the paper's controller: no safety filter, no current rejection")
     p.set_defaults(func=lazy("agents.robot"))
 
 

@@ -194,8 +194,8 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
                 break
             # -- localization: predict with the held command, update with the fixes
             fixes = inbox.drain("camera", robot_id)
-            if kf is not None:
-                kf.predict(u_prev, dt)
+            if kf is not None:      # ṗ = u + ĉ: the current estimate (docs/SAFETY.md §2)
+                kf.predict(u_prev + ctrl.current_estimate if ctrl.observer else u_prev, dt)
             near: tuple = ()
             frame_t = None
             for fix in fixes:
@@ -293,6 +293,7 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
         **counts, "dropped": inbox.drops.as_dict(),
         "injected_loss": loss.dropped if loss is not None else 0,
         "obstacles_triggering_avoidance": sorted(triggering),
+        "safety_interventions": c.interventions, "safety_infeasible": c.infeasible,
         "link_deflection_rad": [wrap(a) for a in ctrl.adapt.deflection],
         "reattachments": reattachments,
         "started_t": first_tick * dt,
@@ -305,6 +306,8 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
 def run(args: argparse.Namespace) -> int:
     """``swarm agent SCENARIO --id N``."""
     scenario = load_scenario(args.scenario)
+    if getattr(args, "no_safety", False):
+        scenario = scenario.without_safety()
     scenario.robot(args.id)  # a clear error for an unknown id, before any I/O
     stop = threading.Event()
     with handle_stop_signals(stop):

@@ -307,9 +307,7 @@ class Engine:
                        "interventions": sum(v["interventions"] for v in safety.values()),
                        "infeasible": sum(v["infeasible"] for v in safety.values()),
                        "robots": safety},
-            "violations": {**ph.violations(),
-                           "min_clearance_m": {k: _finite(v) for k, v in
-                                               ph.violations()["min_clearance_m"].items()}},
+            "violations": ph.violations(),
         }
 
 

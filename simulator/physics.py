@@ -194,14 +194,15 @@ class PoolPhysics:
         """The run's violation accounting (JSON-ready; docs/SAFETY.md §3).
 
         ``contacts`` lists every onset ``{"t", "a", "b"}`` (at most
-        :data:`CONTACT_LOG_LEN`; ``contacts_total`` counts them all).
+        :data:`CONTACT_LOG_LEN`; ``contacts_total`` counts them all); a robot's
+        ``min_clearance_m`` is None when nothing ever came within reach.
         """
         return {
             "contacts_total": self.contacts,
             "contacts": [{"t": t, "a": a, "b": b} for t, a, b in self.contact_log],
             "boundary_breaches": self.boundary_breaches,
             "actuator_limit_steps": {str(i): n for i, n in zip(self.ids, self.limit_steps)},
-            "min_clearance_m": {str(i): float(c)
+            "min_clearance_m": {str(i): float(c) if math.isfinite(c) else None
                                 for i, c in zip(self.ids, self.min_clearance_robot)},
         }
 

@@ -212,7 +212,8 @@ def barrier_rows(
 
 def _feasible(u: Vec3, rows: Sequence[Row], vmax: float) -> bool:
     ux, uy, uz = u
-    if ux * ux + uy * uy + uz * uz > vmax * vmax * (1.0 + 1e-9) + 1e-15:
+    lim = vmax * (1.0 + 1e-9)
+    if ux * ux + uy * uy + uz * uz > lim * lim:
         return False
     for ax, ay, az, b in rows:
         if ax * ux + ay * uy + az * uz < b - _TOL:
@@ -341,7 +342,11 @@ def solve_quadprog(u0: Vec3, rows: Sequence[Row], vmax: float,
         if norm <= vmax * (1.0 + 1e-9):
             return u if _feasible(u, rows, vmax) else None
         cons.append([-u[0] / norm, -u[1] / norm, -u[2] / norm, -vmax])   # û·u ≤ v_max
-    return None
+    # not converged within `cuts`: the last iterate, scaled onto the ball, if it is safe
+    k = vmax / norm
+    u = (u[0] * k, u[1] * k, u[2] * k)
+    ok = all(r[0] * u[0] + r[1] * u[1] + r[2] * u[2] >= r[3] - 1e-6 for r in rows)
+    return u if ok else None
 
 
 def filter_velocity(

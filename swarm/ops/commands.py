@@ -138,6 +138,8 @@ def register_launch(sub: Subparsers) -> None:
     p.add_argument("--listen", metavar="ENDPOINT", default=None,
                    help="endpoint of the embedded router (default: a free loopback port)")
     p.add_argument("--no-camera-noise", action="store_true", help="ideal camera")
+    p.add_argument("--no-safety", action="store_true",
+                   help="the paper's controller: no safety filter, no current rejection")
     p.add_argument("--restart", choices=("never", "on-failure"), default="on-failure",
                    help="restart a robot, camera, leader or router that dies (default)")
     p.add_argument("--max-restarts", type=int, default=3, help="per process (default 3)")

@@ -270,7 +270,8 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
            dashboard: bool = False, record: str | None = None,
            logdir: Path | None = None, stop: threading.Event | None = None,
            quiet: bool = False, restart: RestartPolicy | None = None,
-           keepalive: float = 0.0, drop_state: float = 0.0) -> dict[str, Any]:
+           keepalive: float = 0.0, drop_state: float = 0.0,
+           safety: bool = True) -> dict[str, Any]:
     """Run one swarm to the end of its mission (or ``stop``) and return its summary."""
     stop = stop or threading.Event()
     duration = scenario.duration_s if duration is None else duration
@@ -303,7 +304,7 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
         sup.start("leader", ["leader", scenario_arg, *common, *clock, *dur])
         for r in scenario.robots:
             faults = ["--keepalive", repr(keepalive), "--drop-state", repr(drop_state),
-                      "--seed", str(seed)]
+                      "--seed", str(seed), *([] if safety else ["--no-safety"])]
             sup.start(f"robot{r.id}", ["agent", scenario_arg, "--id", str(r.id), *common,
                                        *clock, *dur, "--trigger", trigger, *faults])
         if record:
@@ -337,12 +338,12 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
     if stop.is_set():   # interrupted: count only the simulated time that went by
         duration = max(0.0, min(duration, (time.time() - epoch) * speed))
     return build_summary(scenario, trigger, duration, speed, wall, sup, logdir, camera_noise,
-                         interrupted=stop.is_set())
+                         interrupted=stop.is_set(), safety=safety)
 
 
 def build_summary(scenario: Scenario, trigger: str, duration: float, speed: float,
                   wall: float, sup: Supervisor, logdir: Path, camera_noise: bool,
-                  interrupted: bool = False) -> dict[str, Any]:
+                  interrupted: bool = False, safety: bool = True) -> dict[str, Any]:
     """Merge the children's summaries and the wire counts into the run summary."""
     sums = sup.summaries()
     physics = sums.get("physics", {})
@@ -379,6 +380,8 @@ def build_summary(scenario: Scenario, trigger: str, duration: float, speed: floa
             "waiting_ticks": own.get("waiting_ticks", 0),
             "missed_ticks": own.get("missed_ticks", 0),
             "dropped": own.get("dropped", {}),
+            "safety_interventions": own.get("safety_interventions", 0),
+            "safety_infeasible": own.get("safety_infeasible", 0),
             "final_error_m": ref.get("final_error_m", float("nan")),
             "rms_error_last10pct_m": ref.get("rms_error_last10pct_m", float("nan")),
         }
@@ -393,6 +396,8 @@ def build_summary(scenario: Scenario, trigger: str, duration: float, speed: floa
         "camera_noise": camera_noise,
         "collisions": physics.get("collisions", -1),
         "contacts": physics.get("contacts", []),
+        "safety": scenario.safety.enabled and safety,
+        "violations": physics.get("violations", {}),
         "min_clearance_m": physics.get("min_clearance_m", float("nan")),
         "watchdog_stops": physics.get("watchdog_stops", 0),
         "obstacles_triggering_avoidance": sorted(triggering),
@@ -457,7 +462,7 @@ def run(args: argparse.Namespace) -> int:
     common = dict(speed=args.speed, duration=args.duration, seed=args.seed,
                   listen=args.listen, camera_noise=not args.no_camera_noise, stop=stop,
                   record=args.record, restart=policy, keepalive=args.keepalive,
-                  drop_state=args.drop_state)
+                  drop_state=args.drop_state, safety=not args.no_safety)
     with handle_stop_signals(stop):
         baseline = None
         if args.compare:
