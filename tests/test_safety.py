@@ -86,27 +86,34 @@ def test_robot_aimed_beside_a_sphere_slides_around_it() -> None:
 
 
 def test_two_robots_aimed_at_each_other_never_touch() -> None:
-    """Two robots at full speed towards each other, each filtering with the other's position.
+    """Two robots swap places head-on at full speed, each filtering with the other's position.
 
-    Kills: the pairwise split (γ/2) dropped or doubled, the normal's direction flipped,
-    a neighbour ignored.
+    Exactly head-on, the QP alone would stop both (symmetric deadlock); the right-hand
+    rule lets them pass. Kills: the pairwise split (γ/2) dropped or doubled, the normal's
+    direction flipped, a neighbour ignored, the right-hand rule's sign (both turning the
+    same way keeps them blocked).
     """
     ph = PoolPhysics([1, 2], [R, R], [VMAX, VMAX], [], actuator_tau=TAU)
-    st = ph.initial_state(np.array([[0.0, 0.0, 0.0], [3.0, 0.02, 0.0]]))
-    for _ in range(300):
+    start = np.array([[0.0, 0.0, 0.0], [3.0, 0.0, 0.0]])
+    st = ph.initial_state(start)
+    goals = start[::-1]
+    interventions = 0
+    for _ in range(400):
         p = st.p.copy()
         u = []
         for k, other in ((0, 1), (1, 0)):
-            u0 = _toward(p[k], p[other])
+            dist = float(np.linalg.norm(goals[k] - p[k]))
+            u0 = _toward(p[k], goals[k], min(VMAX, 0.5 * dist)) if dist > 1e-9 else (0, 0, 0)
             res = filter_velocity(u0, *p[k].tolist(), R, VMAX, [],
                                   [(f"robot{other + 1}", p[other].tolist(), R)], 2.0, GAMMA,
                                   MARGIN)
+            interventions += res.intervened
             u.append(res.u)
         ph.step(st, np.array(u), DT)
     assert ph.contacts == 0
     assert ph.min_clearance > 0.0
-    gap = np.linalg.norm(st.p[0] - st.p[1]) - 2 * R
-    assert gap == pytest.approx(MARGIN, abs=0.01)
+    assert interventions > 0
+    np.testing.assert_allclose(st.p, goals, atol=0.05)     # they passed each other
 
 
 def test_infeasible_case_is_counted_and_the_robot_stops() -> None:
@@ -312,3 +319,20 @@ def test_simulate_no_safety_flag(tmp_path) -> None:
                    timeout=120)
     s = json.loads(out.read_text())
     assert s["safety"]["enabled"] is False and s["safety"]["filter"] is False
+
+
+def test_crossing_formations_touch_without_the_filter_and_not_with_it() -> None:
+    """Two formations swimming through each other: with the potential field alone robots 1–2
+    touch at t = 2.55 s and 3–4 at t = 41.35 s; with the filter never, and they settle.
+
+    Kills: robots' barriers not built from the perceived neighbours, a deadlock (both
+    stop: their formation error would stay ~1.7 m).
+    """
+    sc = load_scenario("crossing")
+    off = Engine(sc.without_safety()).run().summary["violations"]["contacts"]
+    assert [(c["a"], c["b"]) for c in off] == [("robot1", "robot2"), ("robot3", "robot4")]
+    assert [c["t"] for c in off] == pytest.approx([2.55, 41.35], abs=1e-9)
+    on = Engine(sc).run().summary
+    assert on["collisions"] == 0
+    assert min(on["violations"]["min_clearance_m"].values()) > 0.1
+    assert max(r["rms_error_last10pct_m"] for r in on["robots"].values()) < 0.02

@@ -156,6 +156,7 @@ def barrier_rows(
     obstacles: Iterable[Obstacle],
     neighbours: Sequence[tuple[str, Sequence[float], float]],
     d_sen: float, gamma: float, margin: float, current: Vec3 = (0.0, 0.0, 0.0),
+    n_obstacles: list[int] | None = None,
 ) -> tuple[list[Row], float]:
     """The barrier rows ``a · u ≥ b`` that can bind within the speed limit, and min h.
 
@@ -178,6 +179,8 @@ def barrier_rows(
         γ (1/s, already capped) and the margin (m).
     current : 3 floats
         Estimated water current ``ĉ``, m/s.
+    n_obstacles : list of one int, optional
+        Set to the number of obstacle rows, which come before the robots' rows.
     """
     cx, cy, cz = current
     rows: list[Row] = []
@@ -191,6 +194,8 @@ def barrier_rows(
         b = -gamma * h - (nx * cx + ny * cy + nz * cz)     # n̂·(u + ĉ) ≥ −γ h
         if b > floor:
             rows.append((nx, ny, nz, b))
+    if n_obstacles is not None:
+        n_obstacles[0] = len(rows)
     half = 0.5 * gamma
     for _, q, r in neighbours:
         qx, qy, qz = q
@@ -361,9 +366,26 @@ def filter_velocity(
     Infeasible: the safest stop ``u = −ĉ``, saturated to ``v_max``.
     """
     rows, min_h = barrier_rows(x, y, z, radius, vmax, obstacles, neighbours, d_sen, gamma,
-                               margin, current)
+                               margin, current, n_obstacles := [0])
     if not rows:
         return SafetyResult(u0, False, False, 0, min_h)
+    u_nom = u0
+    # Right-hand rule (docs/SAFETY.md §1.3): two robots head-on would both stop (the
+    # QP's symmetric deadlock). Where a robot–robot barrier binds, the robot adds to its
+    # nominal command a sideways part n̂ × ẑ as large as the speed the barrier removes,
+    # so both turn to their own right and pass. Only the objective changes; the
+    # constraints, hence the guarantee, stay.
+    ux, uy, uz = u0
+    for ax, ay, az, b in rows[n_obstacles[0]:]:
+        blocked = b - (ax * ux + ay * uy + az * uz)
+        side = math.hypot(ax, ay)                       # ‖n̂ × ẑ‖
+        if blocked > 0.0 and side > 1e-6:
+            ux, uy = ux + blocked * ay / side, uy - blocked * ax / side
+    if (ux, uy) != (u0[0], u0[1]):
+        u0 = (ux, uy, uz)
+        speed = math.sqrt(ux * ux + uy * uy + uz * uz)
+        if speed > vmax:
+            u0 = (ux * vmax / speed, uy * vmax / speed, uz * vmax / speed)
     if len(rows) <= ENUMERATE_UP_TO:
         u = solve_closed_form(u0, rows, vmax)
     else:
@@ -374,6 +396,6 @@ def filter_velocity(
         if n > vmax:
             sx, sy, sz = sx * vmax / n, sy * vmax / n, sz * vmax / n
         return SafetyResult((sx, sy, sz), True, True, len(rows), min_h)
-    changed = u is not u0 and (abs(u[0] - u0[0]) > 1e-12 or abs(u[1] - u0[1]) > 1e-12
-                               or abs(u[2] - u0[2]) > 1e-12)
-    return SafetyResult(u if changed else u0, changed, False, len(rows), min_h)
+    changed = (abs(u[0] - u_nom[0]) > 1e-12 or abs(u[1] - u_nom[1]) > 1e-12
+               or abs(u[2] - u_nom[2]) > 1e-12)
+    return SafetyResult(u if changed else u_nom, changed, False, len(rows), min_h)
