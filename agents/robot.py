@@ -279,7 +279,8 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
                     float(np.linalg.norm(d.delta_e)), link,
                     (ctrl.adapt.alpha_d, ctrl.adapt.beta_d, ctrl.link.d), tuple(p_hat),
                     tuple(d.p_des), kf.uncertainty if kf is not None else 0.0,
-                    inbox.drops.as_dict(), sched.missed, last_event_t).encode())
+                    inbox.drops.as_dict(), sched.missed, last_event_t, c.interventions,
+                    c.infeasible).encode())
                 counts["telemetry_msgs"] += 1
         token.undeclare()
         queryable.undeclare()

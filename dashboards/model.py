@@ -14,8 +14,12 @@ keeps what :mod:`dashboards.render` draws:
   and the cumulative savings against continuous control,
   ``1 − (state + cmd) / (2 · ticks · robots)``;
 * alerts: a process whose liveliness token disappeared, new contacts
-  (``Truth.contacts`` increasing), a process falling behind its tick rate
-  (``Telemetry.missed_ticks`` increasing).
+  (``Truth.contacts`` increasing, with the pairs found touching in the truth), a process
+  falling behind its tick rate (``Telemetry.missed_ticks`` increasing), and the
+  violation accounting of docs/SAFETY.md §3: a robot leaving the tank (boundary
+  breach), a robot at its actuator limit (its thrusters' speed at ``max_speed``), the
+  clearance falling below the safety margin, safety-filter interventions and
+  infeasible solves (``Telemetry.safety_*`` increasing).
 
 Times: ``now`` is the caller's monotonic clock (rates, alert ages); ``t`` is the
 swarm's simulation time, taken from the messages themselves (``Truth.t`` every physics
@@ -58,6 +62,8 @@ TRAIL_DT_S = 0.25     # s of simulation time between two trail points
 ALERT_TTL_S = 15.0    # s (of ``now``) an event alert stays on the alerts line
 ALERT_LOG_LEN = 100   # alerts kept in the log
 _BOUNDS_MARGIN_M = 0.3  # m around what was seen, when there is no tank
+_TOUCH_M = 1e-3       # m: bodies this close count as touching (contact alerts)
+_AT_LIMIT = 0.999     # thrusters' speed / max_speed at the actuator limit
 _BOUNDS_MIN_SPAN_M = 1.0  # m, smallest side of the map
 
 
@@ -166,6 +172,10 @@ class RobotView:
     fix_t: float | None = None
     fixes: int = 0
     alive: bool | None = None             # liveliness token present (None: never seen)
+    safety_interventions: int | None = None   # ticks the safety filter changed u
+    safety_infeasible: int | None = None      # ticks without a safe command
+    outside: bool = False                 # beyond the tank (boundary breach) now
+    at_limit: bool = False                # thrusters at the speed limit now
     trail: deque[tuple[float, float]] = field(default_factory=lambda: deque(maxlen=TRAIL_LEN))
     _trail_t: float = -math.inf
 
@@ -332,6 +342,17 @@ class DashboardModel:
             self._alert("warn", f"robot {msg.id} behind its tick rate: "
                                 f"+{msg.missed_ticks - v.missed_ticks} missed ticks "
                                 f"({msg.missed_ticks} in all)")
+        if v.safety_interventions is not None and (
+                msg.safety_interventions > v.safety_interventions):
+            self._alert("info", f"robot {msg.id} safety filter intervened: "
+                                f"+{msg.safety_interventions - v.safety_interventions} ticks "
+                                f"({msg.safety_interventions} in all)")
+        if v.safety_infeasible is not None and msg.safety_infeasible > v.safety_infeasible:
+            self._alert("error", f"robot {msg.id} had no safe command: "
+                                 f"+{msg.safety_infeasible - v.safety_infeasible} infeasible "
+                                 f"ticks, stopped ({msg.safety_infeasible} in all)")
+        v.safety_interventions = msg.safety_interventions
+        v.safety_infeasible = msg.safety_infeasible
         v.telemetry_t = msg.t
         if v.state is None or v.state.t <= msg.t:
             v.mode = msg.mode
@@ -364,10 +385,19 @@ class DashboardModel:
         self.truths += 1
         if self.contacts is not None and msg.contacts > self.contacts:
             n = msg.contacts - self.contacts
+            pairs = self._touching(msg)
             self._alert("error", f"{n} new contact{'s' if n > 1 else ''} "
-                                 f"({msg.contacts} in all) at t={msg.t:.1f} s")
+                                 f"({msg.contacts} in all) at t={msg.t:.1f} s"
+                                 + (f": {', '.join(pairs)}" if pairs else ""))
+        margin = self.scenario.safety.margin if self.scenario is not None else 0.0
+        contact = self.contacts is not None and msg.contacts > self.contacts
+        if not contact and msg.min_clearance < margin and (self.min_clearance is None
+                                           or self.min_clearance >= margin):
+            self._alert("warn", f"clearance {msg.min_clearance:.3f} m, below the safety "
+                                f"margin {margin:g} m, at t={msg.t:.1f} s")
         self.contacts = msg.contacts
         self.min_clearance = msg.min_clearance
+        self._limits(msg)
         for rid, p in zip(msg.ids, msg.p):
             v = self._view(rid)
             v.truth_p = p
@@ -376,6 +406,48 @@ class DashboardModel:
                 v.trail.append((p[0], p[1]))
                 v._trail_t = msg.t
             self._see(p)
+
+    def _touching(self, msg: Truth) -> list[str]:
+        """The pairs in contact in a ground truth (robots, and obstacles of the scenario)."""
+        sc = self.scenario
+        if sc is None:
+            return []
+        radius = {r.id: r.radius for r in sc.robots}
+        out = []
+        pos = [(i, p) for i, p in zip(msg.ids, msg.p) if i in radius]
+        for k, (i, p) in enumerate(pos):
+            for j, q in pos[k + 1:]:
+                if math.dist(p, q) - radius[i] - radius[j] <= _TOUCH_M:
+                    out.append(f"robot{i}–robot{j}")
+            for ob in sc.obstacles:
+                if ob.distance_xyz(p[0], p[1], p[2], radius[i])[0] <= _TOUCH_M:
+                    out.append(f"robot{i}–{ob.name}")
+        return out
+
+    def _limits(self, msg: Truth) -> None:
+        """Onsets of boundary breaches and of thrusters at their speed limit."""
+        sc = self.scenario
+        if sc is None:
+            return
+        spec = {r.id: r for r in sc.robots}
+        for rid, p, vel in zip(msg.ids, msg.p, msg.v):
+            r = spec.get(rid)
+            if r is None:
+                continue
+            v = self._view(rid)
+            if sc.tank is not None:
+                lo, hi = sc.tank
+                out = any(p[a] < lo[a] + r.radius - _TOUCH_M or p[a] > hi[a] - r.radius
+                          + _TOUCH_M for a in range(3))
+                if out and not v.outside:
+                    self._alert("error", f"robot {rid} breached the tank's boundary at "
+                                         f"t={msg.t:.1f} s")
+                v.outside = out
+            at = math.hypot(*vel) >= r.max_speed * _AT_LIMIT
+            if at and not v.at_limit:
+                self._alert("warn", f"robot {rid} at its actuator limit "
+                                    f"({r.max_speed:g} m/s) at t={msg.t:.1f} s")
+            v.at_limit = at
 
     def on_camera(self, msg: CameraFix, now: float | None = None) -> None:
         """The camera's fix of one robot (position when there is no truth)."""

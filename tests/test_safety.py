@@ -336,3 +336,44 @@ def test_crossing_formations_touch_without_the_filter_and_not_with_it() -> None:
     assert on["collisions"] == 0
     assert min(on["violations"]["min_clearance_m"].values()) > 0.1
     assert max(r["rms_error_last10pct_m"] for r in on["robots"].values()) < 0.02
+
+
+def test_dashboard_alerts_on_each_violation() -> None:
+    """The dashboard model alerts on a contact (naming the pair), a boundary breach, the
+    actuator limit, the clearance under the margin, interventions and infeasible solves.
+
+    Kills: any of these checks missing, an alert repeated every message instead of at
+    the onset.
+    """
+    from dashboards.model import DashboardModel
+    from swarm.net.messages import Telemetry, Truth
+
+    sc = load_scenario("paper_pool")          # tank x ∈ [−2, 2], robots r = 0.15, 0.6 m/s
+    m = DashboardModel(sc)
+    still = ((0.0, 0.0, 0.0),) * 2
+
+    def truth(k: int, p1, p2, v=still, contacts=0, clearance=1.0) -> None:
+        m.on_truth(Truth(k, 0.1 * k, (1, 2), (p1, p2), v, contacts, clearance), now=k)
+
+    def tel(k: int, interventions: int, infeasible: int) -> None:
+        m.on_telemetry(Telemetry(1, k, 0.1 * k, 0, k, 0, 0, 0, 0, 0, 0.0, (0, 0, 1),
+                                 (0, 0, 1), (0, 0, 0), (0, 0, 0), 0.0,
+                                 safety_interventions=interventions,
+                                 safety_infeasible=infeasible), now=k)
+
+    truth(1, (0.0, 0.0, 0.0), (1.0, 0.0, 0.0))
+    tel(1, 0, 0)
+    truth(2, (0.0, 0.0, 0.0), (1.0, 0.0, 0.0), clearance=0.01)
+    truth(3, (0.0, 0.0, 0.0), (0.3, 0.0, 0.0), contacts=1, clearance=0.0)
+    truth(4, (1.9, 0.0, 0.0), (0.3, 0.0, 0.0), contacts=1, clearance=0.0)
+    truth(5, (1.9, 0.0, 0.0), (0.3, 0.0, 0.0), ((0.6, 0, 0), (0, 0, 0)), 1, 0.0)
+    truth(6, (1.9, 0.0, 0.0), (0.3, 0.0, 0.0), ((0.6, 0, 0), (0, 0, 0)), 1, 0.0)
+    tel(7, 3, 0)
+    tel(8, 4, 1)
+    texts = [a.text for a in m.alert_log]
+    assert any("clearance 0.010 m, below the safety margin" in x for x in texts)
+    assert any("1 new contact" in x and "robot1–robot2" in x for x in texts)
+    assert sum("breached the tank's boundary" in x for x in texts) == 1
+    assert sum("robot 1 at its actuator limit" in x for x in texts) == 1
+    assert any("safety filter intervened: +3 ticks" in x for x in texts)
+    assert any("robot 1 had no safe command: +1 infeasible" in x for x in texts)

@@ -559,6 +559,9 @@ class Telemetry(_Message):
         Control ticks that started late.
     last_event_t : float
         Simulation time (s) of the last communication event.
+    safety_interventions, safety_infeasible : int
+        Ticks the safety filter changed the command, and those without any safe command
+        (docs/SAFETY.md).
     """
 
     id: int
@@ -580,6 +583,8 @@ class Telemetry(_Message):
     dropped: Mapping[str, int] = field(default_factory=dict)
     missed_ticks: int = 0
     last_event_t: float = 0.0
+    safety_interventions: int = 0
+    safety_infeasible: int = 0
 
     def _check_more(self) -> None:
         for attr in ("link", "link_d"):
@@ -594,6 +599,7 @@ _finish(Telemetry, "telemetry", {
     "state_msgs": _count, "cmd_msgs": _count, "err": _nonneg,
     "link": _fin3, "link_d": _fin3, "p_hat": _pos3, "p_des": _pos3,
     "kf_std": _nonneg, "dropped": _dropped, "missed_ticks": _count, "last_event_t": _time,
+    "safety_interventions": _count, "safety_infeasible": _count,
 })
 
 
