@@ -300,10 +300,20 @@ def solve_closed_form(u0: Vec3, rows: Sequence[Row], vmax: float) -> Vec3 | None
     if _feasible(u0, rows, vmax):
         return u0
     ux, uy, uz = u0
+    # One barrier u⁰ violates: the closest point on it within the ball is the optimum of
+    # that barrier and the ball alone; if it satisfies every other barrier, it is the
+    # optimum (the common case, returned at once).
+    singles: list[Vec3 | None] = []
+    for r in rows:
+        c = _on_plane(u0, r, vmax)
+        if c is not None and r[0] * ux + r[1] * uy + r[2] * uz < r[3] and _feasible(
+                c, rows, vmax):
+            return c
+        singles.append(c)
     best: Vec3 | None = None
     best_d = math.inf
     n = len(rows)
-    cands: list[Vec3 | None] = [_on_plane(u0, r, vmax) for r in rows]
+    cands: list[Vec3 | None] = singles
     if n >= 2:
         cands += [_on_line(u0, rows[i], rows[j], vmax)
                   for i, j in itertools.combinations(range(n), 2)]
