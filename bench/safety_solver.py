@@ -2,11 +2,12 @@
 
 Random problems of the filter's shape (3 unknowns, 1–4 barriers with unit normals, the
 speed ball ‖u‖ ≤ 0.6 m/s, a nominal command inside it that violates at least one
-barrier, feasible), the same problems for every solver. The closed form (``solve_closed_form``, active-set enumeration) and
-``solve_quadprog`` (quadprog with the ball as cutting planes) are the two the filter can
-use; ``qpsolvers.solve_qp(..., solver="quadprog")`` is the usual way to call a PyPI solver
-and is timed for its overhead (linear constraints only: the ball is left out there, so
-it is a lower bound of what it would cost). Agreement with the closed form is counted.
+barrier, feasible), the same problems for every solver. The closed form
+(``solve_closed_form``, active-set enumeration) and ``solve_quadprog`` (quadprog with
+the ball as cutting planes) are the two the filter can use;
+``qpsolvers.solve_qp(..., solver="quadprog")``, the usual way to call a PyPI solver, is
+timed for its overhead (linear constraints only: the ball is left out there, so it is a
+lower bound of what it would cost). Agreement with the closed form is counted.
 
     .venv/bin/python bench/safety_solver.py            # ~10 s
 
