@@ -65,7 +65,7 @@ apf:
 trigger:
   sigma: 1.0
   gamma: 0.2
-  c0: 0.015
+  c0: 0.012
   reset_on_cruise: true
   min_interval: 0.0
 pendulum:
