@@ -232,9 +232,9 @@ def test_rows_leave_out_only_barriers_the_speed_limit_implies() -> None:
     Kills: a pruning threshold that drops a binding barrier.
     """
     ball = Sphere("ball", (1.0, 0.0, 0.0), 0.2)
-    far, _ = barrier_rows(-5.0, 0.0, 0.0, R, VMAX, [ball], [], 2.0, GAMMA, MARGIN)
+    far, _, _ = barrier_rows(-5.0, 0.0, 0.0, R, VMAX, [ball], [], 2.0, GAMMA, MARGIN)
     assert far == []
-    near, h = barrier_rows(0.5, 0.0, 0.0, R, VMAX, [ball], [], 2.0, GAMMA, MARGIN,
+    near, h, _ = barrier_rows(0.5, 0.0, 0.0, R, VMAX, [ball], [], 2.0, GAMMA, MARGIN,
                            current=(0.1, 0.0, 0.0))
     assert len(near) == 1 and h == pytest.approx(0.5 - 0.35 - MARGIN)
     ax, ay, az, b = near[0]

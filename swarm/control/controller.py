@@ -32,7 +32,13 @@ from swarm.control.laws import ControlParams, avoidance_control, cruise_control
 from swarm.control.linkage import LinkSpec, desired_edge_xyz, link_state, wrap
 from swarm.control.pendulum import PendulumLink, PendulumParams
 from swarm.control.potential import APFParams, Obstacle, Repulsion, repulsion_xyz
-from swarm.control.safety import SafetyParams, SafetyResult, effective_gamma, filter_velocity
+from swarm.control.safety import (
+    SafetyParams,
+    SafetyResult,
+    barrier_rows,
+    effective_gamma,
+    solve_rows,
+)
 from swarm.control.trigger import CommTrigger, ModeTrigger, Policy, TriggerParams
 
 __all__ = ["Decision", "NeighbourState", "RobotController"]
@@ -127,8 +133,9 @@ class Decision:
         Cumulative desired angles of the incoming link after adaptation, rad.
     repulsion : Repulsion | None
     safety : SafetyResult | None
-        What the safety filter did this tick (None when it is off or the robot waits);
-        ``u`` is then its output and ``u_nominal`` the law's.
+        What the safety filter did this tick (None when it is off, the robot waits, or
+        nothing is near enough for a barrier to bind); ``u`` is its output and
+        ``u_nominal`` the law's.
     u_nominal : ndarray or None
         The control law's command before the safety filter (None: ``u`` is the law's).
     """
@@ -238,6 +245,8 @@ class RobotController:
         self.virtual_ids = frozenset(virtual_ids)
         self._filter = self.safety.filter_on
         self._gamma = effective_gamma(self.safety.gamma, actuator_tau)
+        self._reach = 2.0 * control.max_speed / self._gamma   # robot barriers (γ/2)
+        self._u_act: Vec3 | None = None     # actuated last tick, not yet given the observer
         self.observer = (CurrentObserver(tick, actuator_tau, control.max_speed,
                                          self.safety.current_bandwidth,
                                          self.safety.current_max)
@@ -312,12 +321,13 @@ class RobotController:
             self.u = np.zeros(3)
             if self.observer is not None:
                 self.observer.command(_ZERO_XYZ)
+                self._u_act = None
             return self._finish(Decision(self.u, False, self._changed(), False, False, True,
                                          _ZERO, np.array(p, dtype=float), 0.0, 0.0))
         px, py, pz = _floats(p)
         obs = self.observer
         if obs is not None:                     # ĉ from fixes vs commands (docs/SAFETY.md §2)
-            cx, cy, cz = obs.update((px, py, pz))
+            cx, cy, cz = obs.step(self._u_act, (px, py, pz))
         # (7)-(9): monitored state and mode
         fx, fy, fz, violations, clearance, sources = repulsion_xyz(
             px, py, pz, self.radius, self.obstacles, neighbours, self.apf)
@@ -380,18 +390,26 @@ class RobotController:
         errors = np.array((delta_e, p_des))             # one allocation for both
         u_act, safe, u_nom = self.u, None, None
         if self._filter:
-            safe = filter_velocity(
-                _floats(self.u), px, py, pz, self.radius, self.control.max_speed,
-                self.obstacles, neighbours, self.apf.d_sen, self._gamma,
-                self.safety.margin, self.current_estimate)
-            if safe.min_h < c.min_barrier:
-                c.min_barrier = safe.min_h
+            margin = self.safety.margin
+            if clearance - margin < c.min_barrier:
+                c.min_barrier = clearance - margin  # the smallest h: same bodies as (7)
+            current = self.current_estimate
+            vmax = self.control.max_speed
+            # No barrier can bind farther than h = max(2 v_max, v_max + ‖ĉ‖)/γ (its
+            # b ≤ −v_max): from the clearance (7) just computed, most ticks stop here.
+            reach = margin + max(self._reach, (vmax + math.hypot(*current)) / self._gamma)
+            if clearance < reach:
+                rows, min_h, n_ob = barrier_rows(
+                    px, py, pz, self.radius, vmax, self.obstacles, neighbours,
+                    self.apf.d_sen, self._gamma, margin, current)
+                safe = solve_rows(_floats(self.u), rows, min_h, n_ob, vmax, current)
+        if safe is not None:
             if safe.intervened:
                 c.interventions += 1
                 c.infeasible += safe.infeasible
                 u_act, u_nom = np.array(safe.u), self.u
         if obs is not None:
-            obs.command(_floats(u_act))
+            self._u_act = safe.u if safe is not None else _floats(u_act)
         return self._finish(Decision(u_act, publish, self._changed(u_act), avoid, event,
                                      False, errors[0], errors[1], A, B, rep, safe, u_nom))
 

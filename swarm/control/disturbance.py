@@ -62,6 +62,13 @@ class CurrentObserver:
         self.v: Vec3 = (0.0, 0.0, 0.0)
         self._p: Vec3 | None = None
 
+    def step(self, u: Vec3 | None, p: Vec3) -> Vec3:
+        """:meth:`command` with the command ``u`` actuated over the last tick (None: already
+        given), then :meth:`update` with the position ``p`` measured now; return ``ĉ``."""
+        if u is not None:
+            self.command(u)
+        return self.update(p)
+
     def update(self, p: Vec3) -> Vec3:
         """Correct with the position ``p`` (m) measured at this tick; return ``ĉ``."""
         if self._p is None:

@@ -53,8 +53,10 @@ __all__ = [
     "barrier_rows",
     "effective_gamma",
     "filter_velocity",
+    "rows_from_seen",
     "solve_closed_form",
     "solve_quadprog",
+    "solve_rows",
 ]
 
 Vec3 = tuple[float, float, float]
@@ -156,9 +158,9 @@ def barrier_rows(
     obstacles: Iterable[Obstacle],
     neighbours: Sequence[tuple[str, Sequence[float], float]],
     d_sen: float, gamma: float, margin: float, current: Vec3 = (0.0, 0.0, 0.0),
-    n_obstacles: list[int] | None = None,
-) -> tuple[list[Row], float]:
-    """The barrier rows ``a · u ≥ b`` that can bind within the speed limit, and min h.
+) -> tuple[list[Row], float, int]:
+    """The barrier rows ``a · u ≥ b`` that can bind within the speed limit, min h, and how
+    many of the rows (the first ones) are obstacles'.
 
     A row with ``b ≤ −v_max`` is implied by ``‖u‖ ≤ v_max`` and left out (exact, not an
     approximation).
@@ -179,40 +181,48 @@ def barrier_rows(
         γ (1/s, already capped) and the margin (m).
     current : 3 floats
         Estimated water current ``ĉ``, m/s.
-    n_obstacles : list of one int, optional
-        Set to the number of obstacle rows, which come before the robots' rows.
     """
-    cx, cy, cz = current
-    rows: list[Row] = []
-    min_h = math.inf
-    floor = -vmax
-    for ob in obstacles:
-        s, nx, ny, nz = ob.distance_xyz(x, y, z, radius)
-        h = s - margin
-        if h < min_h:
-            min_h = h
-        b = -gamma * h - (nx * cx + ny * cy + nz * cz)     # n̂·(u + ĉ) ≥ −γ h
-        if b > floor:
-            rows.append((nx, ny, nz, b))
-    if n_obstacles is not None:
-        n_obstacles[0] = len(rows)
-    half = 0.5 * gamma
+    seen_ob = [ob.distance_xyz(x, y, z, radius) for ob in obstacles]
+    seen_rb = []
     for _, q, r in neighbours:
         qx, qy, qz = q
         dx, dy, dz = x - qx, y - qy, z - qz
         c = math.sqrt(dx * dx + dy * dy + dz * dz)
         if c >= d_sen:
             continue
-        h = c - radius - r - margin
+        n = (dx / c, dy / c, dz / c) if c > 1e-12 else (1.0, 0.0, 0.0)
+        seen_rb.append((c - radius - r, *n))
+    return rows_from_seen(seen_ob, seen_rb, vmax, gamma, margin, current)
+
+
+def rows_from_seen(
+    seen_obstacles: Sequence[tuple[float, float, float, float]],
+    seen_robots: Sequence[tuple[float, float, float, float]],
+    vmax: float, gamma: float, margin: float, current: Vec3 = (0.0, 0.0, 0.0),
+) -> tuple[list[Row], float, int]:
+    """:func:`barrier_rows` from surface distances and normals ``(s, n̂)`` already computed
+    (``repulsion_xyz``'s ``seen_*`` lists): obstacles first, then perceived robots."""
+    cx, cy, cz = current
+    rows: list[Row] = []
+    min_h = math.inf
+    floor = -vmax
+    for s, nx, ny, nz in seen_obstacles:
+        h = s - margin
+        if h < min_h:
+            min_h = h
+        b = -gamma * h - (nx * cx + ny * cy + nz * cz)     # n̂·(u + ĉ) ≥ −γ h
+        if b > floor:
+            rows.append((nx, ny, nz, b))
+    n_obstacles = len(rows)
+    half = 0.5 * gamma
+    for s, nx, ny, nz in seen_robots:
+        h = s - margin
         if h < min_h:
             min_h = h
         b = -half * h                                       # n̂·u_i ≥ −(γ/2) h
         if b > floor:
-            if c > 1e-12:
-                rows.append((dx / c, dy / c, dz / c, b))
-            else:
-                rows.append((1.0, 0.0, 0.0, b))
-    return rows, min_h
+            rows.append((nx, ny, nz, b))
+    return rows, min_h, n_obstacles
 
 
 def _feasible(u: Vec3, rows: Sequence[Row], vmax: float) -> bool:
@@ -375,8 +385,15 @@ def filter_velocity(
     Parameters are those of :func:`barrier_rows`; ``u0`` is the nominal command.
     Infeasible: the safest stop ``u = −ĉ``, saturated to ``v_max``.
     """
-    rows, min_h = barrier_rows(x, y, z, radius, vmax, obstacles, neighbours, d_sen, gamma,
-                               margin, current, n_obstacles := [0])
+    rows, min_h, n_ob = barrier_rows(x, y, z, radius, vmax, obstacles, neighbours, d_sen,
+                                     gamma, margin, current)
+    return solve_rows(u0, rows, min_h, n_ob, vmax, current)
+
+
+def solve_rows(u0: Vec3, rows: list[Row], min_h: float, n_obstacles: int, vmax: float,
+               current: Vec3 = (0.0, 0.0, 0.0)) -> SafetyResult:
+    """The filter on rows already built (:func:`rows_from_seen`): right-hand rule, QP,
+    safest stop."""
     if not rows:
         return SafetyResult(u0, False, False, 0, min_h)
     u_nom = u0
@@ -386,7 +403,7 @@ def filter_velocity(
     # so both turn to their own right and pass. Only the objective changes; the
     # constraints, hence the guarantee, stay.
     ux, uy, uz = u0
-    for ax, ay, az, b in rows[n_obstacles[0]:]:
+    for ax, ay, az, b in rows[n_obstacles:]:
         blocked = b - (ax * ux + ay * uy + az * uz)
         side = math.hypot(ax, ay)                       # ‖n̂ × ẑ‖
         if blocked > 0.0 and side > 1e-6:
