@@ -18,8 +18,9 @@ keeps what :mod:`dashboards.render` draws:
   falling behind its tick rate (``Telemetry.missed_ticks`` increasing), and the
   violation accounting of docs/SAFETY.md §3: a robot leaving the tank (boundary
   breach), a robot at its actuator limit (its thrusters' speed at ``max_speed``), the
-  clearance falling below the safety margin, safety-filter interventions and
-  infeasible solves (``Telemetry.safety_*`` increasing).
+  clearance falling below the safety margin. (The safety filter's interventions and
+  infeasible solves are in the robots' summaries, not on the wire: telemetry's bytes
+  are frozen, docs/SAFETY.md §3.)
 
 Times: ``now`` is the caller's monotonic clock (rates, alert ages); ``t`` is the
 swarm's simulation time, taken from the messages themselves (``Truth.t`` every physics
@@ -172,8 +173,6 @@ class RobotView:
     fix_t: float | None = None
     fixes: int = 0
     alive: bool | None = None             # liveliness token present (None: never seen)
-    safety_interventions: int | None = None   # ticks the safety filter changed u
-    safety_infeasible: int | None = None      # ticks without a safe command
     outside: bool = False                 # beyond the tank (boundary breach) now
     at_limit: bool = False                # thrusters at the speed limit now
     trail: deque[tuple[float, float]] = field(default_factory=lambda: deque(maxlen=TRAIL_LEN))
@@ -342,17 +341,6 @@ class DashboardModel:
             self._alert("warn", f"robot {msg.id} behind its tick rate: "
                                 f"+{msg.missed_ticks - v.missed_ticks} missed ticks "
                                 f"({msg.missed_ticks} in all)")
-        if v.safety_interventions is not None and (
-                msg.safety_interventions > v.safety_interventions):
-            self._alert("info", f"robot {msg.id} safety filter intervened: "
-                                f"+{msg.safety_interventions - v.safety_interventions} ticks "
-                                f"({msg.safety_interventions} in all)")
-        if v.safety_infeasible is not None and msg.safety_infeasible > v.safety_infeasible:
-            self._alert("error", f"robot {msg.id} had no safe command: "
-                                 f"+{msg.safety_infeasible - v.safety_infeasible} infeasible "
-                                 f"ticks, stopped ({msg.safety_infeasible} in all)")
-        v.safety_interventions = msg.safety_interventions
-        v.safety_infeasible = msg.safety_infeasible
         v.telemetry_t = msg.t
         if v.state is None or v.state.t <= msg.t:
             v.mode = msg.mode
