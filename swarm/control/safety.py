@@ -41,7 +41,7 @@ import itertools
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 from swarm.control.potential import Obstacle
 from swarm.errors import ConfigError
@@ -156,7 +156,7 @@ class SafetyResult(NamedTuple):
 def barrier_rows(
     x: float, y: float, z: float, radius: float, vmax: float,
     obstacles: Iterable[Obstacle],
-    neighbours: Sequence[tuple[str, Sequence[float], float]],
+    neighbours: Sequence[tuple[str, Any, float]],
     d_sen: float, gamma: float, margin: float, current: Vec3 = (0.0, 0.0, 0.0),
 ) -> tuple[list[Row], float, int]:
     """The barrier rows ``a · u ≥ b`` that can bind within the speed limit, min h, and how
@@ -377,7 +377,7 @@ def solve_quadprog(u0: Vec3, rows: Sequence[Row], vmax: float,
 def filter_velocity(
     u0: Vec3, x: float, y: float, z: float, radius: float, vmax: float,
     obstacles: Iterable[Obstacle],
-    neighbours: Sequence[tuple[str, Sequence[float], float]],
+    neighbours: Sequence[tuple[str, Any, float]],
     d_sen: float, gamma: float, margin: float, current: Vec3 = (0.0, 0.0, 0.0),
 ) -> SafetyResult:
     """The safe command nearest ``u0`` (m/s): the barrier-certificate QP of this module.
