@@ -204,8 +204,9 @@ class RobotProcess:
     # -- the concerns of one tick -------------------------------------------------------
     def localize(self, t: float) -> Localization:
         """Predict with the held command, update with the camera's fixes (latency-corrected)."""
-        if self.kf is not None:
-            self.kf.predict(self.u_prev, self.dt)
+        if self.kf is not None:     # ṗ = u + ĉ: the current estimate (docs/SAFETY.md §2)
+            obs = self.ctrl.observer
+            self.kf.predict(self.u_prev + obs.c if obs is not None else self.u_prev, self.dt)
         near: tuple = ()
         frame_t = None
         for fix in self.inbox.drain("camera", self.robot_id):
@@ -382,6 +383,7 @@ class RobotProcess:
             **asdict(self.counts), "dropped": self.inbox.drops.as_dict(),
             "injected_loss": self.loss.dropped if self.loss is not None else 0,
             "obstacles_triggering_avoidance": sorted(self.triggering),
+            "safety_interventions": c.interventions, "safety_infeasible": c.infeasible,
             "link_deflection_rad": [wrap(a) for a in ctrl.adapt.deflection],
             "reattachments": self.reattachments,
             "started_t": self.first_tick * self.dt,
@@ -416,6 +418,8 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
 def run(args: argparse.Namespace) -> int:
     """``swarm agent SCENARIO --id N``."""
     scenario = load_scenario(args.scenario)
+    if getattr(args, "no_safety", False):
+        scenario = scenario.without_safety()     # the paper's controller (docs/SAFETY.md)
     scenario.robot(args.id)  # a clear error for an unknown id, before any I/O
     stop = threading.Event()
     with handle_stop_signals(stop):

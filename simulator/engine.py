@@ -202,8 +202,11 @@ class Engine:
         else:
             self._record(t, lead.p, truth)
         if self.noise:
-            for rid in self.ids:
-                self.filters[rid].predict(u[self._row[rid]], self.dt)
+            for rid, c in self.ctrl.items():
+                if c.observer is not None:      # the filter's model: ṗ = u + ĉ (SAFETY.md §2)
+                    self.filters[rid].predict(u[self._row[rid]] + c.observer.c, self.dt)
+                else:
+                    self.filters[rid].predict(u[self._row[rid]], self.dt)
         self.physics.step(self.state, u, self.dt)
         self.k += 1
 
@@ -277,12 +280,17 @@ class Engine:
         ``tolerance_m``).
         """
         errs = np.array(self.err_hist) if self.err_hist else np.zeros((0, len(self.ids)))
+        safety: dict[str, Any] = {}
         tail = max(1, int(math.ceil(0.1 * len(errs))))
         n_ticks = int(round(duration * self.sc.tick_hz))
         robots: dict[str, Any] = {}
+        ph = self.physics
         for rid in self.ids:
             c = self.ctrl[rid].counters
             row = self._row[rid]
+            safety[str(rid)] = {"interventions": c.interventions, "infeasible": c.infeasible,
+                                "min_barrier_m": _finite(c.min_barrier),
+                                "current_estimate": list(self.ctrl[rid].current_estimate)}
             updates = self.ctrl[rid].updates     # events + avoidance ticks (SPEC §9)
             executed = c.ticks - self.waiting[rid]
             robots[str(rid)] = {
@@ -316,9 +324,20 @@ class Engine:
             "noise": self.noise,
             "tolerance_m": self.sc.tolerance_m,
             "robots": robots,
+            "safety": {"enabled": self.sc.safety.enabled, "filter": self.sc.safety.filter_on,
+                       "current_rejection": self.sc.safety.current_on,
+                       "interventions": sum(v["interventions"] for v in safety.values()),
+                       "infeasible": sum(v["infeasible"] for v in safety.values()),
+                       "robots": safety},
+            "violations": ph.violations(),
         }
         out["failures"] = failures(out, tolerance_m=self.sc.tolerance_m)
         return out
+
+
+def _finite(x: float) -> float | None:
+    """A float for JSON: None for inf (nothing was ever in range)."""
+    return float(x) if math.isfinite(x) else None
 
 
 def print_summary(summary: dict[str, Any]) -> None:
@@ -340,6 +359,13 @@ def print_summary(summary: dict[str, Any]) -> None:
                       style="red" if int(rid) in failing else None)
     console = Console()
     console.print(table)
+    viol, safe = summary["violations"], summary["safety"]
+    console.print(f"safety filter {'on' if safe['filter'] else 'off'}, current rejection "
+                  f"{'on' if safe['current_rejection'] else 'off'}: "
+                  f"{safe['interventions']} interventions, {safe['infeasible']} infeasible; "
+                  f"boundary breaches {viol['boundary_breaches']}; contacts " + (", ".join(
+                      f"{c['a']}–{c['b']} at t={c['t']:.2f} s" for c in viol["contacts"][:5])
+                      or "none"))
     console.print(f"collisions {summary['collisions']}   min clearance "
                   f"{summary['min_clearance_m']:.3f} m   obstacles triggering avoidance "
                   f"{summary['obstacles_triggering_avoidance']}   wall {summary['wall_s']:.2f} s "
@@ -352,6 +378,8 @@ def print_summary(summary: dict[str, Any]) -> None:
 def run(args: argparse.Namespace) -> int:
     """``swarm simulate``: run a scenario in the engine, print and write its summary."""
     scenario = load_scenario(args.scenario)
+    if getattr(args, "no_safety", False):
+        scenario = scenario.without_safety()      # the paper's controller (README)
     keep_trace = bool(args.trace or args.record)
     trigger = args.trigger or scenario.default_trigger    # the scenario's trigger.policy
     engine = Engine(scenario, trigger, args.seed, noise=args.noise, trace=keep_trace)

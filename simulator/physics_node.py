@@ -298,6 +298,7 @@ class PhysicsProcess:
             "missed_ticks": self.sched.missed if self.sched is not None else 0,
             "steps_caught_up": self.caught_up,
             "watchdog_stops": self.watchdog_stops,
+            "violations": self.physics.violations(),
             "dropped": self.inbox.drops.as_dict(),
             "robots": self.referee.summary(end_t),
             "epoch": self.clock.epoch,

@@ -350,7 +350,8 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
            quiet: bool = False, restart: RestartPolicy | None = None,
            keepalive: float = 0.0, drop_state: float = 0.0,
            late_start: dict[int, float] | None = None,
-           robot_connect: Callable[[int], str] | None = None) -> dict[str, Any]:
+           robot_connect: Callable[[int], str] | None = None,
+           safety: bool = True) -> dict[str, Any]:
     """Run one swarm to the end of its mission (or ``stop``) and return its summary.
 
     Every worker is started without an epoch and holds at the start-up barrier
@@ -359,6 +360,7 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
     long after the others: they are not waited for, and join late.
     ``robot_connect(robot_id)``, if given, is the endpoint that robot connects to instead
     of the router's (a benchmark puts a counting TCP proxy there: bench/link_bytes.py).
+    ``safety=False`` starts the robots with ``--no-safety`` (docs/SAFETY.md).
     """
     stop = stop or threading.Event()
     duration = scenario.duration_s if duration is None else duration
@@ -395,7 +397,7 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
         t_started = time.time()
         for r in scenario.robots:
             faults = ["--keepalive", repr(keepalive), "--drop-state", repr(drop_state),
-                      "--seed", str(seed)]
+                      "--seed", str(seed), *([] if safety else ["--no-safety"])]
             own = common if robot_connect is None else [
                 "--connect", robot_connect(r.id), "--ns", ns]
             argv = ["agent", scenario_arg, "--id", str(r.id), *own, *clock, *dur,
@@ -477,7 +479,7 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
     if stop.is_set():   # interrupted: count only the simulated time that went by
         duration = max(0.0, min(duration, (time.time() - epoch) * speed))
     summary = build_summary(scenario, trigger, duration, speed, wall, sup, logdir,
-                            camera_noise, interrupted=stop.is_set())
+                            camera_noise, interrupted=stop.is_set(), safety=safety)
     # Who missed t = 0: not ready at the barrier, or started after it.
     late = sorted({*barrier_info.get("not_ready", []), *late_names}
                   & {f"robot{r.id}" for r in scenario.robots}, key=lambda n: int(n[5:]))
@@ -487,7 +489,7 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
 
 def build_summary(scenario: Scenario, trigger: str, duration: float, speed: float,
                   wall: float, sup: Supervisor, logdir: Path, camera_noise: bool,
-                  interrupted: bool = False) -> dict[str, Any]:
+                  interrupted: bool = False, safety: bool = True) -> dict[str, Any]:
     """Merge the children's summaries and the wire counts into the run summary."""
     sums = sup.summaries()
     physics = sums.get("physics", {})
@@ -534,6 +536,8 @@ def build_summary(scenario: Scenario, trigger: str, duration: float, speed: floa
             "waiting_ticks": own.get("waiting_ticks", 0),
             "missed_ticks": own.get("missed_ticks", 0),
             "dropped": own.get("dropped", {}),
+            "safety_interventions": own.get("safety_interventions", 0),
+            "safety_infeasible": own.get("safety_infeasible", 0),
             "final_error_m": ref.get("final_error_m", float("nan")),
             "rms_error_last10pct_m": ref.get("rms_error_last10pct_m", float("nan")),
             # everything the robot published, as the wire monitor saw it (swarm.ops.wire)
@@ -554,6 +558,8 @@ def build_summary(scenario: Scenario, trigger: str, duration: float, speed: floa
         "camera_noise": camera_noise,
         "collisions": physics.get("collisions", -1),
         "contacts": physics.get("contacts", []),
+        "safety": scenario.safety.enabled and safety,
+        "violations": physics.get("violations", {}),
         "min_clearance_m": physics.get("min_clearance_m", float("nan")),
         "watchdog_stops": physics.get("watchdog_stops", 0),
         "obstacles_triggering_avoidance": sorted(triggering),
@@ -654,7 +660,8 @@ def run(args: argparse.Namespace) -> int:
     common = dict(speed=args.speed, duration=args.duration, seed=args.seed,
                   listen=args.listen, camera_noise=not args.no_camera_noise, stop=stop,
                   record=args.record, foxglove=args.foxglove, restart=policy,
-                  keepalive=args.keepalive, drop_state=args.drop_state)
+                  keepalive=args.keepalive, drop_state=args.drop_state,
+                  safety=not args.no_safety)
     with handle_stop_signals(stop):
         baseline = None
         if args.compare:
