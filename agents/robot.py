@@ -34,6 +34,7 @@ from swarm.control.linkage import wrap
 from swarm.net import keys
 from swarm.net.clock import TickSchedule
 from swarm.net.faults import LossInjector
+from swarm.net.link import RouterLink
 from swarm.net.messages import CameraFix, Command, RobotState, Telemetry
 from swarm.net.node import (
     Inbox,
@@ -110,7 +111,7 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
     # One contiguous sequence per key, so a receiver can tell a lost sample from a gap.
     state_seq, cmd_seq, tel_seq = SeqCounter(), SeqCounter(), SeqCounter()
     counts = {"state_msgs": 0, "cmd_msgs": 0, "telemetry_msgs": 0, "fixes": 0,
-              "keepalive_msgs": 0, "waiting_ticks": 0}
+              "keepalive_msgs": 0, "waiting_ticks": 0, "rejoin_msgs": 0}
     last_event: list[tuple] = []      # the fields of the last state broadcast at an event
     served = LatestState(keys.state_key(ns, robot_id))   # for late joiners' queries
     triggering: set[str] = set()
@@ -188,6 +189,9 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
         next_tel = 0.0
         last_event_t = last_sent_t = -1.0
         rejoined_t: float | None = None
+        router_link = RouterLink()          # cut from the router: hold (swarm/net/link.py)
+        announce = False
+        refetch_t = 0.0
         while True:
             t = sched.next(stop)
             if t is None or t >= end_t:
@@ -213,6 +217,20 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
                 latest = inbox.get("camera", robot_id)
                 near = latest.near if isinstance(latest, CameraFix) else ()
             p_hat = kf.x if kf is not None else None
+            # -- the router link: hold while cut, catch up and re-announce once back
+            link_event = router_link.check(session, t)
+            if link_event == "rejoined":
+                for source in (ctrl.parent_id, *ctrl.children):
+                    inbox.forget("state", source)      # pre-cut: never acted on again
+                    fetch_latest(session, keys.state_key(ns, source), inbox)
+                refetch_t = t + 0.5
+                announce = True
+            if not router_link.connected:
+                u_prev = np.zeros(3)                   # held; physics' watchdog agrees
+                continue
+            if inbox.get("state", ctrl.parent_id) is None and t >= refetch_t:
+                fetch_latest(session, keys.state_key(ns, ctrl.parent_id), inbox, 0.25)
+                refetch_t = t + 0.5                    # its queryable may not be routed yet
             # -- a lost parent: follow the nearest live ancestor through the composed link
             target = next((a for a in ancestors if a not in lost), leader_id)
             if leader_id in lost:
@@ -263,7 +281,13 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
                 counts["state_msgs"] += 1
                 counts["keepalive_msgs"] += 1
                 last_sent_t = t
-            if d.command_changed:
+            if announce and last_event and not d.publish:
+                # back from a cut: children and physics missed what we sent meanwhile
+                pub_state.put(RobotState(robot_id, state_seq(), *last_event[0]).encode())
+                counts["state_msgs"] += 1
+                counts["rejoin_msgs"] += 1
+            if d.command_changed or announce:
+                announce = False
                 pub_cmd.put(Command(robot_id, cmd_seq(), t, tuple(d.u)).encode())
                 counts["cmd_msgs"] += 1
                 if frame_t is not None:
@@ -297,6 +321,8 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
         "reattachments": reattachments,
         "started_t": first_tick * dt,
         "rejoined_t": rejoined_t,
+        "router_cuts": router_link.cuts,
+        "held_ticks": router_link.held_ticks,
         "latency": {"parent_state": state_latency.summary(),
                     "camera_frame_to_command": frame_latency.summary()},
     }

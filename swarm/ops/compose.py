@@ -388,6 +388,9 @@ class TlsFiles:
 
 
 _SCOUTING_OFF = {"multicast": {"enabled": False}, "gossip": {"enabled": False}}
+# The router's announced lease (ms), as in broker_configs/router*.json5: a client cut
+# off from the router notices after it (RELIABILITY.md, partitions).
+ROUTER_LEASE = {"lease": 2000, "keep_alive": 4}
 
 
 def router_config(scenario: Scenario, ns: str | None = None, *, dictionary_file: str,
@@ -398,14 +401,15 @@ def router_config(scenario: Scenario, ns: str | None = None, *, dictionary_file:
     certificate signed by the CA) and subjects matching the certificate's CN too.
     """
     listen = LISTEN_ALL_TLS if tls is not None else LISTEN_ALL
-    transport: dict[str, Any] = {"auth": {"usrpwd": {"dictionary_file": dictionary_file}}}
+    transport: dict[str, Any] = {"auth": {"usrpwd": {"dictionary_file": dictionary_file}},
+                                 "link": {"tx": dict(ROUTER_LEASE)}}
     if tls is not None:
-        transport["link"] = {"tls": {
+        transport["link"]["tls"] = {
             "root_ca_certificate": str(tls.ca),
             "listen_certificate": str(tls.cert("router")),
             "listen_private_key": str(tls.key("router")),
             "enable_mtls": True,
-        }}
+        }
     return {
         "mode": "router",
         "listen": {"endpoints": [listen]},
