@@ -31,6 +31,7 @@ class LaunchedSwarm:
         self.proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                      text=True, start_new_session=True)
         self.pids: dict[str, int] = {}
+        self.lines: list[str] = []      # the launcher's stderr lines read so far
         self.epoch = self.speed = 0.0
         assert self.proc.stderr is not None
         deadline = time.monotonic() + timeout
@@ -39,6 +40,7 @@ class LaunchedSwarm:
                 if time.monotonic() > deadline:
                     raise AssertionError(f"launcher did not start {robots} in {timeout} s")
                 line = self.proc.stderr.readline()
+                self.lines.append(line.rstrip("\n"))
                 if not line and self.proc.poll() is not None:
                     raise AssertionError(f"launcher exited with {self.proc.returncode}")
                 if m := STARTED.match(line):

@@ -147,6 +147,10 @@ def register_launch(sub: Subparsers) -> None:
                    help="robots re-publish their last state after S s of silence (0 = off)")
     p.add_argument("--drop-state", type=probability, default=0.0, metavar="P",
                    help="fault injection: robots drop incoming states with probability P")
+    p.add_argument("--secure", nargs="?", const="usrpwd", choices=("usrpwd", "tls"),
+                   default=None, metavar="usrpwd|tls",
+                   help="per-run credentials and the scenario's access control; every "
+                        "process with its own client config (tls: mTLS too)")
     p.set_defaults(func=lazy("swarm.ops.launch"))
 
 

@@ -25,7 +25,7 @@ import tempfile
 import threading
 import time
 import uuid
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -103,6 +103,9 @@ class Supervisor:
     quiet: bool = False
     policy: RestartPolicy = field(default_factory=lambda: RestartPolicy("never"))
     restarted: list[dict[str, Any]] = field(default_factory=list)
+    # Arguments appended to a child's command line, by child name (--secure: its own
+    # client config, swarm/ops/secure.py).
+    child_args: Callable[[str], list[str]] | None = None
 
     def _spawn(self, argv: list[str], log: Path, inherit_stdout: bool,
                append: bool = False) -> subprocess.Popen[bytes]:
@@ -118,7 +121,8 @@ class Supervisor:
     def start(self, name: str, args: Sequence[str], *, essential: bool = True,
               inherit_stdout: bool = False) -> Child:
         """Start ``python -m swarm ARGS...`` with its output in ``<logdir>/<name>.log``."""
-        argv = [sys.executable, "-m", "swarm", *args]
+        extra = self.child_args(name) if self.child_args is not None else []
+        argv = [sys.executable, "-m", "swarm", *args, *extra]
         log = self.logdir / f"{name}.log"
         proc = self._spawn(argv, log, inherit_stdout)
         child = Child(name, argv, proc, log, essential, pids=[proc.pid])
@@ -270,8 +274,13 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
            dashboard: bool = False, record: str | None = None,
            logdir: Path | None = None, stop: threading.Event | None = None,
            quiet: bool = False, restart: RestartPolicy | None = None,
-           keepalive: float = 0.0, drop_state: float = 0.0) -> dict[str, Any]:
-    """Run one swarm to the end of its mission (or ``stop``) and return its summary."""
+           keepalive: float = 0.0, drop_state: float = 0.0,
+           secure: str | None = None) -> dict[str, Any]:
+    """Run one swarm to the end of its mission (or ``stop``) and return its summary.
+
+    ``secure`` (``"usrpwd"`` or ``"tls"``): per-run credentials, the scenario's access
+    control, each process with its own client config (:func:`_secure_run`).
+    """
     stop = stop or threading.Event()
     duration = scenario.duration_s if duration is None else duration
     ns = ns or f"run{uuid.uuid4().hex[:8]}"
@@ -280,9 +289,11 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
     logdir.mkdir(parents=True, exist_ok=True)
     epoch = time.time()
     sup = Supervisor(logdir, quiet=quiet, policy=restart or RestartPolicy())
+    secured = _secure_run(scenario_arg, ns, endpoint, secure, sup, quiet)
+    listen_ep, endpoint = (secured.listen, secured.connect) if secured else (endpoint, endpoint)
     wall0 = time.time()
     try:
-        router = sup.start("router", ["router", "--listen", endpoint])
+        router = sup.start("router", ["router", "--listen", listen_ep])
         _wait_for_line(router, "router listening", 15.0)
         common = ["--connect", endpoint, "--ns", ns]
         wire_json = logdir / "wire.json"
@@ -333,11 +344,32 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
             sup.stop(c)
     finally:
         sup.stop_all()
+        if secured is not None:
+            secured.close()
     wall = time.time() - wall0
     if stop.is_set():   # interrupted: count only the simulated time that went by
         duration = max(0.0, min(duration, (time.time() - epoch) * speed))
-    return build_summary(scenario, trigger, duration, speed, wall, sup, logdir, camera_noise,
-                         interrupted=stop.is_set())
+    summary = build_summary(scenario, trigger, duration, speed, wall, sup, logdir,
+                            camera_noise, interrupted=stop.is_set())
+    summary["secure"] = secured.summary() if secured is not None else None
+    return summary
+
+
+def _secure_run(scenario_arg: str, ns: str, endpoint: str, mode: str | None,
+                sup: Supervisor, quiet: bool) -> Any:
+    """``--secure``: the run's credentials (a :class:`swarm.ops.secure.SecureRun`) on
+    the port of ``endpoint``, each child given its own config; None without it."""
+    if mode is None:
+        return None
+    from swarm.ops.secure import SecureRun
+
+    port = int(endpoint.rsplit(":", 1)[1])
+    secured = SecureRun.create(scenario_arg, ns, port, mode)
+    sup.child_args = secured.args_for
+    if not quiet:
+        print(f"launch: secure ({mode}): secrets in {secured.root}, router "
+              f"{secured.connect}", file=sys.stderr, flush=True)
+    return secured
 
 
 def build_summary(scenario: Scenario, trigger: str, duration: float, speed: float,
@@ -457,7 +489,7 @@ def run(args: argparse.Namespace) -> int:
     common = dict(speed=args.speed, duration=args.duration, seed=args.seed,
                   listen=args.listen, camera_noise=not args.no_camera_noise, stop=stop,
                   record=args.record, restart=policy, keepalive=args.keepalive,
-                  drop_state=args.drop_state)
+                  drop_state=args.drop_state, secure=getattr(args, "secure", None))
     with handle_stop_signals(stop):
         baseline = None
         if args.compare:

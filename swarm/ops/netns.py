@@ -162,6 +162,7 @@ class Topology:
         self.addr = {s: f"{SUBNET}.{10 + k}" for k, s in enumerate(self.services)}
         self.veth = {s: f"v{k}" for k, s in enumerate(self.services)}
         self._created: list[str] = []
+        self._roots: list[Path] = []
 
     # -- life cycle ------------------------------------------------------------------
     def create(self) -> Topology:
@@ -193,11 +194,33 @@ class Topology:
         return self
 
     def close(self) -> None:
-        """Delete every namespace (their links go with them) and ``/etc/netns`` entry."""
+        """Delete every namespace (their links go with them), ``/etc/netns`` entry and
+        ``/etc`` overlay directory. Processes still running in a namespace keep it
+        alive until they exit: stop them first (:meth:`ComposeRun.stop_all`)."""
         for ns in reversed(self._created):
             subprocess.run(["ip", "netns", "del", ns], capture_output=True)
             shutil.rmtree(Path("/etc/netns") / ns, ignore_errors=True)
         self._created.clear()
+        for root in self._roots:
+            shutil.rmtree(root, ignore_errors=True)
+        self._roots.clear()
+
+    def exec_argv(self, name: str, argv: Sequence[str],
+                  etc_files: dict[str, Path] | None = None) -> list[str]:
+        """``argv`` run in ``name``'s namespace, with ``/etc`` overlaid by its hosts file
+        and ``etc_files`` (path under /etc -> source; default: the image's
+        ``/etc/zenoh`` files). The returned command's PID is ``argv``'s (every step
+        ``exec``s)."""
+        root = Path(tempfile.mkdtemp(prefix=f"swarm-netns-{name}-"))
+        self._roots.append(root)
+        (root / "work").mkdir()
+        (root / "upper").mkdir()
+        for inside, source in (IMAGE_FILES if etc_files is None else etc_files).items():
+            (root / "upper" / inside).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(source, root / "upper" / inside)
+        shutil.copyfile(Path("/etc/netns") / self.ns[name] / "hosts",
+                        root / "upper" / "hosts")
+        return ["ip", "netns", "exec", self.ns[name], "sh", "-c", _MOUNT, str(root), *argv]
 
     def __enter__(self) -> Topology:
         return self.create()
@@ -272,26 +295,12 @@ class ComposeRun:
         self.extra = {k: list(v) for k, v in (extra_args or {}).items()}
         self.entrypoint = entrypoint or str(Path(sys.executable).with_name("swarm"))
         self.running: dict[str, Running] = {}
-        self._roots: list[Path] = []
         self._pty_threads: list[threading.Thread] = []
 
-    def _etc_root(self, name: str) -> Path:
-        root = Path(tempfile.mkdtemp(prefix=f"swarm-netns-{name}-"))
-        self._roots.append(root)
-        (root / "upper" / "zenoh").mkdir(parents=True)
-        (root / "work").mkdir()
-        for inside, source in IMAGE_FILES.items():
-            shutil.copyfile(source, root / "upper" / inside)
-        shutil.copyfile(Path("/etc/netns") / self.topo.ns[name] / "hosts",
-                        root / "upper" / "hosts")
-        return root
-
     def exec_argv(self, name: str, argv: Sequence[str]) -> list[str]:
-        """``argv`` run in ``name``'s namespace with the image's ``/etc`` (the PID of
-        the returned command line is the PID of ``argv``: every step ``exec``s)."""
-        root = self._etc_root(name)
-        return ["ip", "netns", "exec", self.topo.ns[name], "sh", "-c", _MOUNT, str(root),
-                *argv]
+        """``argv`` in ``name``'s namespace with the image's ``/etc`` files
+        (:meth:`Topology.exec_argv`)."""
+        return self.topo.exec_argv(name, argv)
 
     def _spawn(self, name: str, argv: list[str], log: Path, append: bool
                ) -> tuple[subprocess.Popen[bytes], int | None]:
@@ -393,12 +402,9 @@ class ComposeRun:
         return run.proc.returncode
 
     def stop_all(self, grace: float = 5.0) -> None:
-        """Stop every service still running (reverse start order), remove the overlays."""
+        """Stop every service still running (reverse start order)."""
         for name in reversed(list(self.running)):
             self.stop(name, grace)
-        for root in self._roots:
-            shutil.rmtree(root, ignore_errors=True)
-        self._roots.clear()
 
     def __enter__(self) -> ComposeRun:
         return self

@@ -1,0 +1,178 @@
+"""``swarm launch SCENARIO --secure [tls]``: one switch, per-run credentials.
+
+The launcher generates the run's passwords (and certificates), runs the router with
+the scenario's access control and every process with its own client config, and
+removes the secrets at the end. While the swarm runs, the test tries what an intruder
+on the pool-side network would: no credentials (refused), and another process's
+credentials (robot 2's) to command robot 1 and forge its state (delivered to nobody:
+physics, which decodes every command and state, drops nothing).
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import stat
+import time
+from pathlib import Path
+
+import pytest
+import zenoh
+from launched import LaunchedSwarm
+
+from swarm.net import keys
+from swarm.net.transport import load_config
+
+pytestmark = pytest.mark.zenoh
+
+SECRETS = re.compile(r"launch: secure \((\w+)\): secrets in (\S+), router (\S+)")
+
+
+def _launch(tmp_path: Path, mode: str, duration: float) -> tuple[LaunchedSwarm, Path]:
+    out = tmp_path / "s.json"
+    flag = ["--secure"] if mode == "usrpwd" else ["--secure", "tls"]
+    swarm = LaunchedSwarm(["paper_pool", "--headless", *flag, "--duration", str(duration),
+                           "--summary-json", str(out)], robots=["robot1", "robot2"])
+    return swarm, out
+
+
+def _secrets_line(swarm: LaunchedSwarm) -> tuple[str, Path, str]:
+    for line in swarm.lines:
+        if m := SECRETS.match(line):
+            return m.group(1), Path(m.group(2)), m.group(3)
+    raise AssertionError(f"no secrets line in {swarm.lines}")
+
+
+def _check_converged_and_counted(s: dict) -> None:
+    assert s["deaths"] == [] and s["restarts"] == []
+    assert s["collisions"] == 0
+    for rid, r in s["robots"].items():
+        assert r["final_error_m"] < 0.1, (rid, r)
+        # the wire monitor (a listen-only user) saw exactly what each robot sent
+        assert r["state_msgs"] == r["own_state_msgs"] > 0, (rid, r)
+        assert r["cmd_msgs"] == r["own_cmd_msgs"] > 0, (rid, r)
+
+
+@pytest.mark.slow
+def test_launch_secure_converges_refuses_intruders_and_removes_secrets(tmp_path: Path) -> None:
+    """Kills: a launcher that forgets --config for a process (it cannot connect), an
+    ACL that lets robot 2 put robot 1's keys, secrets left behind."""
+    swarm, out = _launch(tmp_path, "usrpwd", 12.0)
+    try:
+        mode, root, endpoint = _secrets_line(swarm)
+        assert mode == "usrpwd"
+        assert stat.S_IMODE(root.stat().st_mode) == 0o700
+        assert stat.S_IMODE((root / "passwords.txt").stat().st_mode) == 0o600
+        swarm.wait_sim(4.0)
+        with pytest.raises(zenoh.ZError):              # no credentials: refused
+            zenoh.open(load_config(None, role="client", connect=[endpoint])).close()
+        ns = _ns_of(root)
+        forger = zenoh.open(load_config(root / "clients" / "robot2.json5", role="client",
+                                        connect=[endpoint]))
+        heard: list[int] = []
+        try:    # connected and hearing the swarm (robot 2 may read everything)...
+            sub = forger.declare_subscriber(keys.truth_key(ns), lambda _s: heard.append(1))
+            time.sleep(0.5)
+            for _ in range(20):        # ...but its garbage would be counted as invalid
+                forger.put(keys.cmd_key(ns, 1), b"\x00forged")
+                forger.put(keys.state_key(ns, 1), b"\x00forged")
+            time.sleep(0.5)
+            sub.undeclare()
+        finally:
+            forger.close()
+        assert len(heard) > 10
+        rc = swarm.wait(timeout=120)
+    finally:
+        swarm.kill()
+    assert rc == 0
+    s = json.loads(out.read_text())
+    assert s["secure"] == {"mode": "usrpwd", "secrets_removed": True}
+    assert not root.exists()
+    _check_converged_and_counted(s)
+    physics = _summary(Path(s["logdir"]) / "physics.log")
+    # physics decodes every command and state: none of the forged ones reached it
+    assert physics["dropped"] == {}, physics["dropped"]
+
+
+@pytest.mark.slow
+def test_launch_secure_tls_converges(tmp_path: Path) -> None:
+    """mTLS + usrpwd: the same swarm converges; the certificates are removed too."""
+    swarm, out = _launch(tmp_path, "tls", 8.0)
+    try:
+        mode, root, endpoint = _secrets_line(swarm)
+        assert mode == "tls" and endpoint.startswith("tls/localhost:")
+        assert (root / "tls" / "ca.pem").is_file()
+        rc = swarm.wait(timeout=120)
+    finally:
+        swarm.kill()
+    assert rc == 0
+    s = json.loads(out.read_text())
+    assert s["secure"] == {"mode": "tls", "secrets_removed": True}
+    assert not root.exists()
+    _check_converged_and_counted(s)
+
+
+def _ns_of(root: Path) -> str:
+    """The run's namespace, read from the generated policy (swarm/<ns>/**)."""
+    text = (root / "router-secure.json5").read_text()
+    m = re.search(r'"swarm/([^/"]+)/\*\*"', text)
+    assert m, "no namespace in the router config"
+    return m.group(1)
+
+
+def _summary(log: Path) -> dict:
+    for line in reversed(log.read_text().splitlines()):
+        if line.startswith("SUMMARY "):
+            return json.loads(line[len("SUMMARY "):])
+    raise AssertionError(f"no SUMMARY in {log}")
+
+
+def test_secured_router_pair_joins_and_keeps_the_policy(procs) -> None:
+    """The multi-host set-up secured: two routers authenticate to each other
+    (generated users and ids), robot 1's state on router A reaches the wire monitor on
+    router B, robot 2's forgery of it on A reaches nobody (kills: router-to-router
+    traffic denied by the default-deny policy, or a relay rule that lets everything
+    through)."""
+    from swarm.net.transport import free_tcp_port
+    from swarm.ops.secure import SecureRun, router_pair_configs
+
+    ns = "pair" + str(free_tcp_port())
+    port_a, port_b = free_tcp_port(), free_tcp_port()
+    with SecureRun.create("paper_pool", ns, port_a) as run:
+        conf_a, conf_b = router_pair_configs("paper_pool", ns, run.root, port_a=port_a,
+                                             port_b=port_b)
+        for conf in (conf_a, conf_b):
+            procs.swarm("router", "--config", str(conf)).wait_line("router listening on ")
+
+        def session(user: str, port: int) -> zenoh.Session:
+            deadline = time.monotonic() + 20.0
+            while True:
+                try:
+                    return zenoh.open(load_config(run.root / "clients" / f"{user}.json5",
+                                                  role="client",
+                                                  connect=[f"tcp/127.0.0.1:{port}"]))
+                except zenoh.ZError:
+                    if time.monotonic() > deadline:
+                        raise
+                    time.sleep(0.1)
+
+        got: list[str] = []
+        wire, robot1, robot2 = session("wire", port_b), session("robot1", port_a), \
+            session("robot2", port_a)
+        try:
+            wire.declare_subscriber(keys.all_keys(ns), lambda s: got.append(
+                s.payload.to_string()))
+            deadline = time.monotonic() + 20.0
+            while "real" not in got:         # until the routers have joined
+                assert time.monotonic() < deadline, "secured routers did not join"
+                robot1.put(keys.state_key(ns, 1), "real")
+                time.sleep(0.1)
+            for _ in range(10):
+                robot2.put(keys.state_key(ns, 1), "forged")
+                robot1.put(keys.state_key(ns, 1), "real")
+            time.sleep(0.5)
+        finally:
+            for s in (wire, robot1, robot2):
+                s.close()
+        assert "forged" not in got and got.count("real") >= 10, got
+    assert not run.root.exists()
