@@ -192,6 +192,7 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
         router_link = RouterLink()          # cut from the router: hold (swarm/net/link.py)
         announce = False
         refetch_t = 0.0
+        isolated = False
         while True:
             t = sched.next(stop)
             if t is None or t >= end_t:
@@ -219,7 +220,10 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
             p_hat = kf.x if kf is not None else None
             # -- the router link: hold while cut, catch up and re-announce once back
             link_event = router_link.check(session, t)
-            if link_event == "rejoined":
+            # every remote token gone then back: our router lost the rest of the swarm
+            # (a router-to-router link cut) and has it again; what we hold is stale too
+            isolated, was_isolated = leader_id in lost, isolated
+            if link_event == "rejoined" or (was_isolated and not isolated):
                 for source in (ctrl.parent_id, *ctrl.children):
                     inbox.forget("state", source)      # pre-cut: never acted on again
                     fetch_latest(session, keys.state_key(ns, source), inbox)

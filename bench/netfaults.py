@@ -121,10 +121,15 @@ def delay_run(delay_ms: float, jitter: float, trigger: str) -> dict[str, Any]:
         for p in proxies.values():
             p.start()
         wire_json = logdir / "wire.json"
+        # one clock for all, as `swarm launch` gives it: the compose-style clock query
+        # (1 s per try) would fail first once the round trip exceeds 1 s
+        clock = ["--epoch", repr(time.time() + 6.0), "--speed", "1.0"]
         for svc in compose.services(SCENARIO, ns=ns, client_config=None):
             if svc.role in ("router", "dashboard"):
                 continue
             args = list(svc.args)
+            if svc.role in ("physics", "camera", "leader", "robot"):
+                args += clock
             args[args.index("--connect") + 1] = (proxies[svc.name].endpoint
                                                  if svc.name in proxies else router_ep)
             if svc.role == "robot":
@@ -161,7 +166,7 @@ def delay_run(delay_ms: float, jitter: float, trigger: str) -> dict[str, Any]:
 
 def broke(run: dict[str, Any]) -> bool:
     rms = run["rms_last10pct_m"].values()
-    return run["contacts"] > 0 or any(not (v < 0.05) for v in rms)
+    return "error" in run or run["contacts"] > 0 or any(not (v < 0.05) for v in rms)
 
 
 def delay_report(data: dict[str, Any]) -> None:
@@ -187,7 +192,15 @@ def run_delay(args: argparse.Namespace) -> None:
     runs = []
     for trigger in args.triggers.split(","):
         for d in delays:
-            r = delay_run(d, args.jitter, trigger)
+            try:
+                r = delay_run(d, args.jitter, trigger)
+            except Exception as exc:    # a run that could not finish is broken, recorded
+                r = {"delay_ms": d, "jitter_ms": args.jitter * d, "trigger": trigger,
+                     "error": str(exc)[-1500:], "contacts": -1,
+                     "rms_last10pct_m": {"1": math.nan, "2": math.nan},
+                     "final_error_m": {"1": math.nan, "2": math.nan},
+                     "state_msgs": {"1": 0, "2": 0}, "cmd_msgs": {"1": 0, "2": 0},
+                     "load_before": loadavg()}
             runs.append(r)
             print(json.dumps({k: r[k] for k in ("trigger", "delay_ms", "contacts",
                                                  "rms_last10pct_m")}), flush=True)
@@ -265,7 +278,7 @@ def partition_case(case: str, cut_at: float = 10.0, seconds: float = 5.0) -> dic
                 for name, host in where.items():
                     extra = ["--json", str(logdir / "wire.json")] if name == "wire" else []
                     procs.start(name, topo.exec_argv(host, [entry, *table[name].args, *extra]))
-                obs_host, connect = "hostB", "tcp/127.0.0.1:7447"
+                obs_host, connect = "hostA", "tcp/127.0.0.1:7447"   # with physics
             procs.start("observer", topo.exec_argv(obs_host, _observer_argv(
                 connect, ns, observed_json)))
             epoch = float(procs.wait_text("observer", "observer clock ", 60).split()[2])

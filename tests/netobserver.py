@@ -100,7 +100,19 @@ def main() -> int:
             session.liveliness().declare_subscriber(
                 keys.alive_key(args.ns, "robot", keys.ANY), on_token, history=True),
         ]
+        def refresh() -> None:
+            # the latest states from their publishers' queryables, twice a second: an
+            # event missed during a cut would otherwise skew the error until the next
+            while not stop.wait(0.5):
+                try:
+                    for reply in session.get(keys.state_key(args.ns, keys.ANY), timeout=1.0):
+                        if reply.ok is not None:
+                            on_state(reply.ok)
+                except Exception:
+                    pass
+
         clock = resolve_clock(session, args.ns, None, None, stop=stop)
+        threading.Thread(target=refresh, daemon=True).start()
         print(f"observer clock {clock.epoch!r} {clock.speed!r}", file=sys.stderr, flush=True)
         stop.wait()
         for s in subs:

@@ -204,7 +204,9 @@ def resolve_clock(session: zenoh.Session, ns: str, epoch: float | None,
     deadline = time.monotonic() + timeout
     key = keys.clock_key(ns)
     while time.monotonic() < deadline and not (stop is not None and stop.is_set()):
-        for reply in session.get(key, timeout=1.0):
+        # 3 s per try: on a slow link (round trip > 1 s) a 1 s try never succeeds; with
+        # no physics yet the get returns at once anyway (no queryable to wait for)
+        for reply in session.get(key, timeout=3.0):
             if reply.ok is None:
                 continue
             try:
