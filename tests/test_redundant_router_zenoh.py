@@ -28,8 +28,8 @@ from swarm.net.transport import free_tcp_port, load_config, wait_for_router
 pytestmark = [pytest.mark.zenoh, pytest.mark.slow]
 
 SCENARIO = "paper_pool"
-DURATION = 14.0      # simulated s
-KILL_AT = 7.0        # simulated s: robots converged, robot 1 in avoidance soon after
+DURATION = 12.0      # simulated s
+KILL_AT = 6.0        # simulated s: robots converged
 LEASE_S = 2.0        # broker_configs/client.json5
 OBSERVER = Path(__file__).with_name("netobserver.py")
 

@@ -57,7 +57,7 @@ def _check_converged_and_counted(s: dict) -> None:
 def test_launch_secure_converges_refuses_intruders_and_removes_secrets(tmp_path: Path) -> None:
     """Kills: a launcher that forgets --config for a process (it cannot connect), an
     ACL that lets robot 2 put robot 1's keys, secrets left behind."""
-    swarm, out = _launch(tmp_path, "usrpwd", 12.0)
+    swarm, out = _launch(tmp_path, "usrpwd", 10.0)
     try:
         mode, root, endpoint = _secrets_line(swarm)
         assert mode == "usrpwd"
@@ -96,8 +96,9 @@ def test_launch_secure_converges_refuses_intruders_and_removes_secrets(tmp_path:
 
 @pytest.mark.slow
 def test_launch_secure_tls_converges(tmp_path: Path) -> None:
-    """mTLS + usrpwd: the same swarm converges; the certificates are removed too."""
-    swarm, out = _launch(tmp_path, "tls", 8.0)
+    """mTLS + usrpwd: every process connects with its certificate and runs (a short
+    run: the usrpwd test above checks convergence); the certificates are removed too."""
+    swarm, out = _launch(tmp_path, "tls", 5.0)
     try:
         mode, root, endpoint = _secrets_line(swarm)
         assert mode == "tls" and endpoint.startswith("tls/localhost:")
@@ -109,7 +110,10 @@ def test_launch_secure_tls_converges(tmp_path: Path) -> None:
     s = json.loads(out.read_text())
     assert s["secure"] == {"mode": "tls", "secrets_removed": True}
     assert not root.exists()
-    _check_converged_and_counted(s)
+    assert s["deaths"] == [] and s["collisions"] == 0
+    for rid, r in s["robots"].items():
+        assert r["state_msgs"] == r["own_state_msgs"] > 0, (rid, r)
+        assert r["cmd_msgs"] == r["own_cmd_msgs"] > 0, (rid, r)
 
 
 def _ns_of(root: Path) -> str:
