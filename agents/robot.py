@@ -192,7 +192,6 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
         router_link = RouterLink()          # cut from the router: hold (swarm/net/link.py)
         announce = False
         refetch_t = 0.0
-        isolated = False
         while True:
             t = sched.next(stop)
             if t is None or t >= end_t:
@@ -219,11 +218,11 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
                 near = latest.near if isinstance(latest, CameraFix) else ()
             p_hat = kf.x if kf is not None else None
             # -- the router link: hold while cut, catch up and re-announce once back
-            link_event = router_link.check(session, t)
-            # every remote token gone then back: our router lost the rest of the swarm
-            # (a router-to-router link cut) and has it again; what we hold is stale too
-            isolated, was_isolated = leader_id in lost, isolated
-            if link_event == "rejoined" or (was_isolated and not isolated):
+            # cut: no router, or a router that lost the rest of the swarm (the leader's
+            # and every ancestor's tokens gone at once: a router-to-router link cut)
+            isolated = leader_id in lost and all(a in lost for a in ancestors)
+            link_event = router_link.check(session, t, isolated=isolated)
+            if link_event == "rejoined":
                 for source in (ctrl.parent_id, *ctrl.children):
                     inbox.forget("state", source)      # pre-cut: never acted on again
                     fetch_latest(session, keys.state_key(ns, source), inbox)
@@ -232,9 +231,12 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
             if not router_link.connected:
                 u_prev = np.zeros(3)                   # held; physics' watchdog agrees
                 continue
-            if inbox.get("state", ctrl.parent_id) is None and t >= refetch_t:
-                fetch_latest(session, keys.state_key(ns, ctrl.parent_id), inbox, 0.25)
-                refetch_t = t + 0.5                    # its queryable may not be routed yet
+            missing = [s for s in dict.fromkeys((ctrl.parent_id, ctrl.nominal_parent_id))
+                       if inbox.get("state", s) is None]
+            if missing and t >= refetch_t:   # its queryable may not be routed yet
+                for source in missing:
+                    fetch_latest(session, keys.state_key(ns, source), inbox, 0.25)
+                refetch_t = t + 0.5
             # -- a lost parent: follow the nearest live ancestor through the composed link
             target = next((a for a in ancestors if a not in lost), leader_id)
             if leader_id in lost:

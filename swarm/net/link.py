@@ -9,7 +9,9 @@ Zenoh session notices when its lease expires (``transport/link/tx/lease`` of
 a control loop can act on, checked once per tick (``session.info.routers_zid()``, well
 under a microsecond):
 
-* **cut** — the session lost its router. A robot **holds** from this tick: it stops
+* **cut** — the session lost its router, or its router lost the rest of the swarm
+  (the robot's leader and ancestors vanished together: a router-to-router link is
+  down, the caller passes ``isolated``). A robot **holds** from this tick: it stops
   running its controller and commands nothing (its last command is not re-sent),
   because everything it knows of its parent is now stale and its camera fixes have
   stopped. Physics' watchdog stops the real robot on its side (the router withdraws
@@ -64,9 +66,14 @@ class RouterLink:
             self.cuts[-1]["held_ticks"] += 1
         return None
 
-    def check(self, session: Any, t: float) -> str | None:
-        """:meth:`update` with a Zenoh session's answer (any router connected?)."""
-        return self.update(any(True for _ in session.info.routers_zid()), t)
+    def check(self, session: Any, t: float, *, isolated: bool = False) -> str | None:
+        """:meth:`update` with a Zenoh session's answer (any router connected?).
+
+        ``isolated``: the router is there but has lost the rest of the swarm (every
+        remote token the caller watches vanished at once); treated as a cut.
+        """
+        has_router = any(True for _ in session.info.routers_zid())
+        return self.update(has_router and not isolated, t)
 
     @property
     def held_ticks(self) -> int:
