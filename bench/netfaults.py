@@ -211,7 +211,7 @@ def run_delay(args: argparse.Namespace) -> None:
     data = {"machine": machine_info(), "scenario": SCENARIO, "jitter_fraction": args.jitter,
             "runs": runs, "breaking_delay_ms": breaking,
             "command": "python bench/netfaults.py delay " + " ".join(sys.argv[2:])}
-    write_results("netfaults_delay", data)
+    write_results(args.name or "netfaults_delay", data)
     delay_report(data)
 
 
@@ -337,7 +337,7 @@ def run_partition(args: argparse.Namespace) -> None:
     cases = [partition_case(c) for c in args.cases.split(",")]
     data = {"machine": machine_info(), "scenario": SCENARIO, "cases": cases,
             "command": "python bench/netfaults.py partition " + " ".join(sys.argv[2:])}
-    write_results("netfaults_partition", data)
+    write_results(args.name or "netfaults_partition", data)
     partition_report(data)
 
 
@@ -350,9 +350,12 @@ def main() -> int:
                         help="jitter as a fraction of the delay (default 0.3: 100 ± 30 ms)")
     parser.add_argument("--triggers", default="event,continuous")
     parser.add_argument("--cases", default="hosts,physics")
+    parser.add_argument("--name", default=None,
+                        help="results file name (default netfaults_delay / _partition)")
     args = parser.parse_args()
     if args.report:
-        data = json.loads((RESULTS / f"netfaults_{args.what}.json").read_text())
+        name = args.name or f"netfaults_{args.what}"
+        data = json.loads((RESULTS / f"{name}.json").read_text())
         (delay_report if args.what == "delay" else partition_report)(data)
         return 0
     (run_delay if args.what == "delay" else run_partition)(args)

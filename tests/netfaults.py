@@ -19,6 +19,7 @@ from swarm.ops import compose
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "broker_configs"
 WORKERS = ("physics", "camera", "leader", "robot1", "robot2")
+START_GRACE_S = 6.0   # s between the start of the processes and simulated t = 0
 
 
 def client_config_with(tmp: Path, name: str, endpoints: Sequence[str]) -> Path:
@@ -40,6 +41,10 @@ def start_swarm(procs, *, scenario: str, endpoint: Callable[[str], Sequence[str]
     listing them). Returns the started processes by name (and ``"_wire_json"``)."""
     ns = ns or f"net{uuid.uuid4().hex[:8]}"
     wire_json = tmp / f"wire-{ns}.json"
+    # One clock for all, a start-up grace ahead, as `swarm launch` gives it: on a busy
+    # machine a process that started seconds late would otherwise miss that much of
+    # the mission (physics, the clock master, starts first).
+    clock = ["--epoch", repr(time.time() + START_GRACE_S), "--speed", "1.0"]
     started: dict[str, Any] = {"_wire_json": wire_json, "_ns": ns}
     for svc in compose.services(scenario, ns=ns, client_config=None):
         if svc.role in ("router", "dashboard"):
@@ -53,6 +58,8 @@ def start_swarm(procs, *, scenario: str, endpoint: Callable[[str], Sequence[str]
             del args[i:i + 2]
             args += ["--config", str(client_config_with(tmp, svc.name, eps))]
         args += list(extra.get(svc.name, ()))
+        if svc.role in ("physics", "camera", "leader", "robot"):
+            args += clock
         if svc.role == "wire":
             args += ["--json", str(wire_json)]
         elif duration is not None:

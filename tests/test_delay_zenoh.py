@@ -121,7 +121,10 @@ def test_paper_pool_converges_with_100ms_jittered_robot_links(procs, tmp_path: P
     assert physics["collisions"] == 0, physics["contacts"]
     for rid in ("1", "2"):
         rms = physics["robots"][rid]["rms_error_last10pct_m"]
-        assert rms < 0.05, (rid, rms)
+        own = result[f"robot{rid}"]
+        assert rms < 0.05, (rid, rms, {k: own.get(k) for k in (
+            "router_cuts", "held_ticks", "waiting_ticks", "missed_ticks", "started_t",
+            "rejoined_t", "reattachments", "events", "fixes")})
     wire_equals_own(result)
     for name, p in proxies.items():
         s = p.proxy.stats.summary()
