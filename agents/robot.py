@@ -155,6 +155,14 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
             keys.alive_key(ns, "leader", leader_id), liveness.callback, history=True))
         subs += [session.declare_subscriber(keys.state_key(ns, c), inbox.handler("state"))
                  for c in ctrl.children]
+        # Physics' token: when it comes back (physics was cut from the router), physics
+        # missed our commands meanwhile and holds a stale one: re-announce.
+        physics_back: list[int] = []
+        subs.append(session.liveliness().declare_subscriber(
+            keys.alive_key(ns, "physics", keys.ANY),
+            lambda s: physics_back.append(1) if s.kind == zenoh.SampleKind.PUT else None,
+            history=True))
+        physics_seen = 0
 
         def follow(target: int) -> None:
             """Follow ``target`` (the parent, or the nearest live ancestor)."""
@@ -190,7 +198,7 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
         last_event_t = last_sent_t = -1.0
         rejoined_t: float | None = None
         router_link = RouterLink()          # cut from the router: hold (swarm/net/link.py)
-        announce = False
+        announce = announce_cmd = False     # re-send state and command / command only
         refetch_t = 0.0
         while True:
             t = sched.next(stop)
@@ -222,6 +230,9 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
             # and every ancestor's tokens gone at once: a router-to-router link cut)
             isolated = leader_id in lost and all(a in lost for a in ancestors)
             link_event = router_link.check(session, t, isolated=isolated)
+            if len(physics_back) > max(1, physics_seen):
+                announce_cmd = True                    # physics is back from a cut
+            physics_seen = len(physics_back)
             if link_event == "rejoined":
                 for source in (ctrl.parent_id, *ctrl.children):
                     inbox.forget("state", source)      # pre-cut: never acted on again
@@ -292,8 +303,8 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
                 pub_state.put(RobotState(robot_id, state_seq(), *last_event[0]).encode())
                 counts["state_msgs"] += 1
                 counts["rejoin_msgs"] += 1
-            if d.command_changed or announce:
-                announce = False
+            if d.command_changed or announce or announce_cmd:
+                announce = announce_cmd = False
                 pub_cmd.put(Command(robot_id, cmd_seq(), t, tuple(d.u)).encode())
                 counts["cmd_msgs"] += 1
                 if frame_t is not None:
