@@ -282,6 +282,11 @@ def partition_case(case: str, cut_at: float = 10.0, seconds: float = 5.0) -> dic
             procs.start("observer", topo.exec_argv(obs_host, _observer_argv(
                 connect, ns, observed_json)))
             epoch = float(procs.wait_text("observer", "observer clock ", 60).split()[2])
+            running = max(float(procs.wait_text("observer", f"observer alive {key}",
+                                                60).split()[3])
+                          for key in (f"swarm/{ns}/alive/robot/1", f"swarm/{ns}/alive/robot/2"))
+            # robots started late on a loaded machine: cut once they have run 5 s
+            cut_at = max(cut_at, running + 5.0 - epoch)
             time.sleep(max(0.0, epoch + cut_at - time.time()))
             topo.cut(victim)
             cut_wall = time.time()

@@ -10,8 +10,10 @@ referee does (:class:`simulator.physics_node.FormationReferee`). On SIGTERM it w
      "ids": [robot ids], "tokens": [[wall, key, "PUT"|"DELETE"], ...],
      "arrivals": {"<class>/<id>": [wall, ...]}}
 
-``arrivals`` holds the wall times at which each robot's telemetry and commands reached
-the observer (for the longest-gap measurement of the redundant-router test).
+It prints ``observer clock EPOCH SPEED`` once it has the clock and ``observer alive KEY
+WALL`` for every robot token that appears (stderr). ``arrivals`` holds the wall times
+at which each robot's telemetry and commands reached the observer (for the
+longest-gap measurement of the redundant-router test).
 It runs inside a network namespace next to the services, or on loopback.
 """
 
@@ -83,7 +85,11 @@ def main() -> int:
         samples.append([msg.t, [None if math.isnan(e) else float(e) for e in errs], speeds])
 
     def on_token(sample: zenoh.Sample) -> None:
-        tokens.append([time.time(), str(sample.key_expr), str(sample.kind).split(".")[-1]])
+        kind = str(sample.kind).split(".")[-1]
+        tokens.append([time.time(), str(sample.key_expr), kind])
+        if kind == "PUT":   # for the caller's schedule: faults once the robots run
+            print(f"observer alive {sample.key_expr} {time.time()!r}", file=sys.stderr,
+                  flush=True)
 
     def on_any(sample: zenoh.Sample) -> None:
         info = keys.parse(str(sample.key_expr))

@@ -6,10 +6,14 @@ exact ``command``, the image's entry point (``swarm``) and the image's
 ``/etc/zenoh/`` files. One whole mission (paper_pool, 31.8 s) is run, with two
 partitions (a veth link set down) on the way:
 
-* robot 1 cut for 2 s at t = 6 s (its parent is the leader; robot 2 follows it);
-* robot 2 cut for 10 s at t = 10 s: the lease (2 s) expires on both sides, physics'
+* robot 2 cut for 10 s at t = 6 s: the lease (2 s) expires on both sides, physics'
   watchdog stops robot 2, robot 2 holds (``swarm/net/link.py``), and after the link
-  returns it reconnects, fetches its parent's latest state and is back at its place.
+  returns it reconnects, fetches its parent's latest state and is back at its place;
+* robot 1 cut for 2 s at t = 20 s, by the obstacle (its parent is the leader; robot 2
+  follows it).
+
+(Both later if the robots started late on a loaded machine: the first cut comes 5 s
+after both robots' tokens appeared.)
 
 The tests share that run (module fixture) and check different things of it. They need
 root and ``ip netns``; elsewhere they are skipped with the reason.
@@ -39,10 +43,11 @@ COMPOSE_FILE = ROOT / "docker-compose.yml"
 OBSERVER = Path(__file__).with_name("netobserver.py")
 WORKERS = ("physics", "camera", "leader", "robot1", "robot2")
 MISSION_S = 31.8                     # paper_pool's duration_s
-CUTS = (("robot1", 6.0, 2.0), ("robot2", 10.0, 10.0))   # (service, sim t, seconds)
+CUTS = (("robot2", 6.0, 10.0), ("robot1", 20.0, 2.0))   # (service, sim t, seconds)
 LEASE_S = 2.0                        # broker_configs/client.json5
 WATCHDOG_S = 0.2                     # physics' default --watchdog
 K_GAIN = 0.5                         # paper_pool's control gain k (1/s)
+CONVERGE_S = 5.0                     # s of running before the first cut (robots converged)
 
 _WHY = netns_unavailable()
 
@@ -107,8 +112,15 @@ def netns_run(tmp_path_factory) -> NetnsRun:
             try:
                 line = _wait_line(obs_log, "observer clock ", observer, 30.0)
                 epoch = float(line.split()[2])
+                # on a loaded machine the robots may start late: cut each robot only
+                # once both have run (and converged) for a while
+                running = max(float(_wait_line(obs_log, f"observer alive {key}", observer,
+                                               60.0).split()[3])
+                              for key in ("swarm/paper_pool/alive/robot/1",
+                                          "swarm/paper_pool/alive/robot/2"))
+                shift = max(0.0, running + CONVERGE_S - (epoch + CUTS[0][1]))
                 for svc, at, seconds in CUTS:
-                    delay = epoch + at - time.time()
+                    delay = epoch + at + shift - time.time()
                     if delay > 0:
                         time.sleep(delay)
                     topo.cut(svc)
@@ -206,6 +218,7 @@ def test_partitioned_robot_held_then_back_at_its_place(netns_run: NetnsRun, svc:
     # closes the error e0 at the paper's exponential rate k = 0.5 /s (saturated at
     # 0.6 m/s above 0.9 m): ln(e0 / 0.1) / k, plus 0.5 s of thruster lag and
     # saturation. Measured figures are in RELIABILITY.md.
+    assert after, f"no sample after the {svc} cut ended (t = {back_t:.1f}): robots late?"
     e0 = after[0][1]
     bound = 1.0 + max(0.0, math.log(e0 / 0.1)) / K_GAIN + 0.5
     assert back - back_t <= max(5.0, bound), (svc, back - back_t, e0, bound)
