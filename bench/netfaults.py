@@ -262,7 +262,9 @@ def partition_case(case: str, cut_at: float = 10.0, seconds: float = 5.0) -> dic
                 obs_host, connect = "observer", "tcp/router:7447"
             else:
                 run = None
-                entry = str(Path(sys.executable).with_name("swarm"))
+                from swarm.ops.netns import _entrypoint
+
+                entry = _entrypoint()
                 conf = {"A": CONFIGS / "router-hostA.json5", "B": CONFIGS / "router-hostB.json5"}
                 for h, other in (("A", "hostB"), ("B", "hostA")):
                     procs.start(f"router{h}", topo.exec_argv(f"host{h}", [

@@ -293,7 +293,7 @@ class ComposeRun:
         self.logdir = Path(logdir)
         self.logdir.mkdir(parents=True, exist_ok=True)
         self.extra = {k: list(v) for k, v in (extra_args or {}).items()}
-        self.entrypoint = entrypoint or str(Path(sys.executable).with_name("swarm"))
+        self.entrypoint = entrypoint or _entrypoint()
         self.running: dict[str, Running] = {}
         self._pty_threads: list[threading.Thread] = []
 
@@ -414,6 +414,15 @@ class ComposeRun:
 
     def output(self, name: str) -> str:
         return self.running[name].log.read_text(errors="replace")
+
+
+def _entrypoint() -> str:
+    """The ``swarm`` command beside this interpreter (a venv), else on the PATH."""
+    beside = Path(sys.executable).with_name("swarm")
+    found = str(beside) if beside.is_file() else shutil.which("swarm")
+    if not found:
+        raise ConfigError("the swarm command (the image's entry point) is not installed")
+    return found
 
 
 def _drain(fd: int) -> None:
