@@ -180,3 +180,40 @@ def test_secured_router_pair_joins_and_keeps_the_policy(procs) -> None:
                 s.close()
         assert "forged" not in got and got.count("real") >= 10, got
     assert not run.root.exists()
+
+
+@pytest.mark.slow
+def test_split_swarm_converges_over_two_secured_routers(procs, tmp_path: Path) -> None:
+    """The multi-host set-up secured end to end: physics, camera, leader and robot 1 on
+    router A, robot 2 and the wire on router B, every process with its own credentials,
+    the routers authenticated to each other; the swarm converges and the wire on B
+    counts exactly what robot 1 sent on A (kills: a policy that drops the routers'
+    relayed traffic, a client config that does not reach its host's router)."""
+    from netfaults import finish_swarm, start_swarm
+
+    from swarm.net.transport import free_tcp_port
+    from swarm.ops.secure import SecureRun, router_pair_configs
+
+    ns = f"secpair{free_tcp_port()}"
+    port_a, port_b = free_tcp_port(), free_tcp_port()
+    host_b = ("robot2", "wire")
+    with SecureRun.create("paper_pool", ns, port_a) as run:
+        conf_a, conf_b = router_pair_configs("paper_pool", ns, run.root, port_a=port_a,
+                                             port_b=port_b)
+        for conf in (conf_a, conf_b):
+            procs.swarm("router", "--config", str(conf)).wait_line("router listening on ")
+        time.sleep(1.0)     # the routers' link (each retries the other)
+        names = ("physics", "camera", "leader", "robot1", "robot2", "wire")
+        started = start_swarm(
+            procs, scenario="paper_pool", tmp=tmp_path, duration=10.0, ns=ns,
+            endpoint=lambda n: [f"tcp/127.0.0.1:{port_b if n in host_b else port_a}"],
+            extra={n: ["--config", str(run.root / "clients" / f"{n}.json5")] for n in names})
+        result = finish_swarm(started, timeout=70.0)
+    physics = result["physics"]
+    assert physics["collisions"] == 0 and physics["dropped"] == {}, physics
+    for rid in ("1", "2"):
+        assert physics["robots"][rid]["final_error_m"] < 0.1, physics["robots"]
+    wire = result["wire"]["robots"]
+    assert wire["1"]["state"]["msgs"] == result["robot1"]["state_msgs"] > 0
+    assert wire["1"]["cmd"]["msgs"] == result["robot1"]["cmd_msgs"] > 0
+    assert wire["2"]["cmd"]["msgs"] == result["robot2"]["cmd_msgs"] > 0

@@ -120,6 +120,14 @@ class SecureRun:
         self.close()
 
 
+def _zid() -> str:
+    """A random Zenoh id (hex, 128 bits; Zenoh refuses a leading 0)."""
+    while True:
+        zid = secrets.token_hex(16)
+        if not zid.startswith("0"):
+            return zid
+
+
 def _make_certs(root: Path, scenario_arg: str) -> None:
     script = SCRIPTS / "make-certs.sh"
     if shutil.which("openssl") is None:
@@ -153,7 +161,7 @@ def router_pair_configs(scenario_arg: str, ns: str, root: Path, *, port_a: int,
             if peer not in users:
                 users[peer] = secrets.token_hex(24)
                 f.write(f"{peer}:{users[peer]}\n")
-    zids = {"router-a": secrets.token_hex(16), "router-b": secrets.token_hex(16)}
+    zids = {"router-a": _zid(), "router-b": _zid()}
     out = []
     for me, port, other_port in (("router-a", port_a, port_b),
                                  ("router-b", port_b, port_a)):
