@@ -391,6 +391,8 @@ _SCOUTING_OFF = {"multicast": {"enabled": False}, "gossip": {"enabled": False}}
 # The router's announced lease (ms), as in broker_configs/router*.json5: a client cut
 # off from the router notices after it (RELIABILITY.md, partitions).
 ROUTER_LEASE = {"lease": 2000, "keep_alive": 4}
+CLIENT_LEASE = {"lease": 2000, "keep_alive": 4}      # as broker_configs/client.json5
+CLIENT_RETRY = {"period_init_ms": 250, "period_max_ms": 1000, "period_increase_factor": 2}
 
 
 def router_config(scenario: Scenario, ns: str | None = None, *, dictionary_file: str,
@@ -423,16 +425,18 @@ def router_config(scenario: Scenario, ns: str | None = None, *, dictionary_file:
 
 def client_config(user: str, password: str, *, endpoint: str,
                   tls: TlsFiles | None = None) -> dict[str, Any]:
-    """The client config of one process: its user and password (and certificate)."""
-    transport: dict[str, Any] = {"auth": {"usrpwd": {"user": user, "password": password}}}
+    """The client config of one process: its user and password (and certificate), the
+    lease and reconnection of ``broker_configs/client.json5`` (RELIABILITY.md)."""
+    transport: dict[str, Any] = {"auth": {"usrpwd": {"user": user, "password": password}},
+                                 "link": {"tx": dict(CLIENT_LEASE)}}
     if tls is not None:
-        transport["link"] = {"tls": {
+        transport["link"]["tls"] = {
             "root_ca_certificate": str(tls.ca),
             "connect_certificate": str(tls.cert(user)),
             "connect_private_key": str(tls.key(user)),
             "enable_mtls": True,
-        }}
-    return {"mode": "client", "connect": {"endpoints": [endpoint]},
+        }
+    return {"mode": "client", "connect": {"endpoints": [endpoint], "retry": dict(CLIENT_RETRY)},
             "scouting": _SCOUTING_OFF, "transport": transport}
 
 
