@@ -220,8 +220,11 @@ def test_partitioned_robot_held_then_back_at_its_place(netns_run: NetnsRun, svc:
     # saturation. Measured figures are in RELIABILITY.md.
     assert after, f"no sample after the {svc} cut ended (t = {back_t:.1f}): robots late?"
     e0 = after[0][1]
-    bound = 1.0 + max(0.0, math.log(e0 / 0.1)) / K_GAIN + 0.5
-    assert back - back_t <= max(5.0, bound), (svc, back - back_t, e0, bound)
+    if e0 <= 0.8:      # within the law's linear range: the 5 s, strictly
+        bound = 5.0    # (rejoin <= 0.5 s + ln(8) / k = 4.2 s)
+    else:              # the formation moved further while it was held: the law's bound
+        bound = 1.0 + math.log(e0 / 0.1) / K_GAIN + 0.5
+    assert back - back_t <= bound, (svc, back - back_t, e0, bound)
     print(json.dumps({svc: {"cut_s": seconds, "error_at_return_m": e0, "back_within_0.1m_s":
                     back - back_t, "router_cuts": own["router_cuts"]}}))
 
