@@ -19,7 +19,7 @@ from swarm.ops import compose
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "broker_configs"
 WORKERS = ("physics", "camera", "leader", "robot1", "robot2")
-START_GRACE_S = 6.0   # s between the start of the processes and simulated t = 0
+START_GRACE_S = 8.0   # s between the start of the processes and simulated t = 0
 
 
 def client_config_with(tmp: Path, name: str, endpoints: Sequence[str]) -> Path:

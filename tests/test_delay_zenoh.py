@@ -22,7 +22,7 @@ from netfaults import finish_swarm, start_swarm, wire_equals_own
 from swarm.ops.tcpproxy import ProxyThread
 
 SCENARIO = "paper_pool"
-DURATION = 14.0     # simulated s: converged (the full mission is in bench/netfaults.py)
+MISSION_S = 31.8    # paper_pool's whole mission: the RMS of its last 10 % (the must-show)
 
 
 def _echo_server() -> tuple[socket.socket, threading.Thread]:
@@ -101,19 +101,20 @@ def test_proxy_delays_in_order_stalls_and_resets() -> None:
 @pytest.mark.zenoh
 @pytest.mark.slow
 def test_paper_pool_converges_with_100ms_jittered_robot_links(procs, tmp_path: Path) -> None:
-    """100 ± 30 ms on every robot's link, both ways: RMS error over the last 10 % of 14 s
-    < 0.05 m, no contact, nothing lost (the whole mission and other delays:
-    bench/netfaults.py) (kills: a child that ignores the state's time t,
-    a fix not compensated for its latency, a stale filter dropping delayed samples)."""
+    """100 ± 30 ms on every robot's link, both ways, the whole mission: RMS error over
+    the last 10 % < 0.05 m, no contact, nothing lost (other delays: bench/netfaults.py;
+    a shorter run ends while the formation still moves, errors 0.07 m under delay).
+    Kills: a child that ignores the state's time t, a fix not compensated for its
+    latency, a stale filter dropping delayed samples."""
     router = start_router(procs)
     host, port = router.endpoint.split("/")[1].rsplit(":", 1)
     proxies = {name: ProxyThread((host, int(port)), 0.1, 0.03, seed=k).start()
                for k, name in enumerate(("robot1", "robot2"))}
     try:
-        started = start_swarm(procs, scenario=SCENARIO, tmp=tmp_path, duration=DURATION,
+        started = start_swarm(procs, scenario=SCENARIO, tmp=tmp_path, duration=None,
                               endpoint=lambda n: [proxies[n].endpoint if n in proxies
                                                   else router.endpoint])
-        result = finish_swarm(started, timeout=DURATION + 60.0)
+        result = finish_swarm(started, timeout=MISSION_S + 60.0)
     finally:
         for p in proxies.values():
             p.close()
