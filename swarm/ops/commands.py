@@ -21,6 +21,7 @@ __all__ = [
     "positive_float",
     "probability",
     "register_compose",
+    "register_generate",
     "register_launch",
     "register_record",
     "register_replay",
@@ -165,7 +166,11 @@ def register_launch(sub: Subparsers) -> None:
     p.add_argument("--summary-json", metavar="FILE")
     p.add_argument("--compare", action="store_true",
                    help="run the continuous baseline, then the event-triggered run")
-    p.add_argument("--record", metavar="FILE", help="record every sample to FILE")
+    p.add_argument("--record", metavar="FILE",
+                   help="record every sample to FILE (MCAP, with the Foxglove channels)")
+    p.add_argument("--foxglove", metavar="PORT", nargs="?", type=int, const=8765, default=None,
+                   help="serve the live Foxglove channels on ws://127.0.0.1:PORT "
+                        "(default port 8765)")
     p.add_argument("--ns", default=None, help="namespace (default: a fresh one)")
     p.add_argument("--listen", metavar="ENDPOINT", default=None,
                    help="endpoint of the embedded router (default: a free loopback port)")
@@ -191,10 +196,15 @@ def register_record(sub: Subparsers) -> None:
     p.add_argument("file")
     add_process_args(p, scenario="option", clock=False,
                      scenario_help="scenario name or YAML path, stored in the header "
-                                   "(for swarm report)",
+                                   "(for swarm report) and used for the Foxglove scene",
                      duration="seconds from the subscription (default: until Ctrl-C or "
                               "SIGTERM)")
-    p.set_defaults(func=lazy("swarm.ops.bag", "run_record"))
+    p.add_argument("--trigger", type=trigger_spec, default=None,
+                   help="trigger of the recorded run, stored in the header")
+    p.add_argument("--seed", type=int, default=None, help="seed of the run, for the header")
+    p.add_argument("--no-scene", action="store_true",
+                   help="wire channels only: do not derive the Foxglove channels")
+    p.set_defaults(func=lazy("swarm.ops.recording", "run_record"))
 
 
 def register_replay(sub: Subparsers) -> None:
@@ -202,7 +212,23 @@ def register_replay(sub: Subparsers) -> None:
     p.add_argument("file")
     add_zenoh_args(p)
     p.add_argument("--speed", type=positive_float, default=1.0)
-    p.set_defaults(func=lazy("swarm.ops.bag", "run_replay"))
+    p.set_defaults(func=lazy("swarm.ops.recording", "run_replay"))
+
+
+def register_generate(sub: Subparsers) -> None:
+    p = sub.add_parser("generate", help="write a ready-to-run scenario of N robots")
+    p.add_argument("kind", choices=("tree", "chain", "wedge", "grid"),
+                   help="formation: random tree, chain, V-shaped wedge, or grid")
+    p.add_argument("--robots", type=int, required=True, metavar="N")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--branching", type=int, default=3, metavar="B",
+                   help="tree: most children per node (default 3)")
+    p.add_argument("--tick-hz", type=positive_float, default=20.0, metavar="F")
+    p.add_argument("--obstacles", type=int, default=None, metavar="K",
+                   help="spheres beside the paths (default: 2, fewer if no room)")
+    p.add_argument("-o", "--output", metavar="FILE", default=None,
+                   help="write the YAML here (default: stdout)")
+    p.set_defaults(func=lazy("swarm.config.generate"))
 
 
 def register_compose(sub: Subparsers) -> None:

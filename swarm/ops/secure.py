@@ -80,7 +80,8 @@ class SecureRun:
         root = Path(tempfile.mkdtemp(prefix="swarm-secrets-"))   # 0700 by mkdtemp
         try:
             os.chmod(root, 0o700)
-            lines = "".join(f"{u}:{secrets.token_hex(24)}\n" for u in compose.users(sc))
+            users = [*compose.users(sc), LAUNCHER]
+            lines = "".join(f"{u}:{secrets.token_hex(24)}\n" for u in users)
             fd = os.open(root / "passwords.txt", os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
             with os.fdopen(fd, "w") as f:
                 f.write(lines)
@@ -90,6 +91,7 @@ class SecureRun:
             proto = "tls" if tls else "tcp"
             connect = f"{proto}/{'localhost' if tls else '127.0.0.1'}:{port}"
             compose.write_secure_files(scenario_arg, root, tls=tls, ns=ns, endpoint=connect)
+            _add_launcher(scenario_arg, root, ns, tls, connect)
             return cls(mode, root, f"{proto}/127.0.0.1:{port}", connect)
         except BaseException:
             shutil.rmtree(root, ignore_errors=True)
@@ -118,6 +120,54 @@ class SecureRun:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+LAUNCHER = "launcher"
+"""The launcher's own user: its clock master (swarm/ops/launch.py) publishes the epoch
+and answers the clock queries once every worker is at the start-up barrier."""
+
+
+def _add_launcher(scenario_arg: str, root: Path, ns: str, tls: bool, connect: str) -> None:
+    """The launcher's client config, and its rule in the router's policy: it may put and
+    answer ``sim/clock`` (nothing else; it reads like everyone)."""
+    from swarm.net import keys
+
+    sc = load_scenario(scenario_arg)
+    passwords = compose.read_dictionary(root / "passwords.txt")
+    # its certificate under TLS: the router's (client-capable, CN router)
+    files = _LauncherTls(root / "tls") if tls else None
+    conf = compose.router_config(sc, ns, dictionary_file=str(root / "passwords.txt"),
+                                 tls=compose.TlsFiles(root / "tls") if tls else None)
+    acl = conf["access_control"]
+    acl["rules"].append({"id": "launcher_clock", "messages": ["put", "declare_queryable",
+                                                              "reply"],
+                         "flows": ["ingress"], "permission": "allow",
+                         "key_exprs": [keys.clock_key(ns)]})
+    subject: dict[str, Any] = {"id": LAUNCHER, "usernames": [LAUNCHER]}
+    if tls:
+        subject["cert_common_names"] = ["router"]
+    acl["subjects"].append(subject)
+    acl["policies"][0]["subjects"].append(LAUNCHER)          # everyone_reads
+    acl["policies"].append({"id": "launcher_writes", "rules": ["launcher_clock"],
+                            "subjects": [LAUNCHER]})
+    name = "router-secure-tls.json5" if tls else "router-secure.json5"
+    compose._write_secret(root / name, compose.render_json5(
+        conf, f"Secured router of one `swarm launch --secure` run (namespace {ns!r}); "
+              "removed at its end."))
+    compose._write_secret(root / "clients" / f"{LAUNCHER}.json5", compose.render_json5(
+        compose.client_config(LAUNCHER, passwords[LAUNCHER], endpoint=connect, tls=files),
+        "Client config of the launcher's clock master (secret)."))
+
+
+@dataclass(frozen=True)
+class _LauncherTls(compose.TlsFiles):
+    """The launcher presents the router's certificate (CN router, client-capable)."""
+
+    def cert(self, name: str) -> Path:
+        return self.root / "router.pem"
+
+    def key(self, name: str) -> Path:
+        return self.root / "router.key"
 
 
 def _zid() -> str:
