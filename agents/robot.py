@@ -174,6 +174,10 @@ class RobotProcess:
         self.refetch_t = 0.0
         self.physics_back: list[int] = []
         self.physics_seen = 0
+        # The leader's token re-appearing: our session was replaced (a cut about as long
+        # as the lease can be noticed and repaired between two ticks): a rejoin too.
+        self.leader_back: list[int] = []
+        self.leader_seen = 0
 
     # -- Zenoh --------------------------------------------------------------------------
     def _on_parent_state(self, msg: Any) -> None:
@@ -202,6 +206,10 @@ class RobotProcess:
             enter(session.declare_subscriber(keys.state_key(ns, c), inbox.handler("state")))
         # Physics' token: when it comes back (physics was cut from the router), physics
         # missed our commands meanwhile and holds a stale one: re-announce it.
+        enter(live.declare_subscriber(
+            keys.alive_key(ns, "leader", self.leader_id),
+            lambda s: self.leader_back.append(1) if s.kind == zenoh.SampleKind.PUT else None,
+            history=True))
         enter(live.declare_subscriber(
             keys.alive_key(ns, "physics", keys.ANY),
             lambda s: self.physics_back.append(1) if s.kind == zenoh.SampleKind.PUT else None,
@@ -257,6 +265,10 @@ class RobotProcess:
         if len(self.physics_back) > max(1, self.physics_seen):
             self.announce_cmd = True                   # physics is back from a cut
         self.physics_seen = len(self.physics_back)
+        if len(self.leader_back) > max(1, self.leader_seen) and event is None and (
+                self.router_link.connected):
+            event = "rejoined"                         # a silent reconnect, or the leader back
+        self.leader_seen = len(self.leader_back)
         if event == "rejoined":
             for source in (ctrl.parent_id, *ctrl.children):
                 self.inbox.forget("state", source)     # pre-cut: never acted on again
