@@ -279,7 +279,10 @@ class RobotProcess:
             return True
         missing = [s for s in dict.fromkeys((ctrl.parent_id, ctrl.nominal_parent_id))
                    if self.inbox.get("state", s) is None]
-        if missing and t >= self.refetch_t:      # its queryable may not be routed yet
+        # after a rejoin only (refetch_t > 0): its queryable may not be routed yet. (Not
+        # at start-up: there the first fetch and the parent's next event suffice, and
+        # extra replies would shift the seeded --drop-state loss pattern.)
+        if missing and 0.0 < self.refetch_t <= t:
             for source in missing:
                 fetch_latest(session, keys.state_key(self.ns, source), self.inbox, 0.25)
             self.refetch_t = t + 0.5
