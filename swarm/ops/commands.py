@@ -69,8 +69,8 @@ def probability(text: str) -> float:
 
 
 def trigger_spec(text: str) -> str:
-    """argparse type: ``event``, ``continuous`` or ``periodic:SECONDS``."""
-    if text in ("event", "continuous"):
+    """argparse type: ``event``, ``continuous``, ``periodic:SECONDS`` or ``predictive``."""
+    if text in ("event", "continuous", "predictive"):
         return text
     if text.startswith("periodic:"):
         try:
@@ -80,7 +80,7 @@ def trigger_spec(text: str) -> str:
                 f"expected periodic:SECONDS with SECONDS a number > 0, got {text!r}") from None
         return text
     raise argparse.ArgumentTypeError(
-        f"expected event, continuous or periodic:SECONDS, got {text!r}"
+        f"expected event, continuous, periodic:SECONDS or predictive, got {text!r}"
     )
 
 
@@ -158,14 +158,17 @@ def register_wire(sub: Subparsers) -> None:
 def register_launch(sub: Subparsers) -> None:
     p = sub.add_parser("launch", help="run a whole swarm as local processes")
     add_process_args(p, zenoh=False, clock=False, duration="simulated seconds")
-    p.add_argument("--trigger", type=trigger_spec, default="event")
+    p.add_argument("--trigger", type=trigger_spec, default=None,
+                   help="event | continuous | periodic:SECONDS | predictive (default: the "
+                        "scenario's trigger.policy, event unless it says otherwise)")
     p.add_argument("--speed", type=positive_float, default=1.0, help="simulated s per wall s")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--headless", action="store_true", help="no dashboard, summary only")
     p.add_argument("--dashboard", action="store_true", help="show the live dashboard (default)")
     p.add_argument("--summary-json", metavar="FILE")
     p.add_argument("--compare", action="store_true",
-                   help="run the continuous baseline, then the event-triggered run")
+                   help="run the continuous baseline, then the --trigger run; show each robot's "
+                        "message and byte savings against it")
     p.add_argument("--record", metavar="FILE",
                    help="record every sample to FILE (MCAP, with the Foxglove channels)")
     p.add_argument("--foxglove", metavar="PORT", nargs="?", type=int, const=8765, default=None,
