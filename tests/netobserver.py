@@ -12,7 +12,7 @@ referee does (:class:`simulator.physics_node.FormationReferee`). On SIGTERM it w
 
 It prints ``observer clock EPOCH SPEED`` once it has the clock and ``observer alive KEY
 WALL`` for every robot token that appears (stderr). ``arrivals`` holds the wall times
-at which each robot's telemetry and commands reached the observer (for the
+at which each robot's telemetry, commands and camera fixes reached the observer (for the
 longest-gap measurement of the redundant-router test).
 It runs inside a network namespace next to the services, or on loopback.
 """
@@ -93,7 +93,7 @@ def main() -> int:
 
     def on_any(sample: zenoh.Sample) -> None:
         info = keys.parse(str(sample.key_expr))
-        if info.robot_id is not None and info.klass in ("telemetry", "cmd"):
+        if info.robot_id is not None and info.klass in ("telemetry", "cmd", "camera"):
             arrivals.setdefault(f"{info.klass}/{info.robot_id}", []).append(time.time())
 
     conf = load_config(args.config, role="client", connect=args.connect)

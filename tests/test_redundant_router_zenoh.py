@@ -5,7 +5,7 @@ Routers A and B run ``broker_configs/router-hostA.json5`` / ``router-hostB.json5
 the swarm has a client config whose ``connect/endpoints`` lists A then B, so it
 connects to A; an observer (tests/netobserver.py) listens on B only. A is SIGKILLed
 mid-run. Every client fails over to B by itself (no supervisor, no restart: the
-processes are plain subprocesses here): the longest gap in any robot's telemetry at
+processes are plain subprocesses here): the longest gap in any robot's camera fixes at
 the observer and in physics' view of its liveliness token must stay below the lease.
 """
 
@@ -88,7 +88,8 @@ def test_primary_router_killed_every_robot_keeps_running(procs, tmp_path: Path) 
         assert own["held_ticks"] == 0, own["router_cuts"]
     gaps = {}
     for rid in ("1", "2"):
-        times = observed["arrivals"][f"telemetry/{rid}"]
+        # its camera fixes (10 Hz, camera -> router -> robot): the robot's input stream
+        times = observed["arrivals"][f"camera/{rid}"]
         around = [b - a for a, b in pairwise(times) if a <= killed + 3.0 and b >= killed]
         assert around, (rid, killed, times[-5:])
         gaps[rid] = max(around)
@@ -97,4 +98,4 @@ def test_primary_router_killed_every_robot_keeps_running(procs, tmp_path: Path) 
     for rid in ("1", "2"):
         own = result[f"robot{rid}"]
         assert result["wire"]["robots"][rid]["state"]["msgs"] <= own["state_msgs"]
-    print(json.dumps({"telemetry_gap_s": gaps, "clients_on_primary": clients_on_a}))
+    print(json.dumps({"camera_fix_gap_s": gaps, "clients_on_primary": clients_on_a}))
