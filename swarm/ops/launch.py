@@ -120,6 +120,9 @@ class Supervisor:
     quiet: bool = False
     policy: RestartPolicy = field(default_factory=lambda: RestartPolicy("never"))
     restarted: list[dict[str, Any]] = field(default_factory=list)
+    # Arguments appended to a child's command line, by child name (--secure: its own
+    # client config, swarm/ops/secure.py).
+    child_args: Callable[[str], list[str]] | None = None
 
     def _spawn(self, argv: list[str], log: Path, inherit_stdout: bool,
                append: bool = False) -> subprocess.Popen[bytes]:
@@ -135,7 +138,8 @@ class Supervisor:
     def start(self, name: str, args: Sequence[str], *, essential: bool = True,
               inherit_stdout: bool = False) -> Child:
         """Start ``python -m swarm ARGS...`` with its output in ``<logdir>/<name>.log``."""
-        argv = [sys.executable, "-m", "swarm", *args]
+        extra = self.child_args(name) if self.child_args is not None else []
+        argv = [sys.executable, "-m", "swarm", *args, *extra]
         log = self.logdir / f"{name}.log"
         proc = self._spawn(argv, log, inherit_stdout)
         child = Child(name, argv, proc, log, essential, pids=[proc.pid])
@@ -277,7 +281,8 @@ class ClockMaster:
     processes waiting at the barrier (swarm/ops/barrier.py) get it at once.
     """
 
-    def __init__(self, endpoint: str, ns: str, camera_names: dict[int, str]) -> None:
+    def __init__(self, endpoint: str, ns: str, camera_names: dict[int, str],
+                 config: str | None = None) -> None:
         import zenoh
 
         from swarm.net import keys
@@ -289,7 +294,8 @@ class ClockMaster:
         self.tokens: dict[str, float] = {}        # process name -> wall time seen
         self.payload: bytes | None = None
         self._lock = threading.Lock()
-        self.session = zenoh.open(load_config(None, role="client", connect=[endpoint]))
+        # (config: the launcher's own credentials under --secure, swarm/ops/secure.py)
+        self.session = zenoh.open(load_config(config, role="client", connect=[endpoint]))
         self._sub = self.session.liveliness().declare_subscriber(
             keys.alive_key(ns, keys.ANY, keys.ANY), self._on_token, history=True)
         self._queryable = self.session.declare_queryable(keys.clock_key(ns), self._answer)
@@ -351,7 +357,7 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
            keepalive: float = 0.0, drop_state: float = 0.0,
            late_start: dict[int, float] | None = None,
            robot_connect: Callable[[int], str] | None = None,
-           safety: bool = True) -> dict[str, Any]:
+           safety: bool = True, secure: str | None = None) -> dict[str, Any]:
     """Run one swarm to the end of its mission (or ``stop``) and return its summary.
 
     Every worker is started without an epoch and holds at the start-up barrier
@@ -360,7 +366,8 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
     long after the others: they are not waited for, and join late.
     ``robot_connect(robot_id)``, if given, is the endpoint that robot connects to instead
     of the router's (a benchmark puts a counting TCP proxy there: bench/link_bytes.py).
-    ``safety=False`` starts the robots with ``--no-safety`` (docs/SAFETY.md).
+           safety: bool = True) -> dict[str, Any]:
+           secure: str | None = None) -> dict[str, Any]:
     """
     stop = stop or threading.Event()
     duration = scenario.duration_s if duration is None else duration
@@ -370,19 +377,22 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
     logdir.mkdir(parents=True, exist_ok=True)
     epoch = time.time()
     sup = Supervisor(logdir, quiet=quiet, policy=restart or RestartPolicy())
+    secured = _secure_run(scenario_arg, ns, endpoint, secure, sup, quiet)
+    listen_ep, endpoint = (secured.listen, secured.connect) if secured else (endpoint, endpoint)
     wall0 = time.time()
     master: ClockMaster | None = None
     barrier_info: dict[str, Any] = {}
     late_names = {f"robot{i}" for i in (late_start or {})}
     try:
-        router = sup.start("router", ["router", "--listen", endpoint])
+        router = sup.start("router", ["router", "--listen", listen_ep])
         _wait_for_line(router, ROUTER_READY_PREFIX, 15.0)
         common = ["--connect", endpoint, "--ns", ns]
         wire_json = logdir / "wire.json"
         wire = sup.start("wire", ["wire", *common, "--quiet", "--json", str(wire_json)],
                          essential=False)
         _wait_for_line(wire, WIRE_READY_PREFIX, 15.0)
-        master = ClockMaster(endpoint, ns, {c.index: c.name for c in scenario.cameras})
+        master = ClockMaster(endpoint, ns, {c.index: c.name for c in scenario.cameras},
+                             config=secured.args_for("launcher")[1] if secured else None)
         clock = ["--speed", repr(speed)]        # no --epoch: they wait at the barrier
         dur = ["--duration", repr(duration)]
         sup.start("physics", ["physics", scenario_arg, *common, *clock, *dur,
@@ -475,6 +485,8 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
         sup.stop_all()
         if master is not None:
             master.close()
+        if secured is not None:
+            secured.close()
     wall = time.time() - wall0
     if stop.is_set():   # interrupted: count only the simulated time that went by
         duration = max(0.0, min(duration, (time.time() - epoch) * speed))
@@ -484,7 +496,25 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
     late = sorted({*barrier_info.get("not_ready", []), *late_names}
                   & {f"robot{r.id}" for r in scenario.robots}, key=lambda n: int(n[5:]))
     summary["barrier"] = {**barrier_info, "epoch": epoch, "late": late}
+    summary["secure"] = secured.summary() if secured is not None else None
     return summary
+
+
+def _secure_run(scenario_arg: str, ns: str, endpoint: str, mode: str | None,
+                sup: Supervisor, quiet: bool) -> Any:
+    """``--secure``: the run's credentials (a :class:`swarm.ops.secure.SecureRun`) on
+    the port of ``endpoint``, each child given its own config; None without it."""
+    if mode is None:
+        return None
+    from swarm.ops.secure import SecureRun
+
+    port = int(endpoint.rsplit(":", 1)[1])
+    secured = SecureRun.create(scenario_arg, ns, port, mode)
+    sup.child_args = secured.args_for
+    if not quiet:
+        print(f"launch: secure ({mode}): secrets in {secured.root}, router "
+              f"{secured.connect}", file=sys.stderr, flush=True)
+    return secured
 
 
 def build_summary(scenario: Scenario, trigger: str, duration: float, speed: float,
@@ -661,7 +691,7 @@ def run(args: argparse.Namespace) -> int:
                   listen=args.listen, camera_noise=not args.no_camera_noise, stop=stop,
                   record=args.record, foxglove=args.foxglove, restart=policy,
                   keepalive=args.keepalive, drop_state=args.drop_state,
-                  safety=not args.no_safety)
+                  safety=not args.no_safety, secure=getattr(args, "secure", None))
     with handle_stop_signals(stop):
         baseline = None
         if args.compare:
