@@ -176,6 +176,7 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
         token = session.liveliness().declare_token(keys.alive_key(ns, "robot", robot_id))
         clock = resolve_clock(session, ns, epoch, speed, stop=stop)
         clock_ref.append(clock)
+        inbox.now = clock.now           # from now on, messages from the future are dropped
         for source in (ctrl.parent_id, *ctrl.children):
             fetch_latest(session, keys.state_key(ns, source), inbox)
 
@@ -290,7 +291,7 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
     return {
         "ticks": c.ticks, "scheduled_ticks": scheduled, "missed_ticks": sched.missed,
         "events": c.events, "avoidance_ticks": c.avoidance_ticks, "updates": ctrl.updates,
-        **counts, "dropped": inbox.drops.as_dict(),
+        **counts, "dropped": inbox.drops.as_dict(), "seq_resyncs": inbox.resync_counts(),
         "injected_loss": loss.dropped if loss is not None else 0,
         "obstacles_triggering_avoidance": sorted(triggering),
         "link_deflection_rad": [wrap(a) for a in ctrl.adapt.deflection],

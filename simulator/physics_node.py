@@ -110,7 +110,7 @@ def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
     row = {rid: k for k, rid in enumerate(ids)}
     end_t = scenario.duration_s if duration is None else duration
     dt = 1.0 / scenario.physics.rate_hz
-    inbox = Inbox()
+    inbox = Inbox(now=clock.now)         # drops messages dated in the future
     referee = FormationReferee(scenario)
     seq = SeqCounter()
     clock_payload = ClockInfo(clock.epoch, clock.speed).encode()

@@ -13,6 +13,13 @@ Processes
     A ``swarm router`` subprocess on a free loopback port, already answering:
     ``zenoh_router.endpoint`` (``tcp/127.0.0.1:<port>``), ``zenoh_router.proc``.
 
+Waiting
+-------
+:func:`wait_until` polls a condition until it holds, failing the test after a bound;
+:func:`wait_matching` waits until a Zenoh publisher (or querier) has a matching
+subscriber (queryable), so that what it puts next is routed. Tests wait for conditions,
+never for a fixed time.
+
 Every wait is bounded (:data:`PROCESS_TIMEOUT`): a test that starts processes fails,
 it never hangs.
 """
@@ -26,9 +33,9 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 import pytest
 
@@ -36,6 +43,29 @@ from swarm.net.node import parse_summary_line
 from swarm.net.transport import free_tcp_port, wait_for_router
 
 PROCESS_TIMEOUT = 20.0  # s, default bound of every wait on a child process
+
+T = TypeVar("T")
+
+
+def wait_until(condition: Callable[[], T], timeout: float = PROCESS_TIMEOUT, *,
+               what: str = "condition", interval: float = 0.01) -> T:
+    """Poll ``condition()`` until it returns something truthy and return that; fail the
+    test (naming ``what``) if it has not within ``timeout`` s."""
+    deadline = time.monotonic() + timeout
+    while True:
+        value = condition()
+        if value:
+            return value
+        if time.monotonic() > deadline:
+            pytest.fail(f"{what}: not true within {timeout} s (last value {value!r})")
+        time.sleep(interval)
+
+
+def wait_matching(entity: Any, timeout: float = PROCESS_TIMEOUT, *,
+                  what: str = "a matching subscriber") -> None:
+    """Wait until a Zenoh publisher or querier has a match on the other side."""
+    wait_until(lambda: entity.matching_status.matching, timeout,
+               what=f"{what} for {getattr(entity, 'key_expr', entity)}")
 
 
 class ManagedProcess:

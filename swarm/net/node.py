@@ -32,7 +32,14 @@ from swarm.net import keys
 from swarm.net.clock import SimClock
 from swarm.net.faults import LossInjector
 from swarm.net.messages import DROP_STALE, ClockInfo, Message, decode
-from swarm.net.receive import DropCounter, SeqGuard, decode_or_drop
+from swarm.net.receive import (
+    DROP_FUTURE,
+    DROP_SPOOFED,
+    FUTURE_TOLERANCE_S,
+    DropCounter,
+    SeqGuard,
+    decode_or_drop,
+)
 from swarm.net.transport import load_config
 
 __all__ = [
@@ -66,19 +73,37 @@ class SeqCounter:
 class Inbox:
     """Latest validated message per (kind, id), filled by Zenoh subscriber callbacks.
 
+    A sample is stored only if, in this order, it decodes as ``kind`` (else dropped as
+    ``invalid``), the robot id in its body is the one of the key it came on (else
+    ``spoofed``: a publisher allowed on ``robot/1/state`` cannot speak for robot 3), its
+    ``t`` is not more than ``future_s`` ahead of :attr:`now` (else ``future``) and its
+    ``seq`` passes the :class:`~swarm.net.receive.SeqGuard` (else ``stale``). What each
+    rule defends against: docs/ARCHITECTURE.md, "Hostile-but-valid messages".
+
     Parameters
     ----------
     drops : DropCounter
-        Where invalid and stale messages are counted.
+        Where dropped messages are counted, as ``(kind, reason)``.
     loss : LossInjector, optional
         Fault injection: drops samples at random before they are decoded.
+    now : callable, optional
+        The receiver's simulated clock; without it (until set) no time check is made.
+    future_s : float
+        Simulated seconds a message's ``t`` may be ahead of ``now()``.
     """
 
     def __init__(self, drops: DropCounter | None = None,
-                 loss: LossInjector | None = None) -> None:
+                 loss: LossInjector | None = None, *,
+                 now: Callable[[], float] | None = None,
+                 future_s: float = FUTURE_TOLERANCE_S) -> None:
         self.drops = drops if drops is not None else DropCounter()
         self.loss = loss
         self.guard = SeqGuard()
+        self.now = now
+        """The receiver's simulated clock (``SimClock.now``), once it knows it: messages
+        whose ``t`` is more than ``future_s`` ahead of it are dropped (``future``)."""
+        self.future_s = future_s
+        self._key_ids: dict[str, int | None] = {}
         self.latest: dict[Hashable, Message] = {}
         self.queues: dict[Hashable, deque[Message]] = {}
         self.received = 0
@@ -106,7 +131,15 @@ class Inbox:
             msg = decode_or_drop(sample.payload, kind, self.drops)
             if msg is None:
                 return
-            source = (kind, getattr(msg, "id", None))
+            msg_id = getattr(msg, "id", None)
+            if msg_id is not None and msg_id != self._key_id(sample):
+                self.drops.count(kind, DROP_SPOOFED)
+                return
+            now = self.now
+            if now is not None and msg.t > now() + self.future_s:  # type: ignore[attr-defined]
+                self.drops.count(kind, DROP_FUTURE)
+                return
+            source = (kind, msg_id)
             if not self.guard.accept(source, msg.seq):  # type: ignore[attr-defined]
                 self.drops.count(kind, DROP_STALE)
                 return
@@ -123,6 +156,17 @@ class Inbox:
 
         return callback
 
+    def _key_id(self, sample: zenoh.Sample) -> int | None:
+        """The robot id of the key ``sample`` came on (None if the key has none)."""
+        key = str(sample.key_expr)
+        try:
+            return self._key_ids[key]
+        except KeyError:
+            rid = keys.parse(key).robot_id
+            if len(self._key_ids) < 4096:   # keys are few; a flood of new ones is not cached
+                self._key_ids[key] = rid
+            return rid
+
     def get(self, kind: str, source_id: int | None = None) -> Message | None:
         """The latest accepted message of ``kind`` from ``source_id`` (None if none)."""
         return self.latest.get((kind, source_id))
@@ -136,6 +180,11 @@ class Inbox:
             out = list(q)
             q.clear()
         return out
+
+    def resync_counts(self) -> dict[str, int]:
+        """``{"<kind>.<id>": n}``: how often the sequence guard resynchronised on a source."""
+        return {f"{kind}.{sid}": n for (kind, sid), n in sorted(
+            self.guard.resyncs.items(), key=lambda kv: (kv[0][0], kv[0][1] or -1))}
 
     def forget(self, kind: str, source_id: int | None) -> None:
         """Forget a source (it left): its last message and its sequence number."""

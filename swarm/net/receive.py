@@ -2,19 +2,45 @@
 
 A receiver never crashes on a bad message: :func:`decode_or_drop` validates it against
 the schemas of :mod:`swarm.net.messages` and counts a failure in a :class:`DropCounter`;
-:class:`SeqGuard` drops duplicates and samples overtaken by newer ones.
+:class:`SeqGuard` drops duplicates and samples overtaken by newer ones, without letting a
+single forged sequence number silence a publisher. What a receiver does with messages
+that are valid but hostile (spoofed ids, sequence jumps, times in the future, positions
+at the range limits) is in docs/ARCHITECTURE.md, "Hostile-but-valid messages".
 """
 
 from __future__ import annotations
 
 import threading
+from collections import deque
 from collections.abc import Hashable
 from typing import Any
 
 from swarm.errors import MessageError
 from swarm.net.messages import DROP_INVALID, DROP_STALE, Message, decode  # noqa: F401 (doctest)
 
-__all__ = ["DropCounter", "SeqGuard", "decode_or_drop"]
+__all__ = [
+    "DROP_FUTURE",
+    "DROP_SPOOFED",
+    "FUTURE_TOLERANCE_S",
+    "RESYNC_AFTER",
+    "SEQ_WINDOW",
+    "DropCounter",
+    "SeqGuard",
+    "decode_or_drop",
+]
+
+DROP_SPOOFED = "spoofed"
+"""DropCounter reason: the id in the body is not the robot id of the key it came on."""
+DROP_FUTURE = "future"
+"""DropCounter reason: the message's ``t`` is ahead of the receiver's clock by more than
+:data:`FUTURE_TOLERANCE_S`."""
+FUTURE_TOLERANCE_S = 1.0
+"""Simulated s a message's ``t`` may be ahead of the receiver's clock (a physics step,
+scheduling and clock skew between hosts are far less)."""
+SEQ_WINDOW = 1024
+"""Default :class:`SeqGuard` window: accepted sequence numbers remembered per source."""
+RESYNC_AFTER = 3
+"""Default run of refused, increasing samples after which a :class:`SeqGuard` follows them."""
 
 
 def decode_or_drop(
@@ -101,41 +127,123 @@ class DropCounter:
 
 
 class SeqGuard:
-    """Per-publisher last sequence number: drop duplicate and reordered samples.
+    """Per-publisher sequence numbers: drop duplicates and overtaken samples, and never let
+    one message silence a publisher.
 
-    ``accept(source, seq)`` is True for the first sequence number seen from ``source``
-    and for every one greater than the last accepted; False for ``seq <= last`` (a
-    duplicate or a sample overtaken by a newer one). A publisher that restarts (its
-    liveliness token went away and came back) starts again from 0 or 1: call
-    :meth:`reset` for it. Thread-safe.
+    A publisher numbers its messages 1 by 1 from the wall clock in µs
+    (:class:`swarm.net.node.SeqCounter`), so a restarted publisher jumps forward. The
+    rule, per ``source`` (see docs/ARCHITECTURE.md, "Hostile-but-valid messages"):
+
+    1. the first ``seq`` of a source, and any ``seq`` greater than the last accepted one,
+       is accepted, however far it jumps (a restart jumps by millions);
+    2. a ``seq`` accepted in the last ``window`` accepted ones is a duplicate: dropped;
+    3. any other ``seq <= last`` (a sample overtaken by a newer one, or the publisher's
+       real stream below a forged ``last``) is dropped, *unless* it extends a run of such
+       samples, each greater than the previous one by at most ``window``, to
+       ``resync_after`` samples: then the guard resynchronises on it (``last = seq``,
+       accepted, counted in :attr:`resyncs`).
+
+    So a single forged message (say ``seq = 9·10^18``, valid in the schema) costs the
+    real publisher at most ``resync_after - 1`` messages, and each further forged
+    message at most as many again: a stream can only be silenced by forging
+    continuously, which access control (``swarm launch --secure``) must prevent. A
+    network never reorders ``resync_after`` consecutive samples of one publisher behind
+    a newer one on a TCP path; if it did, the guard would accept the newest of them, one
+    step back in time, and carry on. Thread-safe.
+
+    Parameters
+    ----------
+    window : int
+        Accepted sequence numbers remembered per source (duplicates detected), and the
+        largest step inside a run of overtaken samples.
+    resync_after : int
+        Length of the run of overtaken samples that resynchronises (>= 1; 1 would accept
+        every overtaken sample).
+
+    Examples
+    --------
+    >>> guard = SeqGuard(resync_after=3)
+    >>> [guard.accept("r1", s) for s in (10, 11, 9 * 10**18, 12, 13, 14, 15)]
+    [True, True, True, False, False, True, True]
+    >>> guard.resyncs
+    {'r1': 1}
     """
 
-    def __init__(self) -> None:
+    def __init__(self, window: int = SEQ_WINDOW, resync_after: int = RESYNC_AFTER) -> None:
+        if window < 1 or resync_after < 1:
+            raise ValueError(f"SeqGuard: window and resync_after must be >= 1, "
+                             f"got {window} and {resync_after}")
+        self.window = window
+        self.resync_after = resync_after
         self._lock = threading.Lock()
-        self._last: dict[Hashable, int] = {}
+        self._streams: dict[Hashable, _Stream] = {}
+        self.resyncs: dict[Hashable, int] = {}
+        """Resynchronisations per source (each one follows a run of refused samples)."""
 
     def accept(self, source: Hashable, seq: int) -> bool:
-        """Record ``seq`` for ``source`` if it is new; return whether it is."""
+        """Record ``seq`` for ``source`` if it is new (rule above); return whether it is."""
         with self._lock:
-            last = self._last.get(source)
-            if last is not None and seq <= last:
+            st = self._streams.get(source)
+            if st is None:
+                self._streams[source] = _Stream(seq, self.window)
+                return True
+            if seq in st.seen:
+                return False                          # duplicate
+            if seq > st.last:
+                st.take(seq)
+                return True
+            # overtaken, or the real stream under a forged `last`
+            if st.run_len and st.run_last < seq <= st.run_last + self.window:
+                st.run_len += 1
+            else:
+                st.run_len = 1
+            st.run_last = seq
+            if st.run_len < self.resync_after:
                 return False
-            self._last[source] = seq
+            st.take(seq)
+            self.resyncs[source] = self.resyncs.get(source, 0) + 1
             return True
 
     def last(self, source: Hashable) -> int | None:
         """Last accepted sequence number of ``source`` (None if none)."""
         with self._lock:
-            return self._last.get(source)
+            st = self._streams.get(source)
+            return None if st is None else st.last
 
     def reset(self, source: Hashable | None = None) -> None:
         """Forget ``source`` (a restarted publisher), or every source if None."""
         with self._lock:
             if source is None:
-                self._last.clear()
+                self._streams.clear()
             else:
-                self._last.pop(source, None)
+                self._streams.pop(source, None)
 
     def __len__(self) -> int:
         with self._lock:
-            return len(self._last)
+            return len(self._streams)
+
+
+class _Stream:
+    """One source's state in a :class:`SeqGuard`."""
+
+    __slots__ = ("last", "order", "run_last", "run_len", "seen")
+
+    def __init__(self, seq: int, window: int) -> None:
+        self.order: deque[int] = deque(maxlen=window)
+        self.seen: set[int] = set()
+        self.run_last = 0
+        self.run_len = 0
+        self.last = seq
+        self._remember(seq)
+
+    def take(self, seq: int) -> None:
+        """Accept ``seq``: it is the last, and the run of refused samples ends."""
+        self.last = seq
+        self.run_len = 0
+        self._remember(seq)
+
+    def _remember(self, seq: int) -> None:
+        if len(self.order) == self.order.maxlen:
+            self.seen.discard(self.order[0])
+        self.order.append(seq)
+        self.seen.add(seq)
