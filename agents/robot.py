@@ -106,7 +106,7 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
     radius = {r.id: r.radius for r in scenario.robots}
     dt = scenario.tick
     end_t = scenario.duration_s if duration is None else duration
-    inbox = Inbox(loss=loss)
+    inbox = Inbox(loss=loss, arena=scenario.tank)
     # One contiguous sequence per key, so a receiver can tell a lost sample from a gap.
     state_seq, cmd_seq, tel_seq = SeqCounter(), SeqCounter(), SeqCounter()
     counts = {"state_msgs": 0, "cmd_msgs": 0, "telemetry_msgs": 0, "fixes": 0,

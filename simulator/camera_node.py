@@ -42,7 +42,7 @@ def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
     model.calibrate()
     d_sen = scenario.apf.d_sen
     end_t = scenario.duration_s if duration is None else duration
-    inbox = Inbox()
+    inbox = Inbox(arena=scenario.tank)
     seqs = {rid: SeqCounter() for rid in scenario.robot_ids}   # one per key
     published = 0
     frames = 0
@@ -52,6 +52,7 @@ def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
                 for rid in scenario.robot_ids}
         token = session.liveliness().declare_token(keys.alive_key(ns, "camera", 0))
         clock = resolve_clock(session, ns, epoch, speed, stop=stop)
+        inbox.now = clock.now           # from now on, truths dated in the future are dropped
         dt = 1.0 / (rate if rate is not None else spec.rate_hz)
         sched = TickSchedule(clock, dt, start_tick=max(0, math.ceil(clock.now() / dt)))
         while True:
@@ -75,7 +76,7 @@ def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
         sub.undeclare()
     return {"frames": frames, "fixes": published, "missed_ticks": sched.missed,
             "dropped_on_purpose": model.dropped, "calibration_rms_px": model.calibration_rms_px,
-            "dropped": inbox.drops.as_dict()}
+            "dropped": inbox.drops.as_dict(), "seq_resyncs": inbox.resync_counts()}
 
 
 def run(args: argparse.Namespace) -> int:

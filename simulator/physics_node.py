@@ -110,7 +110,7 @@ def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
     row = {rid: k for k, rid in enumerate(ids)}
     end_t = scenario.duration_s if duration is None else duration
     dt = 1.0 / scenario.physics.rate_hz
-    inbox = Inbox(now=clock.now)         # drops messages dated in the future
+    inbox = Inbox(now=clock.now, arena=scenario.tank)   # drops the future, the impossible
     referee = FormationReferee(scenario)
     seq = SeqCounter()
     clock_payload = ClockInfo(clock.epoch, clock.speed).encode()
@@ -183,7 +183,7 @@ def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
         "truth_msgs": truth_msgs,
         "missed_ticks": sched.missed,
         "watchdog_stops": watchdog_stops,
-        "dropped": inbox.drops.as_dict(),
+        "dropped": inbox.drops.as_dict(), "seq_resyncs": inbox.resync_counts(),
         "robots": referee.summary(end_t),
         "epoch": clock.epoch,
         "speed": clock.speed,

@@ -48,16 +48,17 @@ T = TypeVar("T")
 
 
 def wait_until(condition: Callable[[], T], timeout: float = PROCESS_TIMEOUT, *,
-               what: str = "condition", interval: float = 0.01) -> T:
+               what: str | Callable[[], str] = "condition", interval: float = 0.01) -> T:
     """Poll ``condition()`` until it returns something truthy and return that; fail the
-    test (naming ``what``) if it has not within ``timeout`` s."""
+    test (naming ``what``, or ``what()`` if a callable) if it has not within ``timeout`` s."""
     deadline = time.monotonic() + timeout
     while True:
         value = condition()
         if value:
             return value
         if time.monotonic() > deadline:
-            pytest.fail(f"{what}: not true within {timeout} s (last value {value!r})")
+            name = what() if callable(what) else what
+            pytest.fail(f"{name}: not true within {timeout} s (last value {value!r})")
         time.sleep(interval)
 
 

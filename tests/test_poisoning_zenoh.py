@@ -5,8 +5,8 @@ client publishes once an exact copy of robot 1's last real state with only ``seq
 changed to 9·10^18 (valid in the schema). Before the fix, robot 2 then dropped every
 later real state of robot 1 as stale (328 of them in the issue's run) and the formation
 fell apart (worst RMS error 3.2 m). Now the sequence guard resynchronises on robot 1's
-real stream after ``RESYNC_AFTER`` samples (docs/ARCHITECTURE.md, "Hostile-but-valid
-messages").
+real stream at its first state newer than the forged one, and after ``RESYNC_AFTER``
+refused samples at the latest (docs/ARCHITECTURE.md, "Hostile-but-valid messages").
 """
 
 from __future__ import annotations
@@ -38,9 +38,9 @@ def _summary(log: Path) -> dict:
 
 
 def test_one_forged_sequence_number_does_not_silence_robot1(tmp_path: Path) -> None:
-    """Kills: a SeqGuard that refuses every ``seq <= last`` forever (the old rule; robot 2
-    then drops all of robot 1's later states, ``state.stale`` in the hundreds and no
-    resync), and a resync that needs more than ``RESYNC_AFTER`` samples."""
+    """Kills: a SeqGuard that refuses every ``seq <= last`` forever (the old rule: robot 2
+    drops all of robot 1's later states, the formation breaks, robots collide), and one
+    that ignores the message time (then ``RESYNC_AFTER - 1`` real states are refused)."""
     port = free_tcp_port()
     ns = f"poison{os.getpid()}"
     endpoint = f"tcp/127.0.0.1:{port}"
@@ -86,11 +86,12 @@ def test_one_forged_sequence_number_does_not_silence_robot1(tmp_path: Path) -> N
     logdir = Path(s["logdir"])
     r1, r2 = (_summary(logdir / f"robot{i}.log") for i in (1, 2))
     physics = _summary(logdir / "physics.log")
-    # Robot 2 refused exactly the real states of robot 1 before the resync, then
-    # followed robot 1 again: one resync, and every later real state accepted.
+    # Robot 2 and physics resynchronised once on robot 1's real stream, at its first
+    # state newer than the forged copy (SeqGuard rule 3a): no real state refused.
     assert r2["seq_resyncs"] == {"state.1": 1}, r2
-    assert r2["dropped"].get("state.stale", 0) == RESYNC_AFTER - 1, r2["dropped"]
-    assert physics["dropped"].get("state.stale", 0) == RESYNC_AFTER - 1, physics["dropped"]
+    assert physics["seq_resyncs"] == {"state.1": 1}, physics
+    assert r2["dropped"].get("state.stale", 0) == 0, r2["dropped"]
+    assert physics["dropped"].get("state.stale", 0) == 0, physics["dropped"]
     # Robot 2's parent-state latency sample has one entry per real state of robot 1 it
     # accepted (a state with the same t as the previous one is not counted: the forged
     # copy is not). Robot 1 published state_msgs of them; the catch-up query at start

@@ -34,11 +34,13 @@ from swarm.net.faults import LossInjector
 from swarm.net.messages import DROP_STALE, ClockInfo, Message, decode
 from swarm.net.receive import (
     DROP_FUTURE,
+    DROP_OUTSIDE,
     DROP_SPOOFED,
     FUTURE_TOLERANCE_S,
     DropCounter,
     SeqGuard,
     decode_or_drop,
+    outside,
 )
 from swarm.net.transport import load_config
 
@@ -76,8 +78,9 @@ class Inbox:
     A sample is stored only if, in this order, it decodes as ``kind`` (else dropped as
     ``invalid``), the robot id in its body is the one of the key it came on (else
     ``spoofed``: a publisher allowed on ``robot/1/state`` cannot speak for robot 3), its
-    ``t`` is not more than ``future_s`` ahead of :attr:`now` (else ``future``) and its
-    ``seq`` passes the :class:`~swarm.net.receive.SeqGuard` (else ``stale``). What each
+    ``t`` is not more than ``future_s`` ahead of :attr:`now` (else ``future``), its
+    positions lie in the ``arena`` (else ``outside``) and its ``seq`` passes the
+    :class:`~swarm.net.receive.SeqGuard` (else ``stale``). What each
     rule defends against: docs/ARCHITECTURE.md, "Hostile-but-valid messages".
 
     Parameters
@@ -90,12 +93,16 @@ class Inbox:
         The receiver's simulated clock; without it (until set) no time check is made.
     future_s : float
         Simulated seconds a message's ``t`` may be ahead of ``now()``.
+    arena : (lo, hi), optional
+        The scenario's tank (``Scenario.tank``): a message claiming a position more than
+        :data:`~swarm.net.receive.ARENA_MARGIN_M` outside it is dropped. None: no check.
     """
 
     def __init__(self, drops: DropCounter | None = None,
                  loss: LossInjector | None = None, *,
                  now: Callable[[], float] | None = None,
-                 future_s: float = FUTURE_TOLERANCE_S) -> None:
+                 future_s: float = FUTURE_TOLERANCE_S,
+                 arena: tuple[tuple[float, ...], tuple[float, ...]] | None = None) -> None:
         self.drops = drops if drops is not None else DropCounter()
         self.loss = loss
         self.guard = SeqGuard()
@@ -103,6 +110,7 @@ class Inbox:
         """The receiver's simulated clock (``SimClock.now``), once it knows it: messages
         whose ``t`` is more than ``future_s`` ahead of it are dropped (``future``)."""
         self.future_s = future_s
+        self.arena = arena
         self._key_ids: dict[str, int | None] = {}
         self.latest: dict[Hashable, Message] = {}
         self.queues: dict[Hashable, deque[Message]] = {}
@@ -139,8 +147,13 @@ class Inbox:
             if now is not None and msg.t > now() + self.future_s:  # type: ignore[attr-defined]
                 self.drops.count(kind, DROP_FUTURE)
                 return
+            if self.arena is not None and outside(msg, self.arena):
+                self.drops.count(kind, DROP_OUTSIDE)
+                return
             source = (kind, msg_id)
-            if not self.guard.accept(source, msg.seq):  # type: ignore[attr-defined]
+            # the time only once checked against the clock (SeqGuard, rule 3a)
+            t = msg.t if now is not None else None  # type: ignore[attr-defined]
+            if not self.guard.accept(source, msg.seq, t):  # type: ignore[attr-defined]
                 self.drops.count(kind, DROP_STALE)
                 return
             with self._lock:

@@ -19,7 +19,9 @@ from swarm.errors import MessageError
 from swarm.net.messages import DROP_INVALID, DROP_STALE, Message, decode  # noqa: F401 (doctest)
 
 __all__ = [
+    "ARENA_MARGIN_M",
     "DROP_FUTURE",
+    "DROP_OUTSIDE",
     "DROP_SPOOFED",
     "FUTURE_TOLERANCE_S",
     "RESYNC_AFTER",
@@ -27,6 +29,8 @@ __all__ = [
     "DropCounter",
     "SeqGuard",
     "decode_or_drop",
+    "outside",
+    "positions_of",
 ]
 
 DROP_SPOOFED = "spoofed"
@@ -34,6 +38,11 @@ DROP_SPOOFED = "spoofed"
 DROP_FUTURE = "future"
 """DropCounter reason: the message's ``t`` is ahead of the receiver's clock by more than
 :data:`FUTURE_TOLERANCE_S`."""
+DROP_OUTSIDE = "outside"
+"""DropCounter reason: a position of the message is outside the arena (the scenario's
+tank grown by :data:`ARENA_MARGIN_M`): valid for the schema, impossible in the pool."""
+ARENA_MARGIN_M = 1.0
+"""m a position may lie outside the tank (estimation noise is centimetres)."""
 FUTURE_TOLERANCE_S = 1.0
 """Simulated s a message's ``t`` may be ahead of the receiver's clock (a physics step,
 scheduling and clock skew between hosts are far less)."""
@@ -66,6 +75,50 @@ def decode_or_drop(
     except MessageError:
         drops.count(klass or expected_kind or "unknown", DROP_INVALID)
         return None
+
+
+def positions_of(msg: Message) -> list[tuple[float, float, float]]:
+    """The positions a message claims: a state's ``p``, a camera fix's ``p`` and its
+    neighbours', every robot of a truth, a telemetry's ``p_hat`` (a command has none).
+
+    Examples
+    --------
+    >>> from swarm.net.messages import Command
+    >>> positions_of(Command(1, 1, 0.0, (0.0, 0.0, 0.0)))
+    []
+    """
+    kind = msg.KIND  # type: ignore[attr-defined]
+    if kind == "state" or kind == "camera":
+        out = [msg.p]  # type: ignore[attr-defined]
+        if kind == "camera":
+            out += [(x, y, z) for _i, x, y, z in msg.near]  # type: ignore[attr-defined]
+        return out
+    if kind == "truth":
+        return list(msg.p)  # type: ignore[attr-defined]
+    if kind == "telemetry":
+        return [msg.p_hat]  # type: ignore[attr-defined]
+    return []
+
+
+def outside(msg: Message, arena: tuple[tuple[float, ...], tuple[float, ...]],
+            margin: float = ARENA_MARGIN_M) -> bool:
+    """Whether any position of ``msg`` (:func:`positions_of`) lies outside the box
+    ``arena = (lo, hi)`` grown by ``margin`` on every side.
+
+    Examples
+    --------
+    >>> from swarm.net.messages import RobotState
+    >>> box = ((-2.0, -1.6, -0.5), (2.0, 1.6, 0.5))
+    >>> state = RobotState(1, 1, 0.0, (2.9, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0, 0.0, 0, 0)
+    >>> outside(state, box), outside(state, box, margin=0.5)
+    (False, True)
+    """
+    lo, hi = arena
+    for p in positions_of(msg):
+        for k in range(3):
+            if not lo[k] - margin <= p[k] <= hi[k] + margin:
+                return True
+    return False
 
 
 class DropCounter:
@@ -132,24 +185,29 @@ class SeqGuard:
 
     A publisher numbers its messages 1 by 1 from the wall clock in µs
     (:class:`swarm.net.node.SeqCounter`), so a restarted publisher jumps forward. The
-    rule, per ``source`` (see docs/ARCHITECTURE.md, "Hostile-but-valid messages"):
+    rule, per ``source`` (docs/ARCHITECTURE.md, "Hostile-but-valid messages"):
 
     1. the first ``seq`` of a source, and any ``seq`` greater than the last accepted one,
        is accepted, however far it jumps (a restart jumps by millions);
-    2. a ``seq`` accepted in the last ``window`` accepted ones is a duplicate: dropped;
+    2. a ``seq`` among the last ``window`` accepted ones is a duplicate: dropped;
     3. any other ``seq <= last`` (a sample overtaken by a newer one, or the publisher's
-       real stream below a forged ``last``) is dropped, *unless* it extends a run of such
-       samples, each greater than the previous one by at most ``window``, to
-       ``resync_after`` samples: then the guard resynchronises on it (``last = seq``,
-       accepted, counted in :attr:`resyncs`).
+       real stream below a forged ``last``) is dropped, unless
+
+       a. its time ``t`` is given and later than that of the last accepted sample (an
+          overtaken sample is older, never newer: this is the real stream going on), or
+       b. it extends a run of such samples, each greater than the previous one by at
+          most ``window``, to ``resync_after`` samples;
+
+       then the guard resynchronises on it (``last = seq``; accepted; counted in
+       :attr:`resyncs`).
 
     So a single forged message (say ``seq = 9·10^18``, valid in the schema) costs the
-    real publisher at most ``resync_after - 1`` messages, and each further forged
-    message at most as many again: a stream can only be silenced by forging
-    continuously, which access control (``swarm launch --secure``) must prevent. A
-    network never reorders ``resync_after`` consecutive samples of one publisher behind
-    a newer one on a TCP path; if it did, the guard would accept the newest of them, one
-    step back in time, and carry on. Thread-safe.
+    real publisher at most ``resync_after - 1`` messages, and none once the real stream's
+    ``t`` passes the forged one's; each further forged message at most as many again: a
+    stream can only be silenced by forging continuously, which access control
+    (``swarm launch --secure``) must prevent. Pass ``t`` only once it is known not to be
+    in the future (:class:`swarm.net.node.Inbox` checks it against its clock first):
+    else one forged ``t`` would hold rule 3a off. Thread-safe.
 
     Parameters
     ----------
@@ -162,11 +220,19 @@ class SeqGuard:
 
     Examples
     --------
+    Without times: rule 3b.
+
     >>> guard = SeqGuard(resync_after=3)
     >>> [guard.accept("r1", s) for s in (10, 11, 9 * 10**18, 12, 13, 14, 15)]
     [True, True, True, False, False, True, True]
     >>> guard.resyncs
     {'r1': 1}
+
+    With times: a forged copy of the state of t = 1.0 costs nothing (rule 3a).
+
+    >>> guard = SeqGuard()
+    >>> [guard.accept("r1", s, t) for s, t in ((10, 1.0), (9 * 10**18, 1.0), (11, 1.5))]
+    [True, True, True]
     """
 
     def __init__(self, window: int = SEQ_WINDOW, resync_after: int = RESYNC_AFTER) -> None:
@@ -178,19 +244,20 @@ class SeqGuard:
         self._lock = threading.Lock()
         self._streams: dict[Hashable, _Stream] = {}
         self.resyncs: dict[Hashable, int] = {}
-        """Resynchronisations per source (each one follows a run of refused samples)."""
+        """Resynchronisations per source (rule 3a or 3b)."""
 
-    def accept(self, source: Hashable, seq: int) -> bool:
-        """Record ``seq`` for ``source`` if it is new (rule above); return whether it is."""
+    def accept(self, source: Hashable, seq: int, t: float | None = None) -> bool:
+        """Record ``seq`` (of time ``t``, if given) for ``source`` if it is new (rule
+        above); return whether it is."""
         with self._lock:
             st = self._streams.get(source)
             if st is None:
-                self._streams[source] = _Stream(seq, self.window)
+                self._streams[source] = _Stream(seq, t, self.window)
                 return True
             if seq in st.seen:
                 return False                          # duplicate
             if seq > st.last:
-                st.take(seq)
+                st.take(seq, t)
                 return True
             # overtaken, or the real stream under a forged `last`
             if st.run_len and st.run_last < seq <= st.run_last + self.window:
@@ -198,9 +265,10 @@ class SeqGuard:
             else:
                 st.run_len = 1
             st.run_last = seq
-            if st.run_len < self.resync_after:
+            newer = t is not None and st.last_t is not None and t > st.last_t
+            if not newer and st.run_len < self.resync_after:
                 return False
-            st.take(seq)
+            st.take(seq, t)
             self.resyncs[source] = self.resyncs.get(source, 0) + 1
             return True
 
@@ -226,19 +294,21 @@ class SeqGuard:
 class _Stream:
     """One source's state in a :class:`SeqGuard`."""
 
-    __slots__ = ("last", "order", "run_last", "run_len", "seen")
+    __slots__ = ("last", "last_t", "order", "run_last", "run_len", "seen")
 
-    def __init__(self, seq: int, window: int) -> None:
+    def __init__(self, seq: int, t: float | None, window: int) -> None:
         self.order: deque[int] = deque(maxlen=window)
         self.seen: set[int] = set()
         self.run_last = 0
         self.run_len = 0
         self.last = seq
+        self.last_t = t
         self._remember(seq)
 
-    def take(self, seq: int) -> None:
+    def take(self, seq: int, t: float | None) -> None:
         """Accept ``seq``: it is the last, and the run of refused samples ends."""
         self.last = seq
+        self.last_t = t
         self.run_len = 0
         self._remember(seq)
 
