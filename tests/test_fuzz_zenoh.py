@@ -180,7 +180,7 @@ def test_malformed_and_hostile_payloads_are_dropped_as_defined(tmp_path: Path) -
                 jumped.add(key)
                 pub.put(jump)
             # each key's publisher goes on: its next real message resynchronises the
-            # receivers that have a clock (SeqGuard rule 3a)
+            # receivers that have a clock (SeqGuard rule 2a)
             wait_until(lambda: all(after_jump[k] >= 1 for k in targets), 60.0,
                        what=lambda: f"a real message on every key after its jump (so far "
                                     f"{dict(after_jump)})")
@@ -226,9 +226,9 @@ def test_malformed_and_hostile_payloads_are_dropped_as_defined(tmp_path: Path) -
                 w[f"{klass}.spoofed"] += 1
             w[f"{klass}.future" if checks else f"{klass}.stale"] += 1
             w[f"{klass}.outside" if checks and klass != "cmd" else f"{klass}.stale"] += 1
-            # Real ones refused before the resync: without a clock, rule 3b exactly
+            # Real ones refused before the resync: without a clock, rule 2b exactly
             # (the leader's rare states may end the run first); with one, the first
-            # real message newer than the forged copy resyncs (3a), so none, or up to
+            # real message newer than the forged copy resyncs (2a), so none, or up to
             # RESYNC_AFTER - 1 if it repeats the copy's t.
             n = after_jump[key]
             if checks:

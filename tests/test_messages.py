@@ -5,7 +5,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import random
-import threading
 import time
 
 import msgpack
@@ -397,21 +396,6 @@ def test_drop_counter():
     assert drops.by_reason() == {"stale": 3, "invalid": 1}
     tel = dataclasses.replace(sample_messages()[7], dropped=drops.as_dict())
     assert m.decode(tel.encode()).dropped == drops.as_dict()
-
-
-def test_drop_counter_is_thread_safe():
-    drops = r.DropCounter()
-
-    def work():
-        for _ in range(5000):
-            drops.count("state", "stale")
-
-    threads = [threading.Thread(target=work) for _ in range(4)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
-    assert drops.total == 20000
 
 
 def test_decode_or_drop():

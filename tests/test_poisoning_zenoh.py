@@ -87,7 +87,7 @@ def test_one_forged_sequence_number_does_not_silence_robot1(tmp_path: Path) -> N
     r1, r2 = (_summary(logdir / f"robot{i}.log") for i in (1, 2))
     physics = _summary(logdir / "physics.log")
     # Robot 2 and physics resynchronised once on robot 1's real stream, at its first
-    # state newer than the forged copy (SeqGuard rule 3a): no real state refused.
+    # state newer than the forged copy (SeqGuard rule 2a): no real state refused.
     assert r2["seq_resyncs"] == {"state.1": 1}, r2
     assert physics["seq_resyncs"] == {"state.1": 1}, physics
     assert r2["dropped"].get("state.stale", 0) == 0, r2["dropped"]

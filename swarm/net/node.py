@@ -151,7 +151,7 @@ class Inbox:
                 self.drops.count(kind, DROP_OUTSIDE)
                 return
             source = (kind, msg_id)
-            # the time only once checked against the clock (SeqGuard, rule 3a)
+            # the time only once checked against the clock (SeqGuard, rule 2a)
             t = msg.t if now is not None else None  # type: ignore[attr-defined]
             if not self.guard.accept(source, msg.seq, t):  # type: ignore[attr-defined]
                 self.drops.count(kind, DROP_STALE)

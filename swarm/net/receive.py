@@ -189,17 +189,20 @@ class SeqGuard:
 
     1. the first ``seq`` of a source, and any ``seq`` greater than the last accepted one,
        is accepted, however far it jumps (a restart jumps by millions);
-    2. a ``seq`` among the last ``window`` accepted ones is a duplicate: dropped;
-    3. any other ``seq <= last`` (a sample overtaken by a newer one, or the publisher's
-       real stream below a forged ``last``) is dropped, unless
+    2. anything else is dropped: a ``seq`` among the last ``window`` accepted ones (a
+       duplicate), any other ``seq <= last`` (a sample overtaken by a newer one, or the
+       publisher's real stream below a forged ``last``), unless
 
        a. its time ``t`` is given and later than that of the last accepted sample (an
-          overtaken sample is older, never newer: this is the real stream going on), or
-       b. it extends a run of such samples, each greater than the previous one by at
-          most ``window``, to ``resync_after`` samples;
+          overtaken sample or a copy is never newer: this is the real stream going on),
+          or
+       b. it extends a run of refused samples, each greater than the previous one by at
+          most ``window`` (a duplicate may extend a run, never start one), to
+          ``resync_after`` samples;
 
-       then the guard resynchronises on it (``last = seq``; accepted; counted in
-       :attr:`resyncs`).
+       then the guard resynchronises on it: ``last = seq``, it is accepted, what was
+       accepted above it is forgotten (so the real stream is not refused as a duplicate
+       when it reaches a forged number), and it is counted in :attr:`resyncs`.
 
     So a single forged message (say ``seq = 9·10^18``, valid in the schema) costs the
     real publisher at most ``resync_after - 1`` messages, and none once the real stream's
@@ -207,7 +210,7 @@ class SeqGuard:
     stream can only be silenced by forging continuously, which access control
     (``swarm launch --secure``) must prevent. Pass ``t`` only once it is known not to be
     in the future (:class:`swarm.net.node.Inbox` checks it against its clock first):
-    else one forged ``t`` would hold rule 3a off. Thread-safe.
+    else one forged ``t`` would hold rule 2a off. Thread-safe.
 
     Parameters
     ----------
@@ -220,7 +223,7 @@ class SeqGuard:
 
     Examples
     --------
-    Without times: rule 3b.
+    Without times: rule 2b.
 
     >>> guard = SeqGuard(resync_after=3)
     >>> [guard.accept("r1", s) for s in (10, 11, 9 * 10**18, 12, 13, 14, 15)]
@@ -228,7 +231,7 @@ class SeqGuard:
     >>> guard.resyncs
     {'r1': 1}
 
-    With times: a forged copy of the state of t = 1.0 costs nothing (rule 3a).
+    With times: a forged copy of the state of t = 1.0 costs nothing (rule 2a).
 
     >>> guard = SeqGuard()
     >>> [guard.accept("r1", s, t) for s, t in ((10, 1.0), (9 * 10**18, 1.0), (11, 1.5))]
@@ -244,7 +247,7 @@ class SeqGuard:
         self._lock = threading.Lock()
         self._streams: dict[Hashable, _Stream] = {}
         self.resyncs: dict[Hashable, int] = {}
-        """Resynchronisations per source (rule 3a or 3b)."""
+        """Resynchronisations per source (rule 2a or 2b)."""
 
     def accept(self, source: Hashable, seq: int, t: float | None = None) -> bool:
         """Record ``seq`` (of time ``t``, if given) for ``source`` if it is new (rule
@@ -254,21 +257,22 @@ class SeqGuard:
             if st is None:
                 self._streams[source] = _Stream(seq, t, self.window)
                 return True
-            if seq in st.seen:
-                return False                          # duplicate
-            if seq > st.last:
+            dup = seq in st.seen
+            if seq > st.last and not dup:
                 st.take(seq, t)
                 return True
-            # overtaken, or the real stream under a forged `last`
-            if st.run_len and st.run_last < seq <= st.run_last + self.window:
+            # a duplicate, an overtaken sample, or the real stream under a forged `last`
+            extends = st.run_len > 0 and st.run_last < seq <= st.run_last + self.window
+            if extends:
                 st.run_len += 1
-            else:
+                st.run_last = seq
+            elif not dup:                             # a duplicate never starts a run
                 st.run_len = 1
-            st.run_last = seq
+                st.run_last = seq
             newer = t is not None and st.last_t is not None and t > st.last_t
-            if not newer and st.run_len < self.resync_after:
+            if not newer and not ((extends or not dup) and st.run_len >= self.resync_after):
                 return False
-            st.take(seq, t)
+            st.resync(seq, t)
             self.resyncs[source] = self.resyncs.get(source, 0) + 1
             return True
 
@@ -311,6 +315,14 @@ class _Stream:
         self.last_t = t
         self.run_len = 0
         self._remember(seq)
+
+    def resync(self, seq: int, t: float | None) -> None:
+        """Accept ``seq`` below or at ``last``: what was accepted above it is forgotten
+        (it was forged), so the real stream is not refused when it gets there."""
+        kept = [s for s in self.order if s < seq]
+        self.order = deque(kept, maxlen=self.order.maxlen)
+        self.seen = set(kept)
+        self.take(seq, t)
 
     def _remember(self, seq: int) -> None:
         if len(self.order) == self.order.maxlen:
