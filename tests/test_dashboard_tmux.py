@@ -17,11 +17,13 @@ from pathlib import Path
 
 import pytest
 import zenoh
+from conftest import wait_matching, wait_until
 from rich.console import Console
 
 from dashboards import live
+from swarm.config.scenario import load_scenario
 from swarm.net import keys
-from swarm.net.messages import Telemetry, Truth
+from swarm.net.messages import Telemetry, Truth, decode
 from swarm.net.transport import free_tcp_port, load_config, wait_for_router
 
 pytestmark = pytest.mark.zenoh
@@ -32,14 +34,6 @@ TMUX = shutil.which("tmux")
 
 def fresh_ns() -> str:
     return f"dash{uuid.uuid4().hex[:10]}"
-
-
-def wait_matching(publisher: zenoh.Publisher, timeout: float = 10.0) -> None:
-    deadline = time.monotonic() + timeout
-    while not publisher.matching_status.matching:
-        if time.monotonic() > deadline:
-            raise AssertionError(f"no subscriber for {publisher.key_expr} within {timeout} s")
-        time.sleep(0.02)
 
 
 def publish_swarm(endpoint: str, ns: str, seconds: float, stop: threading.Event,
@@ -54,7 +48,7 @@ def publish_swarm(endpoint: str, ns: str, seconds: float, stop: threading.Event,
         truth = s.declare_publisher(keys.truth_key(ns))
         tel = {rid: s.declare_publisher(keys.telemetry_key(ns, rid)) for rid in (1, 2)}
         bad = s.declare_publisher(keys.state_key(ns, 2))
-        wait_matching(truth)
+        wait_matching(truth, 10.0)
         bad.put(b"\xc1 not msgpack")
         t0 = time.monotonic()
         k = 0
@@ -69,7 +63,7 @@ def publish_swarm(endpoint: str, ns: str, seconds: float, stop: threading.Event,
             if lose_robot_at is not None and t > lose_robot_at and "r2" in tokens:
                 tokens.pop("r2").undeclare()
             k += 1
-            time.sleep(0.02)
+            time.sleep(0.02)                # the fake swarm's 50 Hz, not a wait
         for token in tokens.values():
             token.undeclare()
 
@@ -110,7 +104,10 @@ def test_dashboard_process_stops_on_a_signal(procs, zenoh_router, sig):
     ns = fresh_ns()
     proc = procs.swarm("dashboard", "--connect", zenoh_router.endpoint, "--ns", ns,
                        "--scenario", "paper_pool")
-    time.sleep(3.0)
+    conf = load_config(None, role="client", connect=[zenoh_router.endpoint])
+    with zenoh.open(conf) as s:                      # the dashboard is up: it subscribed
+        wait_matching(s.declare_publisher(keys.truth_key(ns)), 20.0,
+                      what="the dashboard's subscriber")
     assert proc.popen.poll() is None, proc.output()
     proc.signal(sig)
     assert proc.wait(timeout=10) == 0, proc.output()
@@ -139,62 +136,116 @@ def _parts(screen: list[str]) -> dict[str, list[str]]:
     }
 
 
+TABLE_HEADER = ["id", "mode", "ev", "upd", "red", "err", "m", "α°", "β°", "d", "m", "Δα°",
+                "last", "σ", "mm", "drop", "Δβ°", "ticks", "miss", "avoid"]
+"""The robot table's header at 100 columns, split on spaces (docs/DASHBOARD.md)."""
+
+
+def _glyph_cells(map_lines: list[str], glyph: str) -> list[tuple[int, int]]:
+    """(row, col) of ``glyph`` in the map's interior (borders and their legend excluded)."""
+    inner = [line[1:-1] for line in map_lines[1:-1]]
+    return [(r, c) for r, line in enumerate(inner) for c, ch in enumerate(line) if ch == glyph]
+
+
+def _expected_cell(x: float, y: float, tank, w: int, h: int) -> tuple[int, int]:
+    """Where a point of the tank must be on a w × h map of it: x to the right, y up."""
+    (x0, y0, _), (x1, y1, _) = tank
+    return (min(h - 1, int((y1 - y) / (y1 - y0) * h)), min(w - 1, int((x - x0) / (x1 - x0) * w)))
+
+
 @pytest.mark.skipif(TMUX is None, reason="tmux is not installed")
 def test_dashboard_in_tmux_follows_a_launched_swarm(procs, tmp_path):
+    """Kills: an empty map (the robots' glyphs are looked for inside the border, at the
+    cell of their true position), a map with x or y flipped or scaled wrong, a table row
+    showing another robot's or stale numbers (its ticks, ev and err m must be those of
+    one telemetry message of that robot from the last 2 s), and a frozen screen."""
     t_start = time.monotonic()
     endpoint = f"tcp/127.0.0.1:{free_tcp_port()}"
     ns = fresh_ns()
+    tank = load_scenario("paper_pool").tank
     sock = str(tmp_path / "tmux.sock")                 # a private tmux server
     session = "dash"
     launch = procs.swarm("launch", "paper_pool", "--headless", "--duration", "20",
                          "--listen", endpoint, "--ns", ns)
+    seen: list[tuple[float, object]] = []              # (monotonic s, Truth or Telemetry)
+
+    def observe(sample: zenoh.Sample) -> None:
+        seen.append((time.monotonic(), decode(sample.payload.to_bytes())))
 
     def tmux(*args: str) -> subprocess.CompletedProcess[str]:
         return subprocess.run([TMUX, "-u", "-S", sock, *args], capture_output=True,
                               text=True, timeout=10)
 
-    def capture() -> list[str]:
-        return tmux("capture-pane", "-p", "-t", session).stdout.split("\n")
+    def capture() -> tuple[float, list[str], float]:
+        before = time.monotonic()
+        screen = tmux("capture-pane", "-p", "-t", session).stdout.split("\n")
+        return before, screen, time.monotonic()
+
+    def shows_both(screen: list[str]) -> bool:
+        text = "\n".join(screen)
+        return "id mode" in text and all(
+            re.search(rf"^\s*{i} (cruise|avoid)\s+\d", text, re.M) for i in (1, 2))
 
     try:
         wait_for_router(endpoint, timeout=20)
-        cmd = " ".join(shlex.quote(a) for a in (
-            sys.executable, "-m", "swarm", "dashboard", "--connect", endpoint, "--ns", ns,
-            "--scenario", "paper_pool", "--duration", "40"))
-        made = tmux("new-session", "-d", "-s", session, "-x", "100", "-y", "30",
-                    "-c", str(REPO), cmd)
-        assert made.returncode == 0, made.stderr
-        # wait until both robots report (telemetry needs the parent's state)
-        first: list[str] = []
-        while time.monotonic() - t_start < 35:
-            screen = capture()
-            text = "\n".join(screen)
-            if "id mode" in text and re.search(r"^\s*2 (cruise|avoid)\s+\d", text, re.M):
-                first = screen
-                break
-            time.sleep(0.5)
-        assert first, "the dashboard never showed robot 2:\n" + "\n".join(capture()) + \
-            "\n" + launch.output()
-        time.sleep(3.0)
-        second = capture()
-        a, b = _parts(first), _parts(second)
-        for parts in (a, b):
+        conf = load_config(None, role="client", connect=[endpoint])
+        with zenoh.open(conf) as observer:
+            subs = [observer.declare_subscriber(k, observe) for k in (
+                keys.truth_key(ns), keys.telemetry_key(ns, 1), keys.telemetry_key(ns, 2))]
+            cmd = " ".join(shlex.quote(a) for a in (
+                sys.executable, "-m", "swarm", "dashboard", "--connect", endpoint, "--ns", ns,
+                "--scenario", "paper_pool", "--duration", "40"))
+            made = tmux("new-session", "-d", "-s", session, "-x", "100", "-y", "30",
+                        "-c", str(REPO), cmd)
+            assert made.returncode == 0, made.stderr
+            # wait until both robots report (telemetry needs the parent's state)
+            first = wait_until(lambda: (c := capture()) and shows_both(c[1]) and c, 35.0,
+                               what=lambda: "the dashboard showing robots 1 and 2:\n"
+                               + "\n".join(capture()[1]) + "\n" + launch.output())
+            a = _parts(first[1])
+            # then until the screen has moved on: simulation time, table, wire totals
+            second = wait_until(lambda: (c := capture()) and shows_both(c[1]) and all(
+                _numbers(x) != _numbers(y) for x, y in (
+                    (a["header"][0], _parts(c[1])["header"][0]),
+                    ("\n".join(a["table"][1:3]), "\n".join(_parts(c[1])["table"][1:3])),
+                    (next(line for line in a["wire"] if " truth " in line),
+                     next(line for line in _parts(c[1])["wire"] if " truth " in line)))) and c,
+                15.0, what="the dashboard's numbers moving")
+            for s_ in subs:
+                s_.undeclare()
+        for before, screen, after in (first, second):
+            parts = _parts(screen)
             body = "\n".join(parts["map"])
-            assert "paper_pool" in body and "1" in body and "2" in body and "O" in body
-            header = parts["table"][0]
-            for col in ("id", "mode", "ev", "upd", "err m", "α°", "ticks"):
-                assert col in header, "\n".join(first) + "\n----\n" + "\n".join(second)
-            rows = {int(r.split()[0]) for r in parts["table"][1:] if r.strip()}
-            assert {1, 2, 3} <= rows, parts["table"]
+            assert "paper_pool" in body and "O" in body
+            assert parts["table"][0].split() == TABLE_HEADER, parts["table"][0]
+            rows = {int(r.split()[0]): r.split() for r in parts["table"][1:] if r.strip()}
+            assert {1, 2, 3} <= set(rows), parts["table"]
             wire = "\n".join(parts["wire"])
             assert "msgs/s" in wire and "truth" in wire and "savings vs continuous" in wire
-        # the numbers move: simulation time, the table (ticks) and the wire totals
-        assert _numbers(a["header"][0]) != _numbers(b["header"][0])
-        assert _numbers("\n".join(a["table"][1:3])) != _numbers("\n".join(b["table"][1:3]))
-        truth_a = next(line for line in a["wire"] if " truth " in line)
-        truth_b = next(line for line in b["wire"] if " truth " in line)
-        assert _numbers(truth_a) != _numbers(truth_b)
-        assert float(_numbers(truth_b)[0]) > 10.0      # msgs/s of the 50 Hz truth
+            # the robots' glyphs, each at the cell of its true position at the time of
+            # the frame (a frame every 0.2 s: the truths of the last second bracket it)
+            inner_w = len(parts["map"][1]) - 2
+            inner_h = len(parts["map"]) - 2
+            truths = [m for ts, m in seen if isinstance(m, Truth) and before - 1.0 <= ts <= after]
+            assert truths
+            for rid in (1, 2):
+                cells = _glyph_cells(parts["map"], str(rid))
+                assert len(cells) == 1, (rid, cells, body)
+                (r, c), = cells
+                want = [_expected_cell(*m.p[m.ids.index(rid)][:2], tank, inner_w, inner_h)
+                        for m in truths]
+                assert any(abs(r - wr) <= 1 and abs(c - wc) <= 1 for wr, wc in want), (
+                    rid, (r, c), sorted(set(want)), body)
+                # its row shows one telemetry message of this robot, a recent one (the
+                # dashboard draws 5 frames/s, the robot sends telemetry at 5 Hz)
+                row = rows[rid]
+                recent = {m.ticks: m for ts, m in seen if isinstance(m, Telemetry)
+                          and m.id == rid and before - 2.0 <= ts <= after}
+                ticks = int(row[14])
+                assert ticks in recent, (rid, row, sorted(recent))
+                sent = recent[ticks]
+                assert int(row[2]) == sent.events and row[5] == f"{sent.err:.3f}", (
+                    rid, row, sent)
     finally:
         tmux("kill-session", "-t", session)
         tmux("kill-server")
