@@ -9,7 +9,12 @@ import time
 from pathlib import Path
 
 import pytest
+import zenoh
 from launched import LaunchedSwarm
+
+from swarm.net import keys
+from swarm.net.messages import decode
+from swarm.net.transport import free_tcp_port, load_config
 
 pytestmark = [pytest.mark.zenoh, pytest.mark.slow]
 
@@ -67,23 +72,48 @@ def _summary_line(log: Path) -> dict:
 
 def test_killed_parent_children_reattach_and_robot_rejoins(tmp_path: Path) -> None:
     """SIGKILL robot 1 (robot 2's parent): robot 2 follows the leader through the composed
-    link within 0.5 s, robot 1 is restarted and back at its place within 10 s, no contact."""
-    swarm, out = _start(tmp_path)
-    swarm.wait_sim(7.5)
-    os.kill(swarm.pids["robot1"], signal.SIGKILL)
-    killed = time.time()
-    s = _finish(swarm, out)
+    link within 0.5 s of the kill (the re-attachment's own time, not the token loss's),
+    keeps its place meanwhile (its link error, in its telemetry, stays below 0.15 m),
+    robot 1 is restarted and back at its place within 6 s of its start, no contact.
+
+    Kills: a child that keeps following the dead parent (no re-attachment), one that
+    re-attaches late (on the lease, 2 s, instead of the token), one that re-attaches
+    without the composed link (it would head for the leader: error ~ the link length,
+    0.8 m), and a restarted robot that does not rejoin."""
+    port = free_tcp_port()
+    ns = f"reatt{os.getpid()}"
+    endpoint = f"tcp/127.0.0.1:{port}"
+    errs: list[tuple[float, float]] = []           # (wall s, robot 2's link error, m)
+    conf = load_config(None, role="client", connect=[endpoint])
+    swarm, out = _start(tmp_path, "--listen", endpoint, "--ns", ns)
+    try:
+        with zenoh.open(conf) as session:
+            sub = session.declare_subscriber(keys.telemetry_key(ns, 2), lambda s: errs.append(
+                (time.time(), decode(s.payload.to_bytes(), "telemetry").err)))
+            swarm.wait_sim(7.5)
+            os.kill(swarm.pids["robot1"], signal.SIGKILL)
+            killed = time.time()
+            s = _finish(swarm, out)
+            sub.undeclare()
+    finally:
+        swarm.kill()
     assert s["collisions"] == 0
     assert [r["name"] for r in s["restarts"]] == ["robot1"]
     logdir = Path(s["logdir"])
     child = _summary_line(logdir / "robot2.log")
-    follow = [r["follow"] for r in child["reattachments"]]
-    assert follow[:2] == [3, 1], child["reattachments"]      # leader, then back to robot 1
-    detected = child["reattachments"][0]["parent_lost_wall"] - killed
+    reatt = child["reattachments"]
+    follow = [r["follow"] for r in reatt]
+    assert follow[:2] == [3, 1], reatt                        # leader, then back to robot 1
+    detected = reatt[0]["parent_lost_wall"] - killed
     assert 0.0 <= detected < 0.5, detected
+    switched = reatt[0]["wall"] - killed                      # when it followed the leader
+    assert detected <= switched < 0.5, switched
+    during = [e for w, e in errs if reatt[0]["wall"] <= w <= reatt[1]["wall"]]
+    assert len(during) >= 5, (len(during), reatt)             # telemetry at 5 Hz meanwhile
+    assert max(during) < 0.15, during
     back = _summary_line(logdir / "robot1.log")                # the restarted process
     assert back["rejoined_t"] is not None
-    assert back["rejoined_t"] - back["started_t"] < 10.0, back
+    assert back["rejoined_t"] - back["started_t"] < 6.0, back  # 3.1 s measured, idle machine
     for rid, r in s["robots"].items():
         assert r["final_error_m"] < 0.1, (rid, r)
 
