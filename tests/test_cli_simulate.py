@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 import swarm.config.scenario as scenario_mod
@@ -25,13 +26,21 @@ def swarm(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[st
 
 
 @pytest.fixture(scope="module")
-def summary(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
-    out = tmp_path_factory.mktemp("cli") / "run.json"
-    proc = swarm("simulate", "paper_pool", "--json", str(out), "--quiet")
+def run_files(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    """One ``swarm simulate`` run: its JSON summary and its per-tick trace."""
+    d = tmp_path_factory.mktemp("cli")
+    out, trace = d / "run.json", d / "trace.npz"
+    proc = swarm("simulate", "paper_pool", "--json", str(out), "--trace", str(trace),
+                 "--quiet")
     assert proc.returncode == 0, proc.stderr
     assert "Traceback" not in proc.stderr
     assert proc.stdout.strip() == ""                      # --quiet: no table, no bar
-    return json.loads(out.read_text())
+    return out, trace
+
+
+@pytest.fixture(scope="module")
+def summary(run_files: tuple[Path, Path]) -> dict[str, Any]:
+    return json.loads(run_files[0].read_text())
 
 
 def test_json_layout(summary: dict[str, Any]) -> None:
@@ -54,13 +63,25 @@ def test_json_layout(summary: dict[str, Any]) -> None:
             assert isinstance(r[key], int) and r[key] >= 0
 
 
-def test_json_counts_are_consistent(summary: dict[str, Any]) -> None:
+def test_json_counts_match_the_runs_own_trace(summary: dict[str, Any],
+                                              run_files: tuple[Path, Path]) -> None:
+    """The counts of the JSON against the same run's per-tick trace, which records each
+    tick's decision (event fired, avoidance mode) apart from the controller's counters.
+    Kills: an inflated or deflated event / avoidance count in the summary, updates that
+    are not the ticks on which the robot published, a tick count off by one."""
+    tr = np.load(run_files[1])
+    ids = [int(i) for i in tr["ids"]]
     n_ticks = round(summary["duration_s"] * summary["tick_hz"])
+    assert len(tr["t"]) == n_ticks
     for rid, r in summary["robots"].items():
+        col = ids.index(int(rid))
+        event, mode = tr["event"][:, col].astype(bool), tr["mode"][:, col].astype(bool)
         assert r["ticks"] == n_ticks, rid
-        assert r["updates"] == r["events"] + r["avoidance_ticks"], rid
-        assert r["reduction"] == pytest.approx(1.0 - r["updates"] / r["ticks"], abs=1e-12), rid
-        assert 0.0 <= r["reduction"] <= 1.0
+        assert r["events"] == int(event.sum()) > 0, rid
+        assert r["avoidance_ticks"] == int(mode.sum()), rid
+        assert r["updates"] == int((event | mode).sum()), rid
+        assert r["reduction"] == pytest.approx(1.0 - (event | mode).sum() / n_ticks,
+                                               abs=1e-12), rid
 
 
 def test_json_matches_scenario(summary: dict[str, Any]) -> None:

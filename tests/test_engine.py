@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from simulator.engine import Engine
+from simulator.engine import Engine, RunResult
 from swarm.config.scenario import load_scenario, parse_scenario
 
 H = math.sqrt(0.5)
@@ -109,26 +109,36 @@ def test_determinism_same_seed_same_summary(name: str, duration: float | None) -
 
 
 @pytest.fixture(scope="module")
-def paper_sim_event() -> dict[str, Any]:
-    return Engine(load_scenario("paper_sim"), "event").run().summary
+def paper_sim_event() -> RunResult:
+    return Engine(load_scenario("paper_sim"), "event", trace=True).run()
 
 
 @pytest.fixture(scope="module")
-def paper_sim_continuous() -> dict[str, Any]:
-    return Engine(load_scenario("paper_sim"), "continuous").run().summary
+def paper_sim_continuous() -> RunResult:
+    return Engine(load_scenario("paper_sim"), "continuous", trace=True).run()
 
 
-def _check_counts(summary: dict[str, Any]) -> None:
+def _check_counts(result: RunResult) -> None:
+    """The summary's counts against the run's trace, which records each tick's decision
+    (event, avoidance mode) apart from the controller's counters. Kills: an inflated or
+    deflated event or avoidance count, updates other than the ticks with a broadcast."""
+    summary, tr = result.summary, result.trace
+    assert tr is not None
     n_ticks = round(summary["duration_s"] * summary["tick_hz"])
-    for r in summary["robots"].values():
+    event, mode = np.array(tr.event, dtype=bool), np.array(tr.mode, dtype=bool)
+    assert event.shape[0] == n_ticks
+    for rid, r in summary["robots"].items():
+        col = tr.ids.index(int(rid))
         assert r["ticks"] == n_ticks
-        assert r["updates"] == r["events"] + r["avoidance_ticks"]
-        assert r["reduction"] == pytest.approx(1.0 - r["updates"] / r["ticks"])
+        assert r["events"] == int(event[:, col].sum())
+        assert r["avoidance_ticks"] == int(mode[:, col].sum())
+        assert r["updates"] == int((event[:, col] | mode[:, col]).sum())
+        assert r["reduction"] == pytest.approx(1.0 - r["updates"] / n_ticks)
 
 
-def test_paper_sim_event(paper_sim_event: dict[str, Any]) -> None:
-    s = paper_sim_event
-    _check_counts(s)
+def test_paper_sim_event(paper_sim_event: RunResult) -> None:
+    _check_counts(paper_sim_event)
+    s = paper_sim_event.summary
     assert s["collisions"] == 0
     assert s["min_clearance_m"] > 0.0
     assert {"sphere_a", "sphere_b"} <= set(s["obstacles_triggering_avoidance"])
@@ -137,9 +147,9 @@ def test_paper_sim_event(paper_sim_event: dict[str, Any]) -> None:
         assert r["rms_error_last10pct_m"] < 0.05, rid
 
 
-def test_paper_sim_continuous_has_no_reduction(paper_sim_continuous: dict[str, Any]) -> None:
-    s = paper_sim_continuous
-    _check_counts(s)
+def test_paper_sim_continuous_has_no_reduction(paper_sim_continuous: RunResult) -> None:
+    _check_counts(paper_sim_continuous)
+    s = paper_sim_continuous.summary
     for r in s["robots"].values():
         assert r["reduction"] == 0.0
         assert r["updates"] == r["ticks"]
@@ -150,8 +160,9 @@ def test_paper_sim_continuous_has_no_reduction(paper_sim_continuous: dict[str, A
 def test_paper_sim_periodic_event_count(period: float) -> None:
     sc = load_scenario("paper_sim")
     duration = 15.0                                        # open water: no obstacle yet
-    s = Engine(sc, f"periodic:{period}").run(duration).summary
-    _check_counts(s)
+    result = Engine(sc, f"periodic:{period}", trace=True).run(duration)
+    _check_counts(result)
+    s = result.summary
     assert s["trigger"] == "periodic"
     for r in s["robots"].values():
         assert r["avoidance_ticks"] == 0

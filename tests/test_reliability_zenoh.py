@@ -73,7 +73,7 @@ def _summary_line(log: Path) -> dict:
 def test_killed_parent_children_reattach_and_robot_rejoins(tmp_path: Path) -> None:
     """SIGKILL robot 1 (robot 2's parent): robot 2 follows the leader through the composed
     link within 0.5 s of the kill (the re-attachment's own time, not the token loss's),
-    keeps its place meanwhile (its link error, in its telemetry, stays below 0.15 m),
+    keeps its place meanwhile (its link error, in its telemetry, stays below 0.25 m),
     robot 1 is restarted and back at its place within 6 s of its start, no contact.
 
     Kills: a child that keeps following the dead parent (no re-attachment), one that
@@ -110,7 +110,7 @@ def test_killed_parent_children_reattach_and_robot_rejoins(tmp_path: Path) -> No
     assert detected <= switched < 0.5, switched
     during = [e for w, e in errs if reatt[0]["wall"] <= w <= reatt[1]["wall"]]
     assert len(during) >= 5, (len(during), reatt)             # telemetry at 5 Hz meanwhile
-    assert max(during) < 0.15, during
+    assert max(during) < 0.25, during              # 0.10 measured; without the composed link ~0.8
     back = _summary_line(logdir / "robot1.log")                # the restarted process
     assert back["rejoined_t"] is not None
     assert back["rejoined_t"] - back["started_t"] < 6.0, back  # 3.1 s measured, idle machine
