@@ -17,7 +17,12 @@ import time
 from pathlib import Path
 
 import pytest
+import zenoh
+from conftest import wait_until
 from launched import LaunchedSwarm
+
+from swarm.net import keys
+from swarm.net.transport import load_config
 
 pytestmark = pytest.mark.zenoh
 
@@ -35,6 +40,10 @@ def _alive(pid: int) -> bool:
     except OSError:
         return False
     return state != "Z"
+
+
+def _cmdline(pid: int) -> list[str]:
+    return Path(f"/proc/{pid}/cmdline").read_text().split("\0")
 
 
 def _launch(tmp_path: Path, *args: str, timeout: float = LAUNCH_TIMEOUT) -> dict:
@@ -58,11 +67,14 @@ def test_pool_swarm_runs_one_process_per_robot_and_converges(tmp_path: Path) -> 
     assert s["collisions"] == 0
     assert s["deaths"] == []
     for rid, r in s["robots"].items():
-        # The listener's counts agree with the robot's own counters within 1 %.
+        # The listener's counts are the robot's own counters, exactly: the wire monitor
+        # subscribes before any robot starts and stops after the last one ended, and
+        # Zenoh over TCP loses nothing meanwhile. Kills: an off-by-one in either count
+        # (the first or the last message not counted, a keep-alive counted twice).
         for kind in ("state", "cmd"):
             seen, own = r[f"{kind}_msgs"], r[f"own_{kind}_msgs"]
             assert own > 0, (rid, kind)
-            assert abs(seen - own) <= 0.01 * own + 1, (rid, kind, seen, own)
+            assert seen == own, (rid, kind, seen, own)
         assert r["reduction"] > 0.5, (rid, r)
         assert r["final_error_m"] < 0.1, (rid, r)
     assert s["wire"]["camera"]["msgs"] > 0
@@ -75,9 +87,11 @@ def test_continuous_trigger_sends_state_every_tick(tmp_path: Path) -> None:
         # Against the control ticks the robot ran; a loaded machine may make a process
         # skip ticks it is late for, which the summary reports separately.
         # Ticks before its first camera fix and its parent's first state it only waits.
+        # Every tick it ran with a position and a parent state, it published (and the
+        # wire monitor saw each one).
         ran = r["executed_ticks"] - r["waiting_ticks"]
         assert r["waiting_ticks"] <= 0.05 * r["ticks"], (rid, r)
-        assert abs(r["state_msgs"] - ran) <= 0.02 * ran, (rid, r)
+        assert r["state_msgs"] == r["own_state_msgs"] == ran, (rid, r)
         assert r["missed_ticks"] <= 0.1 * r["ticks"], (rid, r)
         assert r["reduction"] < 0.15
 
@@ -134,10 +148,16 @@ def test_sigterm_to_launcher_stops_every_child(tmp_path: Path) -> None:
             m = re.match(r"launch: started (\S+) \(pid (\d+)\)", proc.stderr.readline())
             if m:
                 pids[m.group(1)] = int(m.group(2))
-        time.sleep(3.0)
+        # the robots run: their liveliness tokens are up (each declares its own)
+        ns = re.search(r"--ns (\S+)", " ".join(_cmdline(pids["robot2"]))).group(1)
+        endpoint = re.search(r"--connect (\S+)", " ".join(_cmdline(pids["robot2"]))).group(1)
+        with zenoh.open(load_config(None, role="client", connect=[endpoint])) as session:
+            wait_until(lambda: len(list(session.liveliness().get(
+                keys.alive_key(ns, "robot", "*"), timeout=1.0))) == 2, 60.0,
+                what="both robots' liveliness tokens")
         proc.send_signal(signal.SIGTERM)
         proc.wait(timeout=30)
-        time.sleep(0.2)
+        # every child has exited by the time the launcher has (it waits for them)
         left = [n for n, p in pids.items() if _alive(p)]
         assert left == [], f"left behind: {left}"
     finally:
