@@ -8,7 +8,16 @@ import cv2
 import numpy as np
 import pytest
 
-from dashboards.report import FIGURES, figure_comparison, load, write_report, write_video
+from dashboards.report import (
+    FIGURES,
+    figure_comparison,
+    figure_formation_error,
+    figure_trajectories,
+    figure_trigger_intervals,
+    load,
+    write_report,
+    write_video,
+)
 from simulator.engine import Engine
 from simulator.recording import write_engine_bag
 from swarm.cli import main
@@ -21,13 +30,18 @@ MIN_COLOURFUL_PX = 2000  # pixels whose channels differ by > 30 (the data lines)
 
 
 @pytest.fixture(scope="module")
-def sim_bags(tmp_path_factory) -> tuple[Path, Path]:
-    """paper_sim, event-triggered (first 46 s: both obstacles passed) and continuous
-    (first 10 s)."""
+def event_trace():
+    """paper_sim, event-triggered, first 46 s (both obstacles passed): the engine's trace."""
+    return Engine(load_scenario("paper_sim"), trace=True).run(46.0).trace
+
+
+@pytest.fixture(scope="module")
+def sim_bags(tmp_path_factory, event_trace) -> tuple[Path, Path]:
+    """The recordings of that run and of a continuous one (first 10 s)."""
     out = tmp_path_factory.mktemp("bags")
     sc = load_scenario("paper_sim")
     event, continuous = out / "event.bag", out / "continuous.bag"
-    write_engine_bag(event, sc, Engine(sc, trace=True).run(46.0).trace)
+    write_engine_bag(event, sc, event_trace)
     write_engine_bag(continuous, sc, Engine(sc, "continuous", trace=True).run(10.0).trace)
     return event, continuous
 
@@ -54,6 +68,59 @@ def test_report_writes_the_four_figures(sim_bags, tmp_path: Path) -> None:
     for name in FIGURES:
         _check_png(tmp_path / "fig" / name)
     assert not (tmp_path / "fig" / "comparison.png").exists()
+
+
+def _line(ax, label_start: str):
+    lines = [ln for ln in ax.get_lines() if str(ln.get_label()).startswith(label_start)]
+    assert len(lines) == 1, (label_start, [ln.get_label() for ln in ax.get_lines()])
+    return np.asarray(lines[0].get_xdata(), float), np.asarray(lines[0].get_ydata(), float)
+
+
+def test_figures_plot_the_run_they_were_recorded_from(event_data, event_trace) -> None:
+    """The data drawn in Figs. 10-12, read back from the matplotlib artists, against the
+    engine trace that was recorded (not against the recording: a loader or figure bug
+    that shifts, drops or swaps data would agree with itself). Kills: robots' columns
+    swapped, x/y swapped, the error of one robot drawn for another, telemetry's times
+    shifted by a tick, a state message lost or counted twice in the intervals, the
+    avoidance ticks drawn as cruise events."""
+    tr = event_trace.arrays()
+    ids = [int(i) for i in tr["ids"]]                 # leader first
+    t, p, err = tr["t"], tr["p"], tr["err"]
+    event, mode = tr["event"].astype(bool), tr["mode"].astype(bool)
+    # Fig. 10: each robot's path is its true position, every tick
+    fig = figure_trajectories(event_data)
+    ax = fig.axes[-1]                                 # the top view
+    for rid in (1, 2, 3):
+        x, y = _line(ax, f"robot {rid}")
+        assert np.allclose(x, p[:, ids.index(rid), 0]) and np.allclose(y, p[:, ids.index(rid), 1])
+    # Fig. 11: the formation error, at the telemetry instants (every 20th tick at 100 Hz)
+    fig = figure_formation_error(event_data)
+    for rid in (1, 2, 3):
+        x, y = _line(fig.axes[0], f"robot {rid} ")
+        k = np.searchsorted(t, x)
+        assert len(x) > 100 and np.allclose(t[k], x, atol=1e-9)
+        assert np.allclose(y, err[k, ids.index(rid)], atol=1e-12)
+    # Fig. 12: one point per state message after the first: cruise points at the
+    # robot's cruise events, avoidance marks at its avoidance ticks
+    fig = figure_trigger_intervals(event_data)
+    for ax, rid in zip(fig.axes, (1, 2, 3)):
+        c = ids.index(rid)
+        sent = t[event[:, c] | mode[:, c]]
+        pts = [ln for ln in ax.get_lines() if ln.get_marker() == "o"]
+        marks = [ln for ln in ax.get_lines() if ln.get_marker() == "|"]
+        assert len(pts) == 1 and len(marks) == 1, ax.get_lines()
+        cruise_t = np.asarray(pts[0].get_xdata(), float)
+        cruise_dt = np.asarray(pts[0].get_ydata(), float)
+        avoid_t = np.asarray(marks[0].get_xdata(), float)
+        want_cruise = t[event[:, c] & ~mode[:, c]]
+        want_cruise = want_cruise[want_cruise > sent[0]]
+        assert np.allclose(cruise_t, want_cruise)
+        prev = sent[np.searchsorted(sent, cruise_t) - 1]
+        assert np.allclose(cruise_dt, cruise_t - prev)
+        want_avoid = t[mode[:, c]]
+        assert np.allclose(avoid_t, want_avoid[want_avoid > sent[0]])
+        assert len(avoid_t) > 0 if rid in (1, 3) else len(avoid_t) == 0
+        assert f"{len(sent)} state messages" in ax.get_title(loc="left")
 
 
 def test_report_comparison(sim_bags, event_data, tmp_path: Path) -> None:
