@@ -17,8 +17,9 @@ Waiting
 -------
 :func:`wait_until` polls a condition until it holds, failing the test after a bound;
 :func:`wait_matching` waits until a Zenoh publisher (or querier) has a matching
-subscriber (queryable), so that what it puts next is routed. Tests wait for conditions,
-never for a fixed time.
+subscriber (queryable), so that what it puts next is routed; :func:`holds_for` watches
+that something that must not happen does not, for a bounded time. Tests wait for
+conditions, never for a fixed time.
 
 Every wait is bounded (:data:`PROCESS_TIMEOUT`): a test that starts processes fails,
 it never hangs.
@@ -59,6 +60,21 @@ def wait_until(condition: Callable[[], T], timeout: float = PROCESS_TIMEOUT, *,
         if time.monotonic() > deadline:
             name = what() if callable(what) else what
             pytest.fail(f"{name}: not true within {timeout} s (last value {value!r})")
+        time.sleep(interval)
+
+
+def holds_for(condition: Callable[[], object], duration: float, *,
+              what: str | Callable[[], str] = "condition", interval: float = 0.01) -> None:
+    """Check that ``condition()`` stays truthy for ``duration`` s, failing the test the
+    moment it does not. For what must *not* happen (a denied put arriving): there is no
+    event to wait for, so the test watches for a bounded time instead."""
+    deadline = time.monotonic() + duration
+    while True:
+        if not condition():
+            name = what() if callable(what) else what
+            pytest.fail(f"{name}: stopped holding within {duration} s")
+        if time.monotonic() > deadline:
+            return
         time.sleep(interval)
 
 

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import pytest
 import zenoh
+from conftest import holds_for, wait_matching, wait_until
 
 from swarm.config.scenario import load_scenario
 from swarm.net import keys
@@ -38,7 +39,7 @@ SCRIPTS = ROOT / "scripts"
 SCENARIO = "paper_pool"
 USERS = ["physics", "camera", "leader", "robot1", "robot2", "wire", "dashboard", "record"]
 DURATION = 12.0     # simulated s of the full-swarm runs
-SETTLE = 0.5        # s for declarations to reach the router before a put
+QUIET = 0.3         # s a listener is watched for denied samples after a fence arrived
 
 
 def run_script(name: str, *args: str) -> subprocess.CompletedProcess[str]:
@@ -121,15 +122,16 @@ def start_secure_router(procs, dep: Deployment) -> SecureRouter:
     # the certificate names localhost (and 127.0.0.1); clients verify it
     router = SecureRouter(dep, f"{proto}/localhost:{port}" if dep.tls
                           else f"tcp/127.0.0.1:{port}")
-    deadline = time.monotonic() + 20.0
-    while True:   # wait_for_router() has no credentials: poll with the wire's
+    def answers() -> bool:   # wait_for_router() has no credentials: try with the wire's
         try:
             zenoh.open(router.config("wire")).close()
-            return router
+            return True
         except zenoh.ZError:
-            if time.monotonic() > deadline:
-                pytest.fail(f"secured router not answering:\n{proc.output()}")
-            time.sleep(0.1)
+            return False
+
+    wait_until(answers, 20.0, interval=0.1,
+               what=lambda: f"secured router answering:\n{proc.output()}")
+    return router
 
 
 @contextmanager
@@ -167,9 +169,9 @@ class Collector:
         return {p for _, p, _ in self.samples}
 
     def wait_for(self, expected: set[str], timeout: float = 5.0) -> None:
-        deadline = time.monotonic() + timeout
-        while not expected <= self.payloads() and time.monotonic() < deadline:
-            time.sleep(0.02)
+        """Wait until every payload of ``expected`` arrived (the test fails if not)."""
+        wait_until(lambda: expected <= self.payloads(), timeout,
+                   what=lambda: f"payloads {sorted(expected - self.payloads())} arriving")
 
 
 # --------------------------------------------------------------------------------------
@@ -244,11 +246,10 @@ def test_no_credentials_cannot_connect(secure_router: SecureRouter) -> None:
     peer = load_config(None, role="client", connect=[secure_router.endpoint])
     peer.insert_json5("mode", '"peer"')
     peer_session = secure_router.open_raw(peer)
-    time.sleep(1.0)
-    assert list(peer_session.info.routers_zid()) == []
+    holds_for(lambda: list(peer_session.info.routers_zid()) == [], 1.0,
+              what="the peer without credentials having no router")
     peer_session.put(dep.key("robot/1/cmd"), "peer")
-    time.sleep(SETTLE)
-    assert got.samples == []
+    holds_for(lambda: got.samples == [], QUIET, what="nothing from the peer")
     wrong = secure_router.config("robot1")
     wrong.insert_json5("transport/auth/usrpwd/password", json.dumps("not-the-password"))
     with pytest.raises(zenoh.ZError):
@@ -273,15 +274,17 @@ def test_dashboard_cannot_make_a_robot_move(secure_router: SecureRouter) -> None
     dashboard = secure_router.open("dashboard")
     robot1 = secure_router.open("robot1")
     pub = dashboard.declare_publisher(cmd)
-    time.sleep(SETTLE)
+    fence = robot1.declare_publisher(cmd)
+    wait_matching(pub, 10.0, what="physics' cmd subscriber, seen by the dashboard")
+    wait_matching(fence, 10.0, what="physics' cmd subscriber, seen by robot 1")
     for i in range(20):
         pub.put(f"dashboard-pub-{i}")
         dashboard.put(cmd, f"dashboard-put-{i}")
         dashboard.delete(cmd)
-    robot1.put(cmd, "robot1-fence")
+    fence.put("robot1-fence")
     got.wait_for({"robot1-fence"})
-    time.sleep(0.3)
-    assert got.payloads() == {"robot1-fence"}, got.samples
+    holds_for(lambda: got.payloads() == {"robot1-fence"}, QUIET,
+              what=lambda: f"only robot 1's command arriving ({got.samples})")
     assert all(kind == "SampleKind.PUT" for _, _, kind in got.samples)
     sub.undeclare()
 
@@ -298,16 +301,20 @@ def test_robot2_cannot_publish_robot1_state(secure_router: SecureRouter) -> None
     secure_router.open("physics").declare_subscriber(keys.state_key(dep.ns, keys.ANY),
                                                      physics_got)
     robot1 = secure_router.open("robot1")
-    time.sleep(SETTLE)
-    robot2.declare_publisher(state).put("forged-pub")
+    forger, own = robot2.declare_publisher(state), robot2.declare_publisher(
+        dep.key("robot/2/state"))
+    real = robot1.declare_publisher(state)
+    for pub in (forger, own, real):
+        wait_matching(pub, 10.0)
+    forger.put("forged-pub")
     robot2.put(state, "forged-put")
-    robot2.put(dep.key("robot/2/state"), "robot2-own")
-    robot1.put(state, "robot1-real")
+    own.put("robot2-own")
+    real.put("robot1-real")
     got.wait_for({"robot1-real"})
     physics_got.wait_for({"robot1-real", "robot2-own"})
-    time.sleep(0.3)
-    assert got.payloads() == {"robot1-real"}
-    assert physics_got.payloads() == {"robot1-real", "robot2-own"}
+    holds_for(lambda: got.payloads() == {"robot1-real"}
+              and physics_got.payloads() == {"robot1-real", "robot2-own"}, QUIET,
+              what=lambda: f"no forged state arriving ({got.samples}, {physics_got.samples})")
 
 
 def expected_puts(ns: str) -> dict[str, set[str]]:
@@ -340,7 +347,8 @@ def test_policy_matrix(secure_router: SecureRouter) -> None:
     secure_router.open("wire").declare_subscriber("swarm/**", outside)
     sessions = {u: secure_router.open(u) for u in USERS}
     pubs = {(u, t): s.declare_publisher(t) for u, s in sessions.items() for t in targets}
-    time.sleep(SETTLE)
+    for pub in pubs.values():         # both listeners' subscriptions reached the router
+        wait_matching(pub, 10.0)
     allowed = set()
     for user, session in sessions.items():
         for target in targets:
@@ -350,7 +358,8 @@ def test_policy_matrix(secure_router: SecureRouter) -> None:
                 allowed |= {f"{user}|{target}|put", f"{user}|{target}|pub"}
     for got in listeners.values():
         got.wait_for(allowed)
-    time.sleep(0.5)
+    holds_for(lambda: all(got.payloads() <= allowed for got in listeners.values()), QUIET,
+              what="no denied put arriving")
     for who, got in listeners.items():
         extra = got.payloads() - allowed
         missing = allowed - got.payloads()
@@ -367,11 +376,12 @@ def test_only_physics_answers_the_clock(secure_router: SecureRouter) -> None:
         s.declare_queryable(clock, lambda q, u=user: q.reply(clock, f"fake-{u}"))
         s.declare_queryable(state1, lambda q, u=user: q.reply(state1, f"fake-{u}"))
     wire = secure_router.open("wire")
-    time.sleep(SETTLE)
+    # (the forged queryables' declarations are denied at the router: nothing to wait for)
     assert [r for r in wire.get(clock, timeout=1.0) if r.ok is not None] == []
     secure_router.open("physics").declare_queryable(clock, lambda q: q.reply(clock, "real"))
     secure_router.open("robot1").declare_queryable(state1, lambda q: q.reply(state1, "r1"))
-    time.sleep(SETTLE)
+    for key in (clock, state1):       # the real queryables reached the router
+        wait_matching(wire.declare_querier(key), 10.0, what=f"a queryable on {key}")
     replies = [r.ok.payload.to_string() for r in wire.get(clock, timeout=2.0)
                if r.ok is not None]
     assert replies == ["real"]
@@ -385,26 +395,30 @@ def test_liveliness_tokens_cannot_be_forged(secure_router: SecureRouter) -> None
     the robot: only robot 1 may hold robot 1's token."""
     dep = secure_router.dep
     alive = Collector()
-    secure_router.open("physics").liveliness().declare_subscriber(
+    physics = secure_router.open("physics")
+    physics.liveliness().declare_subscriber(
         keys.alive_key(dep.ns, "robot", keys.ANY), alive, history=True)
-    time.sleep(SETTLE)
+    # the subscription reached the router: a token physics may declare is seen
+    fence = physics.liveliness().declare_token(keys.alive_key(dep.ns, "physics", 0))
+    watch = secure_router.open("wire")
+    wait_until(lambda: list(watch.liveliness().get(keys.alive_key(dep.ns, "physics", 0),
+                                                   timeout=1.0)), 10.0,
+               what="physics' token at the router")
     # (kept referenced: a token is withdrawn when its Python object is collected)
     forged = [secure_router.open(user).liveliness().declare_token(
         keys.alive_key(dep.ns, "robot", 1)) for user in ("dashboard", "robot2", "leader")]
-    time.sleep(1.0)
-    assert alive.samples == []
+    holds_for(lambda: alive.samples == [], 1.0, what="no forged token arriving")
     token = secure_router.open("robot1").liveliness().declare_token(
         keys.alive_key(dep.ns, "robot", 1))
-    deadline = time.monotonic() + 5.0
-    while not alive.samples and time.monotonic() < deadline:
-        time.sleep(0.02)
-    time.sleep(0.3)
+    wait_until(lambda: alive.samples, 5.0, what="robot 1's token")
+    holds_for(lambda: len(alive.samples) == 1, QUIET, what="one token event")
     assert [(k, kind) for k, _, kind in alive.samples] == [
         (keys.alive_key(dep.ns, "robot", 1), "SampleKind.PUT")], alive.samples
     for t in forged:      # withdrawing a forged token does not delete robot 1's
         t.undeclare()
-    time.sleep(0.5)
-    assert len(alive.samples) == 1, alive.samples
+    holds_for(lambda: len(alive.samples) == 1, 0.5,
+              what=lambda: f"robot 1's token staying ({alive.samples})")
+    fence.undeclare()
     token.undeclare()
 
 
@@ -433,14 +447,20 @@ def test_tls_needs_a_client_certificate(tls_router: SecureRouter) -> None:
     tls_router.open("physics").declare_subscriber(keys.all_keys(dep.ns), got)
     dashboard = tls_router.open("dashboard")
     robot1 = tls_router.open("robot1")
-    time.sleep(SETTLE)
-    for session, tag in ((mixed_session, "mixed"), (dashboard, "dashboard")):
-        for target in ("robot/1/cmd", "robot/1/state", "robot/2/state"):
-            session.put(dep.key(target), tag)
-    robot1.put(dep.key("robot/1/cmd"), "robot1")
+    pubs = {(tag, target): session.declare_publisher(dep.key(target))
+            for session, tag in ((mixed_session, "mixed"), (dashboard, "dashboard"))
+            for target in ("robot/1/cmd", "robot/1/state", "robot/2/state")}
+    fence = robot1.declare_publisher(dep.key("robot/1/cmd"))
+    # (the mixed identity is no subject of the policy: it is told of no subscriber, but
+    # the router knows physics' once robot 1 and the dashboard see it)
+    for pub in (*(p for (tag, _), p in pubs.items() if tag == "dashboard"), fence):
+        wait_matching(pub, 10.0)
+    for (tag, _target), pub in pubs.items():
+        pub.put(tag)
+    fence.put("robot1")
     got.wait_for({"robot1"})
-    time.sleep(0.3)
-    assert got.payloads() == {"robot1"}, got.samples
+    holds_for(lambda: got.payloads() == {"robot1"}, QUIET,
+              what=lambda: f"only robot 1's put arriving ({got.samples})")
 
 
 # --------------------------------------------------------------------------------------
