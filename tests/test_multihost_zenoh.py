@@ -19,6 +19,7 @@ from pathlib import Path
 
 import pytest
 import zenoh
+from conftest import wait_until
 
 from swarm.net.transport import free_tcp_port, load_config, wait_for_router
 from swarm.ops import compose
@@ -54,12 +55,13 @@ def wait_for_link(ep_a: str, ep_b: str, timeout: float = 20.0) -> None:
     with zenoh.open(load_config(None, role="client", connect=[ep_a])) as a, \
             zenoh.open(load_config(None, role="client", connect=[ep_b])) as b:
         a.declare_subscriber(key, lambda s: got.append(s.payload.to_string()))
-        deadline = time.monotonic() + timeout
-        while not got:
-            if time.monotonic() > deadline:
-                pytest.fail(f"routers {ep_a} and {ep_b} did not join within {timeout} s")
+
+        def pinged() -> bool:
             b.put(key, "ping")
-            time.sleep(0.1)
+            return bool(got)
+
+        wait_until(pinged, timeout, interval=0.1,
+                   what=f"routers {ep_a} and {ep_b} joining (a ping from B reaching A)")
 
 
 def test_router_configs_join_each_other() -> None:

@@ -124,7 +124,7 @@ def test_hung_robot_is_stopped_by_the_physics_watchdog(tmp_path: Path) -> None:
     swarm, out = _start(tmp_path)
     swarm.wait_sim(7.5)
     os.kill(swarm.pids["robot2"], signal.SIGSTOP)
-    time.sleep(5.0)
+    swarm.wait_sim(7.5 + 5.0 * swarm.speed)         # the fault: frozen for 5 s (wall)
     os.kill(swarm.pids["robot2"], signal.SIGCONT)
     s = _finish(swarm, out)
     assert s["watchdog_stops"] >= 1

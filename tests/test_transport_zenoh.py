@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 import zenoh
+from conftest import wait_matching, wait_until
 
 from swarm.errors import ConfigError
 from swarm.net import keys, messages, transport
@@ -24,15 +25,6 @@ REPO = Path(__file__).resolve().parents[1]
 
 def fresh_ns() -> str:
     return f"t{uuid.uuid4().hex[:10]}"
-
-
-def wait_matching(publisher: zenoh.Publisher, timeout: float = 10.0) -> None:
-    """Wait until the router knows a subscriber for ``publisher``'s key."""
-    deadline = time.monotonic() + timeout
-    while not publisher.matching_status.matching:
-        if time.monotonic() > deadline:
-            pytest.fail(f"no subscriber matched {publisher.key_expr} within {timeout} s")
-        time.sleep(0.02)
 
 
 # --------------------------------------------------------------------------- configs
@@ -137,7 +129,8 @@ def test_serve_and_listen_in_process():
         updates: list[int] = []
         wire_stop = threading.Event()
         listener = threading.Thread(target=lambda: result.update(listen(
-            client, ns, None, lambda c: updates.append(1), stop_event=wire_stop,
+            client, ns, None, lambda c: updates.append(c.totals().get("truth", {}).get("msgs", 0)),
+            stop_event=wire_stop,
             on_ready=lambda _k: subscribed.set(), update_interval=0.1)), daemon=True)
         listener.start()
         assert subscribed.wait(10)
@@ -148,7 +141,8 @@ def test_serve_and_listen_in_process():
                                   contacts=0, min_clearance=1.0).encode()
             for _ in range(5):
                 pub.put(data)
-            time.sleep(0.5)
+            wait_until(lambda: updates and updates[-1] == 5, 10.0,
+                       what=lambda: f"the listener counting 5 truths (updates {updates[-3:]})")
         wire_stop.set()
         listener.join(10)
         assert not listener.is_alive()
@@ -198,6 +192,9 @@ def _publish_known_traffic(endpoint: str, ns: str) -> dict:
             r["bytes"] += nbytes
 
     conf = transport.load_config(None, role="client", connect=[endpoint])
+    seen: list[str] = []
+    observer = zenoh.open(conf)
+    observer.declare_subscriber(f"swarm/{ns}/**", lambda s: seen.append(str(s.key_expr)))
     with transport.open_session(conf) as session:
         pubs = {
             ("state", 1): session.declare_publisher(keys.state_key(ns, 1)),
@@ -226,7 +223,12 @@ def _publish_known_traffic(endpoint: str, ns: str) -> dict:
         account("camera", 2, 33)
         session.put(f"swarm/{ns}/misc/thing", b"o" * 5)
         account("other", None, 5)
-        time.sleep(0.5)  # let the last batches reach the listener before closing
+        # the last batches reached the router: another subscriber of the namespace has
+        # everything (the router forwards each sample to every subscriber at once)
+        total = sum(c["msgs"] for c in sent["wire"].values())
+        wait_until(lambda: len(seen) >= total, 10.0,
+                   what=lambda: f"all {total} samples at an observer ({len(seen)})")
+        observer.close()
     return sent
 
 
