@@ -181,7 +181,8 @@ def repulsion_magnitude(s: float, params: APFParams) -> float:
     if s <= params.d0:
         return params.f_max
     x = s - params.d0
-    f = params.eta * (1.0 / x - 1.0 / (params.d_r - params.d0)) / (x * x)
+    # "/ x / x", not "/ (x * x)": x * x underflows to 0 for s a hair above d0
+    f = params.eta * (1.0 / x - 1.0 / (params.d_r - params.d0)) / x / x
     return min(f, params.f_max)
 
 
