@@ -5,7 +5,7 @@ VENV   ?= .venv
 BIN     = $(VENV)/bin
 SCENARIO ?= paper_pool
 
-.PHONY: install install-test demo test lint bench clean
+.PHONY: install install-test demo test lint bench clean mutate
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -30,5 +30,12 @@ test: install-test
 bench: install-test
 	$(BIN)/python bench/run_all.py
 
+# make mutate : mutation testing of the pure core (mutmut 3, [tool.mutmut] in pyproject.toml);
+# slow (an hour or more on 2 cores), never part of `make test`. Report: docs/MUTATION.md.
+mutate: install-test
+	$(BIN)/pip install --quiet -e '.[test,mutate]'
+	$(BIN)/mutmut run --max-children 2
+	$(BIN)/python bench/mutation_report.py
+
 clean:
-	rm -rf $(VENV) *.egg-info .pytest_cache .ruff_cache
+	rm -rf $(VENV) *.egg-info .pytest_cache .ruff_cache mutants

@@ -1,0 +1,96 @@
+"""The virtual leader: its reference trajectory and when it broadcasts (swarm/control/leader.py).
+
+Written against the mutation report (docs/MUTATION.md): positions and velocities on a
+path whose segments have different lengths and directions (so a length multiplied instead of
+divided, or a segment taken for its neighbour, shows), and broadcasts at velocity
+changes along one axis at a time (so a dropped ``or`` shows).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from swarm.control.leader import LeaderController, ReferenceTrajectory
+from swarm.errors import ConfigError
+
+# (0,0,0) -> (3,0,0) -> (3,4,0) -> (3,4,2): lengths 3, 4, 2 m at 0.5 m/s after 1 s hold
+PATH = [(0.0, 0.0, 0.0), (3.0, 0.0, 0.0), (3.0, 4.0, 0.0), (3.0, 4.0, 2.0)]
+SPEED, HOLD = 0.5, 1.0
+KNOTS = [1.0, 7.0, 15.0, 19.0]
+
+
+def test_knots_length_and_end() -> None:
+    """Kills: knot times from the wrong cumulative sum, the hold not added, the length
+    of a single segment."""
+    tr = ReferenceTrajectory(PATH, SPEED, HOLD)
+    assert tr.velocity_changes() == pytest.approx(KNOTS)
+    assert tr.length == pytest.approx(9.0)
+    assert tr.end_time == pytest.approx(19.0)
+    assert ReferenceTrajectory([(1.0, 2.0, 3.0)], 1.0).end_time == 0.0
+
+
+@pytest.mark.parametrize(("t", "p", "u"), [
+    (0.0, (0, 0, 0), (0, 0, 0)),            # holding
+    (1.0, (0, 0, 0), (0.5, 0, 0)),          # starts
+    (3.0, (1, 0, 0), (0.5, 0, 0)),
+    (7.0, (3, 0, 0), (0, 0.5, 0)),          # the corner: the next segment's velocity
+    (11.0, (3, 2, 0), (0, 0.5, 0)),
+    (17.0, (3, 4, 1), (0, 0, 0.5)),
+    (19.0, (3, 4, 2), (0, 0, 0)),           # arrived
+    (25.0, (3, 4, 2), (0, 0, 0)),
+])
+def test_position_and_velocity_along_the_path(t: float, p, u) -> None:
+    """Kills: ``/ len`` → ``* len`` in the fraction along a segment, a wrong segment
+    index at a knot, the velocity of the previous segment, motion during the hold or
+    after the end."""
+    tr = ReferenceTrajectory(PATH, SPEED, HOLD)
+    assert tr.position(t) == pytest.approx(p, abs=1e-12)
+    assert tr.velocity(t) == pytest.approx(u, abs=1e-12)
+    assert tr.position_xyz(t) == pytest.approx(p, abs=1e-12)
+
+
+@settings(max_examples=60, deadline=None)
+@given(t=st.floats(0.0, 25.0), dt=st.floats(1e-4, 0.5))
+def test_velocity_is_the_derivative_of_the_position(t: float, dt: float) -> None:
+    """Law: inside a segment, ``p(t + dt) − p(t) = u(t) dt`` exactly (piecewise linear);
+    always ``|p(t + dt) − p(t)| <= speed · dt``. Kills: a speed not applied, or applied
+    twice."""
+    tr = ReferenceTrajectory(PATH, SPEED, HOLD)
+    step = tr.position(t + dt) - tr.position(t)
+    assert np.linalg.norm(step) <= SPEED * dt * (1 + 1e-9) + 1e-12
+    if not any(t < k <= t + dt for k in KNOTS) and not any(math.isclose(t, k) for k in KNOTS):
+        assert step == pytest.approx(tr.velocity(t) * dt, abs=1e-9)
+
+
+@pytest.mark.parametrize("axis", [0, 1, 2])
+def test_leader_broadcasts_when_one_component_changes(axis: int) -> None:
+    """Out along one axis and back: only that component of the velocity changes (+1 to
+    −1 at the turn, −1 to 0 at the end). The leader publishes at its first tick, at the
+    turn and at the end, never in between. Kills: ``or`` → ``and`` between the
+    components' comparisons, the first tick not published, the held velocity not
+    updated at a broadcast."""
+    out = np.zeros(3)
+    out[axis] = 1.0
+    lead = LeaderController(ReferenceTrajectory([np.zeros(3), out, np.zeros(3)], 1.0))
+    decisions = [(round(0.1 * k, 1), lead.step(0.1 * k)) for k in range(31)]
+    assert [t for t, d in decisions if d.publish] == [0.0, 1.0, 2.0]
+    assert lead.events == 3 and lead.ticks == 31
+    by_t = dict(decisions)
+    assert by_t[0.5].u[axis] == 1.0 and by_t[1.5].u[axis] == -1.0 and by_t[2.5].u[axis] == 0.0
+    assert by_t[1.5].p[axis] == pytest.approx(0.5)
+    assert lead.u_sent is by_t[2.0].u
+
+
+def test_bad_trajectories_name_the_field() -> None:
+    """Kills: a check dropped or its message naming the wrong field."""
+    with pytest.raises(ConfigError, match=r"leader\.waypoints"):
+        ReferenceTrajectory([(0.0, 0.0)], 1.0)
+    with pytest.raises(ConfigError, match=r"leader\.speed: expected > 0, got 0"):
+        ReferenceTrajectory(PATH, 0.0)
+    with pytest.raises(ConfigError, match=r"leader\.start_s: expected >= 0, got -1"):
+        ReferenceTrajectory(PATH, 1.0, -1.0)
