@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -191,3 +192,49 @@ def test_kalman_beats_raw_xy_fixes_when_the_reported_std_is_honest():
     spec = dataclasses.replace(CameraSpec(), fix_std_m=0.001)
     raw, filtered = _track(spec, q=1e-5, seed=3)
     assert _rms(filtered[:, :2]) < _rms(raw[:, :2])
+
+
+# -- error messages (docs/MUTATION.md: string mutants of the checks) ---------------------
+
+_I3 = np.eye(3)
+_Z3 = np.zeros(3)
+
+
+@pytest.mark.parametrize(("call", "message"), [
+    (lambda: kf_predict(np.zeros(2), _I3, _Z3, 0.1, 0.01),
+     "x: expected shape (3,) in m, got shape (2,)"),
+    (lambda: kf_predict([np.nan, 0, 0], _I3, _Z3, 0.1, 0.01),
+     "x: expected finite values in m, got [nan, 0.0, 0.0]"),
+    (lambda: kf_predict(_Z3, np.eye(2), _Z3, 0.1, 0.01),
+     "P: expected shape (3, 3) in m², got shape (2, 2)"),
+    (lambda: kf_predict(_Z3, _I3 * np.inf, _Z3, 0.1, 0.01),
+     "P: expected finite values in m²"),
+    (lambda: kf_predict(_Z3, np.triu(np.ones((3, 3))), _Z3, 0.1, 0.01),
+     "P: expected a symmetric matrix"),
+    (lambda: kf_predict(_Z3, -_I3, _Z3, 0.1, 0.01),
+     "P: expected a positive semi-definite matrix"),
+    (lambda: kf_predict(_Z3, _I3, np.zeros(4), 0.1, 0.01),
+     "u: expected shape (3,) in m/s, got shape (4,)"),
+    (lambda: kf_predict(_Z3, _I3, _Z3, "a", 0.01), "dt: expected a number in s, got 'a'"),
+    (lambda: kf_predict(_Z3, _I3, _Z3, -0.1, 0.01),
+     "dt: expected a finite number >= 0 in s, got -0.1"),
+    (lambda: kf_predict(_Z3, _I3, _Z3, 0.1, math.inf),
+     "q: expected a finite number >= 0 in m²/s, got inf"),
+    (lambda: kf_update(_Z3, _I3, np.zeros(2), 0.01),
+     "z: expected shape (3,) in m, got shape (2,)"),
+    (lambda: kf_update(np.zeros(5), _I3, _Z3, 0.01),
+     "x: expected shape (3,) in m, got shape (5,)"),
+    (lambda: kf_update(_Z3, np.eye(4), _Z3, 0.01),
+     "P: expected shape (3, 3) in m², got shape (4, 4)"),
+    (lambda: kf_update(_Z3, _I3, _Z3, -1.0),
+     "R: expected shape (3,) (std, m) or (3, 3) (covariance, m²), got shape ()"),
+    (lambda: kf_update(_Z3, _I3, _Z3, [-1.0, 0.1, 0.1]),
+     "R: expected standard deviations >= 0 m, got [-1.0, 0.1, 0.1]"),
+])
+def test_bad_input_is_named_with_its_unit(call, message: str) -> None:
+    """Each check names the argument, what it expected (with the unit) and what it got.
+    Kills: a message replaced or emptied, an argument checked under another's name, a
+    check dropped (no error, or numpy's own)."""
+    with pytest.raises(ValueError) as info:
+        call()
+    assert str(info.value).startswith(message), str(info.value)

@@ -325,3 +325,48 @@ def test_inbox_counts_stale_and_forget_resets() -> None:
     assert inbox.get("camera", 1) is None
     cb(sample(key, fixes[0]))                                     # accepted again
     assert inbox.get("camera", 1) == fixes[0]
+
+
+def test_seq_guard_edges_found_by_mutation() -> None:
+    """Each assertion kills a mutant the mutation run left (docs/MUTATION.md): a window of
+    1 refused, a run step of exactly ``window`` not extending the run, a repeated
+    refused sample extending its own run, the first sample's time not kept (rule 2a off
+    until a second sample), the resync's time not kept, resyncs counted once per
+    source at most, ``reset`` of an unknown source raising, the duplicate memory lost
+    or unbounded after a resync."""
+    r.SeqGuard(window=1)                                    # the smallest window is valid
+    g = r.SeqGuard(window=10, resync_after=3)
+    assert g.accept("a", 1000)
+    assert [g.accept("a", s) for s in (1, 11)] == [False, False]
+    assert g.accept("a", 21)                                # steps of exactly `window`
+    g = r.SeqGuard(resync_after=3)
+    assert g.accept("a", 1000)
+    assert [g.accept("a", 5) for _ in range(5)] == [False] * 5   # one refused, repeated
+    g = r.SeqGuard()
+    assert g.accept("a", 10, 1.0)
+    assert g.accept("a", 5, 2.0)                            # newer than the first: 2a
+    assert g.accept("a", 3, 3.0)                            # newer than the resync's: 2a
+    assert g.resyncs == {"a": 2}
+    g.reset("never-seen")                                   # no error
+    g = r.SeqGuard(window=8, resync_after=3)
+    for s in range(10, 14):
+        assert g.accept("a", s)
+    assert g.accept("a", 10**9)                             # forged
+    assert [g.accept("a", s) for s in (14, 15, 16)] == [False, False, True]
+    st_ = g._streams["a"]
+    assert {10, 11, 12, 13, 16} <= st_.seen and 10**9 not in st_.seen
+    for s in range(17, 60):
+        assert g.accept("a", s)
+    assert len(st_.order) == 8 and len(st_.seen) == 8       # still bounded by the window
+
+
+def test_arena_edges_and_camera_neighbours() -> None:
+    """Kills: the arena's grown boundary itself counted outside (``<=`` → ``<``), a
+    camera fix's own position dropped from its positions."""
+    lo, hi = TANK
+    on_edge = state(p=(lo[0] - 1.0, hi[1] + 1.0, lo[2] - 1.0))
+    assert not r.outside(on_edge, TANK, margin=1.0)
+    assert not r.outside(state(p=(hi[0] + 1.0, lo[1] - 1.0, hi[2] + 1.0)), TANK, margin=1.0)
+    fix = CameraFix(1, 1, 1.0, (1.0, 2.0, 3.0), (0.01,) * 3,
+                    near=((2, 4.0, 5.0, 6.0), (3, 7.0, 8.0, 9.0)))
+    assert r.positions_of(fix) == [(1.0, 2.0, 3.0), (4.0, 5.0, 6.0), (7.0, 8.0, 9.0)]
