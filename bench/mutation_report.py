@@ -6,6 +6,12 @@ maps each mutant's exit code to its status with mutmut's own table, and writes
 Markdown table on stdout. ``mutmut show NAME`` prints the diff of one survivor.
 
     python bench/mutation_report.py [--mutants mutants] [--json bench/results/mutation.json]
+                                    [--recheck OTHER_MUTANTS_DIR]
+
+``--recheck`` merges a second run (``mutmut run NAME...`` of the first run's survivors
+after tests were added, in a copy of the tree): a survivor it killed counts as killed.
+Each remaining survivor is listed with its changed line, and marked ``message`` when
+that line builds an exception (its wording is not asserted by design).
 
 The score is killed / (killed + survived + timeout + suspicious), that is over the mutants
 that a test ran: "no tests" (code no selected test calls, e.g. code run at import
@@ -15,6 +21,8 @@ time) and "not checked" (the run was stopped before them) are counted apart.
 from __future__ import annotations
 
 import argparse
+import ast
+import difflib
 import json
 import sys
 from collections import Counter
@@ -39,6 +47,57 @@ def collect(mutants: Path) -> dict[str, dict]:
         out[src] = {"mutants": len(codes), "counts": dict(counts),
                     "survived": sorted(n for n, s in status.items() if s == "survived")}
     return out
+
+
+def recheck(files: dict[str, dict], other: dict[str, dict], other_root: Path) -> None:
+    """Survivors killed in the second run become killed (in place)."""
+    for src, f in files.items():
+        o = other.get(src)
+        if o is None:
+            continue
+        meta = json.loads((other_root / (src + ".meta")).read_text())["exit_code_by_key"]
+        killed = [n for n in f["survived"]
+                  if status_by_exit_code[meta.get(n)] in ("killed", "timeout")]
+        c = f["counts"]
+        c["survived"] -= len(killed)
+        c["killed"] = c.get("killed", 0) + len(killed)
+        f["killed_on_recheck"] = sorted(killed)
+        f["survived"] = sorted(set(f["survived"]) - set(killed))
+
+
+def changed_line(mutants: Path, name: str) -> str:
+    """The line a mutant changed, read from mutmut's generated source."""
+    module, func = name.rsplit(".", 1)
+    path = mutants / (module.replace(".", "/") + ".py")
+    try:
+        tree = ast.parse(path.read_text())
+    except (OSError, SyntaxError):
+        return "?"
+    text = path.read_text()
+    base = func.rsplit("__mutmut_", 1)[0] + "__mutmut_orig"
+    src: dict[str, str] = {}
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and node.name in (
+                func, base):
+            src[node.name] = ast.get_source_segment(text, node) or ""
+    if len(src) != 2:
+        return "?"
+    a = [ln.strip() for ln in src[base].splitlines()[1:]]
+    b = [ln.strip() for ln in src[func].splitlines()[1:]]
+    new = [ln[1:].strip() for ln in difflib.unified_diff(a, b, lineterm="", n=0)
+           if ln.startswith("+") and not ln.startswith("+++")]
+    return new[0] if new else "?"
+
+
+def classify(mutants: Path, files: dict[str, dict]) -> None:
+    """Each survivor with its changed line, ``message`` if it builds an exception."""
+    for f in files.values():
+        rows = []
+        for name in f["survived"]:
+            line = changed_line(mutants, name)
+            kind = "message" if ("Error(" in line or line.startswith("raise ")) else "logic"
+            rows.append({"name": name, "line": line, "kind": kind})
+        f["survivors"] = rows
 
 
 def score(counts: dict[str, int]) -> float | None:
@@ -70,15 +129,24 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--mutants", default="mutants", help="mutmut's working directory")
     ap.add_argument("--json", default="bench/results/mutation.json", help="output file")
+    ap.add_argument("--recheck", default=None, help="mutants dir of a re-run of survivors")
+    ap.add_argument("--survivors", action="store_true", help="also list the survivors")
     args = ap.parse_args(argv)
     files = collect(Path(args.mutants))
     if not files:
         print(f"no mutmut results under {args.mutants}/ (run `make mutate` first)",
               file=sys.stderr)
         return 2
+    if args.recheck:
+        recheck(files, collect(Path(args.recheck)), Path(args.recheck))
+    classify(Path(args.mutants), files)
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
     Path(args.json).write_text(json.dumps(files, indent=1, sort_keys=True) + "\n")
     print(table(files))
+    if args.survivors:
+        for f in files.values():
+            for row in f["survivors"]:
+                print(f"{row['kind']:8s} {row['name']}: {row['line']}")
     return 0
 
 
