@@ -10,16 +10,18 @@ from __future__ import annotations
 import argparse
 import importlib
 from collections.abc import Callable
-from typing import Any
+from typing import Any, Literal
 
 __all__ = [
     "add_clock_args",
+    "add_process_args",
     "add_zenoh_args",
     "lazy",
     "non_negative_float",
     "positive_float",
     "probability",
     "register_compose",
+    "register_generate",
     "register_launch",
     "register_record",
     "register_replay",
@@ -101,6 +103,40 @@ def add_clock_args(p: argparse.ArgumentParser) -> None:
                    help="simulation seconds per wall second (default: ask physics, or 1)")
 
 
+def add_process_args(p: argparse.ArgumentParser, *,
+                     scenario: Literal["positional", "option"] | None = "positional",
+                     scenario_help: str = "scenario name or YAML path",
+                     zenoh: bool = True, clock: bool = True,
+                     duration: str | None = "simulated seconds (default: the scenario's)",
+                     ) -> None:
+    """The argument block of a swarm process, in one place.
+
+    Parameters
+    ----------
+    scenario : {"positional", "option"} or None
+        ``SCENARIO`` (required), ``--scenario NAME`` (default None), or no scenario.
+    scenario_help : str
+        Its help text.
+    zenoh : bool
+        Add ``--config``, ``--connect`` and ``--ns`` (:func:`add_zenoh_args`).
+    clock : bool
+        Add ``--epoch`` and ``--speed`` (:func:`add_clock_args`).
+    duration : str or None
+        Help text of ``--duration`` (a finite number > 0, default None); None for no
+        ``--duration``.
+    """
+    if scenario == "positional":
+        p.add_argument("scenario", help=scenario_help)
+    elif scenario == "option":
+        p.add_argument("--scenario", default=None, metavar="NAME", help=scenario_help)
+    if zenoh:
+        add_zenoh_args(p)
+    if clock:
+        add_clock_args(p)
+    if duration is not None:
+        p.add_argument("--duration", type=positive_float, default=None, help=duration)
+
+
 def register_router(sub: Subparsers) -> None:
     p = sub.add_parser("router", help="run a Zenoh router in this process")
     p.add_argument("--config", metavar="FILE", help="router JSON5 config (default: embedded)")
@@ -113,9 +149,7 @@ def register_router(sub: Subparsers) -> None:
 
 def register_wire(sub: Subparsers) -> None:
     p = sub.add_parser("wire", help="listen only: count messages and bytes per key class")
-    add_zenoh_args(p)
-    p.add_argument("--duration", type=positive_float, default=None,
-                   help="seconds (default: until Ctrl-C)")
+    add_process_args(p, scenario=None, clock=False, duration="seconds (default: until Ctrl-C)")
     p.add_argument("--json", metavar="FILE", help="write the summary as JSON")
     p.add_argument("--quiet", action="store_true", help="no live table, summary only")
     p.set_defaults(func=lazy("swarm.ops.wire"))
@@ -123,8 +157,7 @@ def register_wire(sub: Subparsers) -> None:
 
 def register_launch(sub: Subparsers) -> None:
     p = sub.add_parser("launch", help="run a whole swarm as local processes")
-    p.add_argument("scenario", help="scenario name or YAML path")
-    p.add_argument("--duration", type=positive_float, default=None, help="simulated seconds")
+    add_process_args(p, zenoh=False, clock=False, duration="simulated seconds")
     p.add_argument("--trigger", type=trigger_spec, default="event")
     p.add_argument("--speed", type=positive_float, default=1.0, help="simulated s per wall s")
     p.add_argument("--seed", type=int, default=0)
@@ -133,7 +166,11 @@ def register_launch(sub: Subparsers) -> None:
     p.add_argument("--summary-json", metavar="FILE")
     p.add_argument("--compare", action="store_true",
                    help="run the continuous baseline, then the event-triggered run")
-    p.add_argument("--record", metavar="FILE", help="record every sample to FILE")
+    p.add_argument("--record", metavar="FILE",
+                   help="record every sample to FILE (MCAP, with the Foxglove channels)")
+    p.add_argument("--foxglove", metavar="PORT", nargs="?", type=int, const=8765, default=None,
+                   help="serve the live Foxglove channels on ws://127.0.0.1:PORT "
+                        "(default port 8765)")
     p.add_argument("--ns", default=None, help="namespace (default: a fresh one)")
     p.add_argument("--listen", metavar="ENDPOINT", default=None,
                    help="endpoint of the embedded router (default: a free loopback port)")
@@ -153,12 +190,17 @@ def register_launch(sub: Subparsers) -> None:
 def register_record(sub: Subparsers) -> None:
     p = sub.add_parser("record", help="record every sample under a namespace to a file")
     p.add_argument("file")
-    add_zenoh_args(p)
-    p.add_argument("--duration", type=positive_float, default=None,
-                   help="seconds from the subscription (default: until Ctrl-C or SIGTERM)")
-    p.add_argument("--scenario", default=None, metavar="NAME",
-                   help="scenario name or YAML path, stored in the header (for swarm report)")
-    p.set_defaults(func=lazy("swarm.ops.bag", "run_record"))
+    add_process_args(p, scenario="option", clock=False,
+                     scenario_help="scenario name or YAML path, stored in the header "
+                                   "(for swarm report) and used for the Foxglove scene",
+                     duration="seconds from the subscription (default: until Ctrl-C or "
+                              "SIGTERM)")
+    p.add_argument("--trigger", type=trigger_spec, default=None,
+                   help="trigger of the recorded run, stored in the header")
+    p.add_argument("--seed", type=int, default=None, help="seed of the run, for the header")
+    p.add_argument("--no-scene", action="store_true",
+                   help="wire channels only: do not derive the Foxglove channels")
+    p.set_defaults(func=lazy("swarm.ops.recording", "run_record"))
 
 
 def register_replay(sub: Subparsers) -> None:
@@ -166,7 +208,23 @@ def register_replay(sub: Subparsers) -> None:
     p.add_argument("file")
     add_zenoh_args(p)
     p.add_argument("--speed", type=positive_float, default=1.0)
-    p.set_defaults(func=lazy("swarm.ops.bag", "run_replay"))
+    p.set_defaults(func=lazy("swarm.ops.recording", "run_replay"))
+
+
+def register_generate(sub: Subparsers) -> None:
+    p = sub.add_parser("generate", help="write a ready-to-run scenario of N robots")
+    p.add_argument("kind", choices=("tree", "chain", "wedge", "grid"),
+                   help="formation: random tree, chain, V-shaped wedge, or grid")
+    p.add_argument("--robots", type=int, required=True, metavar="N")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--branching", type=int, default=3, metavar="B",
+                   help="tree: most children per node (default 3)")
+    p.add_argument("--tick-hz", type=positive_float, default=20.0, metavar="F")
+    p.add_argument("--obstacles", type=int, default=None, metavar="K",
+                   help="spheres beside the paths (default: 2, fewer if no room)")
+    p.add_argument("-o", "--output", metavar="FILE", default=None,
+                   help="write the YAML here (default: stdout)")
+    p.set_defaults(func=lazy("swarm.config.generate"))
 
 
 def register_compose(sub: Subparsers) -> None:

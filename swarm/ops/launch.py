@@ -3,10 +3,10 @@
 The launcher starts, each as its own OS process through the ``swarm`` command line
 (never by forking after a Zenoh session is open): a Zenoh router on a free loopback
 port, the pool physics, the camera, the virtual leader, one process per robot, the
-wire monitor (and, on request, the dashboard and a recorder). It hands all of them the
-same clock (``--epoch``, ``--speed``), watches them, reports a process that dies within
-a poll period (0.1 s), and on Ctrl-C, SIGTERM or the end of the run stops every process
-it started, by PID, leaving none behind.
+wire monitor (and, on request, the dashboard, a recorder and the Foxglove bridge). It
+hands all of them the same clock (``--epoch``, ``--speed``), watches them, reports a
+process that dies within a poll period (0.1 s), and on Ctrl-C, SIGTERM or the end of the
+run stops every process it started, by PID, leaving none behind.
 
 Its summary extends the ``swarm simulate`` JSON with what the wire monitor saw:
 ``"wire": {"<class>": {"msgs", "bytes"}}`` and, per robot, ``state_msgs``, ``cmd_msgs``
@@ -34,6 +34,18 @@ from swarm.config.scenario import Scenario, load_scenario
 from swarm.errors import SwarmError
 from swarm.net.node import parse_summary_line
 from swarm.net.transport import free_tcp_port
+from swarm.ops.barrier import (
+    LEAD_PER_WORKER_S,
+    LEAD_S,
+    StartBarrier,
+    barrier_timeout,
+    process_name,
+)
+from swarm.ops.recording import RECORD_READY_PREFIX
+from swarm.ops.router import READY_PREFIX as ROUTER_READY_PREFIX
+from swarm.ops.scene import BRIDGE_READY_PREFIX
+from swarm.ops.verdict import failures, fmt_reduction, reduction
+from swarm.ops.wire import READY_PREFIX as WIRE_READY_PREFIX
 
 __all__ = ["Child", "RestartPolicy", "Supervisor", "launch", "proc_usage", "run"]
 
@@ -251,6 +263,67 @@ def proc_usage(pid: int) -> dict[str, float]:
     return {"cpu_s": cpu, "rss_mb": mem.get("VmRSS", 0.0), "peak_rss_mb": mem.get("VmHWM", 0.0)}
 
 
+class ClockMaster:
+    """The launcher's Zenoh side: sees the workers' tokens, hands out the clock.
+
+    A client session of the swarm's router with a liveliness subscriber (history on) on
+    ``swarm/<ns>/alive/**`` and the clock queryable, which answers only once
+    :meth:`fix` has set the epoch; :meth:`fix` also publishes it on the clock key, so the
+    processes waiting at the barrier (swarm/ops/barrier.py) get it at once.
+    """
+
+    def __init__(self, endpoint: str, ns: str, camera_names: dict[int, str]) -> None:
+        import zenoh
+
+        from swarm.net import keys
+        from swarm.net.transport import load_config
+
+        self._keys = keys
+        self.ns = ns
+        self.camera_names = camera_names
+        self.tokens: dict[str, float] = {}        # process name -> wall time seen
+        self.payload: bytes | None = None
+        self._lock = threading.Lock()
+        self.session = zenoh.open(load_config(None, role="client", connect=[endpoint]))
+        self._sub = self.session.liveliness().declare_subscriber(
+            keys.alive_key(ns, keys.ANY, keys.ANY), self._on_token, history=True)
+        self._queryable = self.session.declare_queryable(keys.clock_key(ns), self._answer)
+
+    def _on_token(self, sample: Any) -> None:
+        import zenoh
+
+        if sample.kind != zenoh.SampleKind.PUT:
+            return
+        name = process_name(str(sample.key_expr), self.camera_names)
+        if name is not None:
+            with self._lock:
+                self.tokens.setdefault(name, time.time())
+
+    def _answer(self, query: Any) -> None:
+        payload = self.payload
+        if payload is not None:
+            query.reply(self._keys.clock_key(self.ns), payload)
+
+    def seen(self) -> dict[str, float]:
+        """Process name -> wall time its token was first seen."""
+        with self._lock:
+            return dict(self.tokens)
+
+    def fix(self, epoch: float, speed: float) -> None:
+        """Set the epoch: answer the clock queries from now on, and publish it."""
+        from swarm.net.messages import ClockInfo
+
+        self.payload = ClockInfo(epoch, speed).encode()
+        self.session.put(self._keys.clock_key(self.ns), self.payload)
+
+    def close(self) -> None:
+        try:
+            self._sub.undeclare()
+            self._queryable.undeclare()
+        finally:
+            self.session.close()
+
+
 def _wait_for_line(child: Child, needle: str, timeout: float) -> None:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
@@ -267,11 +340,18 @@ def _wait_for_line(child: Child, needle: str, timeout: float) -> None:
 def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
            speed: float = 1.0, duration: float | None = None, seed: int = 0,
            ns: str | None = None, listen: str | None = None, camera_noise: bool = True,
-           dashboard: bool = False, record: str | None = None,
+           dashboard: bool = False, record: str | None = None, foxglove: int | None = None,
            logdir: Path | None = None, stop: threading.Event | None = None,
            quiet: bool = False, restart: RestartPolicy | None = None,
-           keepalive: float = 0.0, drop_state: float = 0.0) -> dict[str, Any]:
-    """Run one swarm to the end of its mission (or ``stop``) and return its summary."""
+           keepalive: float = 0.0, drop_state: float = 0.0,
+           late_start: dict[int, float] | None = None) -> dict[str, Any]:
+    """Run one swarm to the end of its mission (or ``stop``) and return its summary.
+
+    Every worker is started without an epoch and holds at the start-up barrier
+    (swarm/ops/barrier.py) until all of them are ready; then the launcher fixes t = 0.
+    ``late_start`` (robot id -> wall s, for tests) starts those robots' processes that
+    long after the others: they are not waited for, and join late.
+    """
     stop = stop or threading.Event()
     duration = scenario.duration_s if duration is None else duration
     ns = ns or f"run{uuid.uuid4().hex[:8]}"
@@ -281,47 +361,95 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
     epoch = time.time()
     sup = Supervisor(logdir, quiet=quiet, policy=restart or RestartPolicy())
     wall0 = time.time()
+    master: ClockMaster | None = None
+    barrier_info: dict[str, Any] = {}
+    late_names = {f"robot{i}" for i in (late_start or {})}
     try:
         router = sup.start("router", ["router", "--listen", endpoint])
-        _wait_for_line(router, "router listening", 15.0)
+        _wait_for_line(router, ROUTER_READY_PREFIX, 15.0)
         common = ["--connect", endpoint, "--ns", ns]
         wire_json = logdir / "wire.json"
         wire = sup.start("wire", ["wire", *common, "--quiet", "--json", str(wire_json)],
                          essential=False)
-        _wait_for_line(wire, "wire listening", 15.0)
-        n = len(scenario.robots)
-        epoch = time.time() + 4.0 + 0.3 * n       # start-up grace (imports, sessions)
-        clock = ["--epoch", repr(epoch), "--speed", repr(speed)]
-        if not quiet:
-            print(f"launch: clock epoch {epoch!r} speed {speed!r} (simulated t = 0 at the "
-                  f"epoch, {duration:g} s of mission)", file=sys.stderr, flush=True)
+        _wait_for_line(wire, WIRE_READY_PREFIX, 15.0)
+        master = ClockMaster(endpoint, ns, {c.index: c.name for c in scenario.cameras})
+        clock = ["--speed", repr(speed)]        # no --epoch: they wait at the barrier
         dur = ["--duration", repr(duration)]
         sup.start("physics", ["physics", scenario_arg, *common, *clock, *dur,
-                              "--seed", str(seed)])
-        sup.start("camera", ["camera", scenario_arg, *common, *clock, *dur, "--seed",
-                             str(seed), *([] if camera_noise else ["--no-noise"])])
+                              "--seed", str(seed), "--follow-clock"])
+        for cam in scenario.cameras:      # one process per camera tile
+            sup.start(cam.name, ["camera", scenario_arg, *common, *clock, *dur, "--tile",
+                                 str(cam.index), "--seed", str(seed + 101 * cam.index),
+                                 *([] if camera_noise else ["--no-noise"])])
         sup.start("leader", ["leader", scenario_arg, *common, *clock, *dur])
+        late_start = dict(late_start or {})
+        deferred: list[tuple[float, str, list[str]]] = []
+        t_started = time.time()
         for r in scenario.robots:
             faults = ["--keepalive", repr(keepalive), "--drop-state", repr(drop_state),
                       "--seed", str(seed)]
-            sup.start(f"robot{r.id}", ["agent", scenario_arg, "--id", str(r.id), *common,
-                                       *clock, *dur, "--trigger", trigger, *faults])
+            argv = ["agent", scenario_arg, "--id", str(r.id), *common, *clock, *dur,
+                    "--trigger", trigger, *faults]
+            if r.id in late_start:
+                deferred.append((t_started + late_start[r.id], f"robot{r.id}", argv))
+            else:
+                sup.start(f"robot{r.id}", argv)
         if record:
-            rec = sup.start("record", ["record", record, *common, "--scenario", scenario_arg],
+            rec = sup.start("record", ["record", record, *common, "--scenario", scenario_arg,
+                                       "--trigger", trigger, "--seed", str(seed)],
                             essential=False)
-            _wait_for_line(rec, "record listening", 15.0)
+            _wait_for_line(rec, RECORD_READY_PREFIX, 15.0)
+        if foxglove is not None:
+            fox = sup.start("foxglove", ["foxglove", *common, "--scenario", scenario_arg,
+                                         "--trigger", trigger, "--port", str(foxglove)],
+                            essential=False)
+            _wait_for_line(fox, BRIDGE_READY_PREFIX, 15.0)
         if dashboard:
-            sup.start("dashboard", ["dashboard", *common, "--scenario", scenario_arg],
+            sup.start("dashboard", ["dashboard", *common, "--scenario", scenario_arg,
+                                    "--end-t", repr(duration)],
                       essential=False, inherit_stdout=True)
-        workers = ["physics", "camera", "leader", *(f"robot{r.id}" for r in scenario.robots)]
+        worker_names = {"physics", "leader", *(c.name for c in scenario.cameras),
+                        *(f"robot{r.id}" for r in scenario.robots)}
+        workers_now = [c.name for c in sup.children if c.name in worker_names]
+        barrier = StartBarrier(workers_now, time.time(), barrier_timeout(len(workers_now)))
+        if not quiet:
+            print(f"launch: waiting for {len(workers_now)} workers to be ready (start-up "
+                  f"barrier, at most {barrier.timeout:.0f} s)", file=sys.stderr, flush=True)
+        while not stop.is_set():
+            now = time.time()
+            for name, at in master.seen().items():
+                barrier.ready(name, at)
+            for c in sup.poll():
+                barrier.died(c.name)
+            if barrier.done(now):
+                break
+            if deferred and now >= deferred[0][0]:
+                _, name, argv = deferred.pop(0)
+                sup.start(name, argv)
+            stop.wait(0.02)
+        epoch = time.time() + LEAD_S + LEAD_PER_WORKER_S * len(workers_now)
+        master.fix(epoch, speed)
+        barrier_info = barrier.report()
+        if not quiet:
+            print(f"launch: {barrier_info['ready']}/{barrier_info['expected']} workers ready "
+                  f"after {barrier_info['wait_s']:.1f} s"
+                  + (f"; not ready: {barrier_info['not_ready']}"
+                     if barrier_info["not_ready"] else ""), file=sys.stderr, flush=True)
+            print(f"launch: clock epoch {epoch!r} speed {speed!r} (simulated t = 0 at the "
+                  f"epoch, {duration:g} s of mission)", file=sys.stderr, flush=True)
+        workers = ["physics", *(c.name for c in scenario.cameras), "leader",
+                   *(f"robot{r.id}" for r in scenario.robots)]
         end_wall = epoch + duration / speed
         next_sample = 0.0
         while not stop.is_set():
+            if deferred and time.time() >= deferred[0][0]:
+                _, name, argv = deferred.pop(0)
+                sup.start(name, argv)
             sup.poll(expected_end=end_wall)
             if time.monotonic() >= next_sample:
                 sup.sample_usage()
                 next_sample = time.monotonic() + 1.0
-            if not sup.alive(workers) and not sup.pending_restarts():
+            if not sup.alive(workers) and not sup.pending_restarts() and not deferred:
                 break
             if time.time() > end_wall + 20.0:
                 if not quiet:
@@ -329,15 +457,22 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
                           "them", file=sys.stderr, flush=True)
                 break
             stop.wait(POLL_S)
-        for c in sup.alive(["record", "wire", "dashboard"]):
+        for c in sup.alive(["record", "foxglove", "wire", "dashboard"]):
             sup.stop(c)
     finally:
         sup.stop_all()
+        if master is not None:
+            master.close()
     wall = time.time() - wall0
     if stop.is_set():   # interrupted: count only the simulated time that went by
         duration = max(0.0, min(duration, (time.time() - epoch) * speed))
-    return build_summary(scenario, trigger, duration, speed, wall, sup, logdir, camera_noise,
-                         interrupted=stop.is_set())
+    summary = build_summary(scenario, trigger, duration, speed, wall, sup, logdir,
+                            camera_noise, interrupted=stop.is_set())
+    # Who missed t = 0: not ready at the barrier, or started after it.
+    late = sorted({*barrier_info.get("not_ready", []), *late_names}
+                  & {f"robot{r.id}" for r in scenario.robots}, key=lambda n: int(n[5:]))
+    summary["barrier"] = {**barrier_info, "epoch": epoch, "late": late}
+    return summary
 
 
 def build_summary(scenario: Scenario, trigger: str, duration: float, speed: float,
@@ -352,6 +487,7 @@ def build_summary(scenario: Scenario, trigger: str, duration: float, speed: floa
         wire = json.loads(wire_file.read_text())
     wire_robots = wire.get("robots", {})
     ticks = int(round(duration * scenario.tick_hz))
+    restarts = {c.name: c.restarts for c in sup.children}
     robots: dict[str, Any] = {}
     triggering: set[str] = set()
     for r in scenario.robots:
@@ -362,27 +498,36 @@ def build_summary(scenario: Scenario, trigger: str, duration: float, speed: floa
         cmd_msgs = seen.get("cmd", {}).get("msgs", 0)
         updates = own.get("updates", 0)
         triggering.update(own.get("obstacles_triggering_avoidance", []))
+        # Reductions over the ticks that ran control only (swarm/ops/verdict.py): a robot
+        # that waited the whole run saved nothing, it never flew.
+        executed = own.get("executed_ticks",
+                           own.get("ticks", 0) - own.get("waiting_ticks", 0))
         robots[str(r.id)] = {
             "ticks": ticks,
             "events": own.get("events", 0),
             "avoidance_ticks": own.get("avoidance_ticks", 0),
             "updates": updates,
-            "update_reduction": 1.0 - updates / ticks if ticks else 0.0,
+            "update_reduction": reduction(updates, executed),
             "state_msgs": state_msgs,
             "cmd_msgs": cmd_msgs,
-            "reduction": 1.0 - (state_msgs + cmd_msgs) / (2.0 * ticks) if ticks else 0.0,
+            "reduction": reduction(state_msgs + cmd_msgs, executed, per_tick=2),
+            "localized_t": own.get("localized_t"),
+            "summary_missing": not own,
+            "started_t": own.get("started_t"),
+            "unjudged_ticks": (int(round((own.get("started_t") or 0.0) * scenario.tick_hz))
+                               if restarts.get(f"robot{r.id}") else 0),
             "own_state_msgs": own.get("state_msgs", 0),
             "keepalive_msgs": own.get("keepalive_msgs", 0),
             "injected_loss": own.get("injected_loss", 0),
             "own_cmd_msgs": own.get("cmd_msgs", 0),
-            "executed_ticks": own.get("ticks", 0),
+            "executed_ticks": executed,
             "waiting_ticks": own.get("waiting_ticks", 0),
             "missed_ticks": own.get("missed_ticks", 0),
             "dropped": own.get("dropped", {}),
             "final_error_m": ref.get("final_error_m", float("nan")),
             "rms_error_last10pct_m": ref.get("rms_error_last10pct_m", float("nan")),
         }
-    return {
+    out = {
         "scenario": scenario.name,
         "trigger": trigger.split(":")[0],
         "trigger_spec": trigger,
@@ -397,7 +542,9 @@ def build_summary(scenario: Scenario, trigger: str, duration: float, speed: floa
         "watchdog_stops": physics.get("watchdog_stops", 0),
         "obstacles_triggering_avoidance": sorted(triggering),
         "wire": wire.get("wire", {}),
+        "tolerance_m": scenario.tolerance_m,
         "robots": robots,
+        "cameras": {c.name: sums.get(c.name, {}) for c in scenario.cameras},
         "leader": sums.get("leader", {}),
         "processes": {c.name: {"pid": c.pid, "pids": c.pids, "exit_code": c.proc.returncode,
                                "restarts": c.restarts, **c.usage}
@@ -407,6 +554,8 @@ def build_summary(scenario: Scenario, trigger: str, duration: float, speed: floa
         "interrupted": interrupted,
         "logdir": str(logdir),
     }
+    out["failures"] = failures(out, tolerance_m=scenario.tolerance_m)
+    return out
 
 
 def print_summary(summary: dict[str, Any], other: dict[str, Any] | None = None) -> None:
@@ -424,13 +573,14 @@ def print_summary(summary: dict[str, Any], other: dict[str, Any] | None = None) 
         tag = run_["trigger_spec"].replace("continuous", "cont.").replace("periodic", "per.")
         for col in ("state", "cmd", "reduction", "err (m)"):
             table.add_column(f"{tag}\n{col}", justify="right")
+    failing = {f["robot"] for f in summary.get("failures", [])}
     for rid in summary["robots"]:
         row = [rid]
         for run_ in runs:
             r = run_["robots"][rid]
-            row += [str(r["state_msgs"]), str(r["cmd_msgs"]), f"{100 * r['reduction']:.1f} %",
+            row += [str(r["state_msgs"]), str(r["cmd_msgs"]), fmt_reduction(r["reduction"]),
                     f"{r['rms_error_last10pct_m']:.3f}"]
-        table.add_row(*row)
+        table.add_row(*row, style="red" if int(rid) in failing else None)
     console = Console()
     console.print(table)
     for run_ in runs:
@@ -441,6 +591,13 @@ def print_summary(summary: dict[str, Any], other: dict[str, Any] | None = None) 
                           if v.get("msgs")))
         for d in run_["deaths"]:
             console.print(f"[red]{d['name']} (pid {d['pid']}) died with code {d['code']}[/red]")
+        console.file.flush()
+        for f in run_.get("failures", []):     # one unwrapped line per failure
+            print(f"FAIL [{run_['trigger_spec']}] {f['reason']}", flush=True)
+        late = run_.get("barrier", {}).get("late")
+        if late:
+            print(f"late start [{run_['trigger_spec']}]: {', '.join(late)} missed t = 0 "
+                  f"(not ready at the start-up barrier)", flush=True)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -456,8 +613,8 @@ def run(args: argparse.Namespace) -> int:
     policy = RestartPolicy(args.restart, args.max_restarts, args.restart_backoff)
     common = dict(speed=args.speed, duration=args.duration, seed=args.seed,
                   listen=args.listen, camera_noise=not args.no_camera_noise, stop=stop,
-                  record=args.record, restart=policy, keepalive=args.keepalive,
-                  drop_state=args.drop_state)
+                  record=args.record, foxglove=args.foxglove, restart=policy,
+                  keepalive=args.keepalive, drop_state=args.drop_state)
     with handle_stop_signals(stop):
         baseline = None
         if args.compare:
@@ -475,7 +632,9 @@ def run(args: argparse.Namespace) -> int:
     # A death is a failure unless the supervisor brought that process back.
     recovered = {r["name"] for r in summary["restarts"]}
     unrecovered = [d for d in summary["deaths"] if d["name"] not in recovered]
-    return 1 if unrecovered else 0
+    # ... and so is a robot that did not fly (swarm/ops/verdict.py), in either run.
+    failed = summary["failures"] or (baseline or {}).get("failures")
+    return 1 if unrecovered or failed else 0
 
 
 if os.name != "posix":  # pragma: no cover
