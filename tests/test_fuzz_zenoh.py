@@ -131,6 +131,10 @@ def test_malformed_and_hostile_payloads_are_dropped_as_defined(tmp_path: Path) -
     cmds_seen: list[bytes] = []
     sent = 0
     ours_seen = [0]                         # of the fuzzer's payloads, back from the router
+    # Real messages that repeat or go back in seq (a camera renders one truth twice:
+    # its fix keeps the truth's sequence number): every receiver drops them as stale.
+    top_seq: dict[str, int] = {}
+    repeats: Counter[str] = Counter()
 
     def observe(sample: zenoh.Sample) -> None:
         key, payload = str(sample.key_expr), sample.payload.to_bytes()
@@ -141,6 +145,10 @@ def test_malformed_and_hostile_payloads_are_dropped_as_defined(tmp_path: Path) -
             ours_seen[0] += 1
             return
         last_real[key] = payload
+        seq = msgpack.unpackb(payload)["seq"]
+        if seq <= top_seq.get(key, -1):
+            repeats[key] += 1
+        top_seq[key] = max(seq, top_seq.get(key, -1))
         if key in jumped:
             after_jump[key] += 1
 
@@ -222,6 +230,7 @@ def test_malformed_and_hostile_payloads_are_dropped_as_defined(tmp_path: Path) -
             checks = name != "dash"             # a process: clock and tank known
             w = want[name]
             w[f"{klass}.invalid"] += PER_KEY
+            w[f"{klass}.stale"] += repeats[key]
             if rid is not None:
                 w[f"{klass}.spoofed"] += 1
             w[f"{klass}.future" if checks else f"{klass}.stale"] += 1
@@ -245,7 +254,9 @@ def test_malformed_and_hostile_payloads_are_dropped_as_defined(tmp_path: Path) -
         for reason, n in w.items():
             extra = dropped.get(reason, 0) - n
             assert 0 <= extra <= slack[name][reason], (name, reason, dropped.get(reason), n)
-        assert set(dropped) == set(w), (name, dropped, dict(w))
+        # nothing dropped for another reason; every expected reason seen
+        assert set(dropped) <= set(w) and {k for k, n in w.items() if n} <= set(dropped), (
+            name, dropped, dict(w))
         assert got[name]["seq_resyncs"] == want_resyncs[name], (name, got[name]["seq_resyncs"])
 
 

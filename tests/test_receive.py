@@ -117,9 +117,9 @@ def test_seq_guard_rules() -> None:
 
 
 def test_seq_guard_resyncs_after_a_run_of_refused_samples() -> None:
-    """Kills: a resync after fewer or more than ``resync_after`` samples, a run that goes
-    on across a step larger than ``window`` or across a decrease, a resync that leaves
-    ``last`` where it was."""
+    """Kills: a resync after fewer or more than ``resync_after`` samples, a run broken by
+    a large step (camera fixes step by 50 000) or going on across a decrease, a resync
+    that leaves ``last`` where it was."""
     g = r.SeqGuard(window=10, resync_after=3)
     assert g.accept("a", 50) and g.accept("a", 10**18)   # the forged jump
     assert [g.accept("a", s) for s in (51, 52)] == [False, False]
@@ -128,11 +128,12 @@ def test_seq_guard_resyncs_after_a_run_of_refused_samples() -> None:
     assert g.accept("a", 54)                             # and the stream goes on
     # forgotten at the resync: replayed, it is accepted once more, like any forged one
     assert g.accept("a", 10**18)
-    # a run is broken by a step > window, and by a decrease
+    # a run may take large steps (camera fixes are numbered in µs of their frame)
     g2 = r.SeqGuard(window=10, resync_after=3)
-    assert g2.accept("a", 1000)
-    assert [g2.accept("a", s) for s in (1, 2, 13, 14)] == [False, False, False, False]
-    assert g2.accept("a", 15)                            # 13, 14, 15: a run of 3
+    assert g2.accept("a", 10**9)
+    assert [g2.accept("a", s) for s in (50_000, 100_000)] == [False, False]
+    assert g2.accept("a", 150_000)
+    # and is broken by a decrease
     g3 = r.SeqGuard(window=10, resync_after=3)
     assert g3.accept("a", 1000)
     assert [g3.accept("a", s) for s in (5, 6, 4, 5)] == [False, False, False, False]

@@ -196,9 +196,9 @@ class SeqGuard:
        a. its time ``t`` is given and later than that of the last accepted sample (an
           overtaken sample or a copy is never newer: this is the real stream going on),
           or
-       b. it extends a run of refused samples, each greater than the previous one by at
-          most ``window`` (a duplicate may extend a run, never start one), to
-          ``resync_after`` samples;
+       b. it extends a run of refused samples, each greater than the previous one (a
+          duplicate may extend a run, never start one), to ``resync_after`` samples (the
+          steps may be large: camera fixes are numbered by their frame's wall time in µs);
 
        then the guard resynchronises on it: ``last = seq``, it is accepted, what was
        accepted above it is forgotten (so the real stream is not refused as a duplicate
@@ -215,8 +215,7 @@ class SeqGuard:
     Parameters
     ----------
     window : int
-        Accepted sequence numbers remembered per source (duplicates detected), and the
-        largest step inside a run of overtaken samples.
+        Accepted sequence numbers remembered per source (duplicates detected).
     resync_after : int
         Length of the run of overtaken samples that resynchronises (>= 1; 1 would accept
         every overtaken sample).
@@ -262,7 +261,7 @@ class SeqGuard:
                 st.take(seq, t)
                 return True
             # a duplicate, an overtaken sample, or the real stream under a forged `last`
-            extends = st.run_len > 0 and st.run_last < seq <= st.run_last + self.window
+            extends = st.run_len > 0 and st.run_last < seq
             if extends:
                 st.run_len += 1
                 st.run_last = seq
