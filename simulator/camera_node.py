@@ -59,7 +59,7 @@ class CameraProcess:
         self.model.calibrate()
         self.d_sen = scenario.apf.d_sen
         self.dt = 1.0 / (rate if rate is not None else self.spec.rate_hz)
-        self.inbox = Inbox()
+        self.inbox = Inbox(arena=scenario.tank)   # drops what the tank cannot hold
         # Fix sequence numbers from the frame instant (fix_seq), the same in every camera
         # process: a robot handed over between tiles keeps its fixes.
         self.clock: SimClock | None = None
@@ -111,6 +111,7 @@ class CameraProcess:
             session = stack.enter_context(open_session(conf))
             self.declare(session, stack)
             clock = self.clock = resolve_clock(session, self.ns, epoch, speed, stop=stop)
+            self.inbox.now = clock.now          # from now on, truths from the future drop
             self.sched = TickSchedule(clock, self.dt,
                                       start_tick=max(0, math.ceil(clock.now() / self.dt)))
             while True:
@@ -127,7 +128,8 @@ class CameraProcess:
                 "missed_ticks": self.sched.missed if self.sched is not None else 0,
                 "dropped_on_purpose": self.model.dropped,
                 "calibration_rms_px": self.model.calibration_rms_px,
-                "dropped": self.inbox.drops.as_dict()}
+                "dropped": self.inbox.drops.as_dict(),
+                "seq_resyncs": self.inbox.resync_counts()}
 
 
 def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",

@@ -181,7 +181,7 @@ class PhysicsProcess:
         self.row = {rid: k for k, rid in enumerate(self.ids)}
         self.dt = 1.0 / scenario.physics.rate_hz
         self.u = np.zeros((len(self.ids), 3))
-        self.inbox = Inbox()
+        self.inbox = Inbox(arena=scenario.tank)   # drops what the tank cannot hold
         self.referee = FormationReferee(scenario)
         self.seq = SeqCounter()
         self.clock_payload = ClockInfo(clock.epoch, clock.speed).encode()
@@ -206,6 +206,7 @@ class PhysicsProcess:
                                   self.clock.speed)
         self.clock_payload = ClockInfo(self.clock.epoch, self.clock.speed).encode()
         self.clock_final = True
+        self.inbox.now = self.clock.now     # from now on, messages from the future drop
 
     def declare(self, session: zenoh.Session, stack: ExitStack) -> None:
         """Declare the subscribers, clock queryable, truth publisher and token into ``stack``."""
@@ -300,6 +301,7 @@ class PhysicsProcess:
             "watchdog_stops": self.watchdog_stops,
             "violations": self.physics.violations(),
             "dropped": self.inbox.drops.as_dict(),
+            "seq_resyncs": self.inbox.resync_counts(),
             "robots": self.referee.summary(end_t),
             "epoch": self.clock.epoch,
             "speed": self.clock.speed,
