@@ -8,10 +8,12 @@ import signal
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 import zenoh
 from launched import LaunchedSwarm
 
+from swarm.config.scenario import load_scenario
 from swarm.net import keys
 from swarm.net.messages import decode
 from swarm.net.transport import free_tcp_port, load_config
@@ -73,7 +75,9 @@ def _summary_line(log: Path) -> dict:
 def test_killed_parent_children_reattach_and_robot_rejoins(tmp_path: Path) -> None:
     """SIGKILL robot 1 (robot 2's parent): robot 2 follows the leader through the composed
     link within 0.5 s of the kill (the re-attachment's own time, not the token loss's),
-    keeps its place meanwhile (its link error, in its telemetry, stays below 0.25 m),
+    keeps its place meanwhile (its distance, in physics' truth, from the leader's
+    reference plus its nominal offset stays below 0.25 m: in this stretch of paper_pool
+    that nominal place is within 0.03 m of the controller's own desired position),
     robot 1 is restarted and back at its place within 6 s of its start, no contact.
 
     Kills: a child that keeps following the dead parent (no re-attachment), one that
@@ -83,13 +87,21 @@ def test_killed_parent_children_reattach_and_robot_rejoins(tmp_path: Path) -> No
     port = free_tcp_port()
     ns = f"reatt{os.getpid()}"
     endpoint = f"tcp/127.0.0.1:{port}"
-    errs: list[tuple[float, float]] = []           # (wall s, robot 2's link error, m)
+    errs: list[tuple[float, float]] = []           # (wall s, robot 2's distance from its place)
+    sc = load_scenario("paper_pool")
+    ref = sc.leader.trajectory()
+    offset = sc.desired_offsets()[2] - sc.desired_offsets()[sc.leader.id]
+
+    def on_truth(sample: zenoh.Sample) -> None:
+        truth = decode(sample.payload.to_bytes(), "truth")
+        p2 = np.array(truth.p[truth.ids.index(2)])
+        errs.append((time.time(), float(np.linalg.norm(p2 - ref.position(truth.t) - offset))))
+
     conf = load_config(None, role="client", connect=[endpoint])
     swarm, out = _start(tmp_path, "--listen", endpoint, "--ns", ns)
     try:
         with zenoh.open(conf) as session:
-            sub = session.declare_subscriber(keys.telemetry_key(ns, 2), lambda s: errs.append(
-                (time.time(), decode(s.payload.to_bytes(), "telemetry").err)))
+            sub = session.declare_subscriber(keys.truth_key(ns), on_truth)
             swarm.wait_sim(7.5)
             os.kill(swarm.pids["robot1"], signal.SIGKILL)
             killed = time.time()
@@ -109,7 +121,7 @@ def test_killed_parent_children_reattach_and_robot_rejoins(tmp_path: Path) -> No
     switched = reatt[0]["wall"] - killed                      # when it followed the leader
     assert detected <= switched < 0.5, switched
     during = [e for w, e in errs if reatt[0]["wall"] <= w <= reatt[1]["wall"]]
-    assert len(during) >= 5, (len(during), reatt)             # telemetry at 5 Hz meanwhile
+    assert len(during) >= 5, (len(during), reatt)             # truth at every physics step
     assert max(during) < 0.25, during              # 0.10 measured; without the composed link ~0.8
     back = _summary_line(logdir / "robot1.log")                # the restarted process
     assert back["rejoined_t"] is not None
