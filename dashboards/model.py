@@ -34,7 +34,9 @@ from dataclasses import dataclass, field
 
 from swarm.config.scenario import Scenario
 from swarm.control.linkage import wrap
+from swarm.net import keys
 from swarm.net.messages import CameraFix, RobotState, Telemetry, Truth
+from swarm.net.tally import RATE_WINDOW_S, RateWindow, Tally
 
 __all__ = [
     "ALERT_TTL_S",
@@ -48,78 +50,15 @@ __all__ = [
     "RobotView",
 ]
 
-DATA_CLASSES: tuple[str, ...] = ("state", "cmd", "telemetry", "camera", "truth")
+DATA_CLASSES = keys.DATA_CLASSES
 """Key classes the wire panel always lists (zeros included), in display order."""
 
-RATE_WINDOW_S = 2.0   # s (of ``now``), width of the sliding window of the rates
-RATE_BUCKET_S = 0.1   # s, its resolution
 TRAIL_LEN = 240       # points kept per robot trail
 TRAIL_DT_S = 0.25     # s of simulation time between two trail points
 ALERT_TTL_S = 15.0    # s (of ``now``) an event alert stays on the alerts line
 ALERT_LOG_LEN = 100   # alerts kept in the log
 _BOUNDS_MARGIN_M = 0.3  # m around what was seen, when there is no tank
 _BOUNDS_MIN_SPAN_M = 1.0  # m, smallest side of the map
-
-
-# ---------------------------------------------------------------------------
-# sliding-window rates
-# ---------------------------------------------------------------------------
-
-class RateWindow:
-    """Messages and bytes per class over the last ``window`` s, in ``bucket`` s slots.
-
-    Parameters
-    ----------
-    window, bucket : float
-        Width and resolution (s) of the window, ``0 < bucket <= window``.
-    """
-
-    def __init__(self, window: float = RATE_WINDOW_S, bucket: float = RATE_BUCKET_S) -> None:
-        if not (0 < bucket <= window):
-            raise ValueError(f"expected 0 < bucket <= window, got bucket={bucket}, "
-                             f"window={window}")
-        self.window = window
-        self.bucket = bucket
-        self.start: float | None = None
-        self._slots: deque[tuple[int, dict[str, list[int]]]] = deque()
-
-    def add(self, klass: str, nbytes: int, now: float) -> None:
-        """Count one message of ``nbytes`` bytes of class ``klass`` at ``now``."""
-        if self.start is None:
-            self.start = now
-        idx = int(now // self.bucket)
-        if not self._slots or self._slots[-1][0] != idx:
-            self._slots.append((idx, {}))
-            self._prune(idx)
-        slot = self._slots[-1][1]
-        cnt = slot.get(klass)
-        if cnt is None:
-            cnt = slot[klass] = [0, 0]
-        cnt[0] += 1
-        cnt[1] += nbytes
-
-    def _prune(self, idx: int) -> None:
-        oldest = idx - int(round(self.window / self.bucket)) + 1
-        while self._slots and self._slots[0][0] < oldest:
-            self._slots.popleft()
-
-    def rates(self, now: float) -> dict[str, tuple[float, float]]:
-        """``{class: (msgs/s, bytes/s)}`` over the window ending at ``now``.
-
-        Until a whole window has passed since the first message, the rates are over the
-        time elapsed (at least one bucket), so that they are not underestimated.
-        """
-        if self.start is None:
-            return {}
-        self._prune(int(now // self.bucket))
-        span = max(self.bucket, min(self.window, now - self.start))
-        sums: dict[str, list[int]] = {}
-        for _idx, slot in self._slots:
-            for klass, (m, b) in slot.items():
-                acc = sums.setdefault(klass, [0, 0])
-                acc[0] += m
-                acc[1] += b
-        return {k: (m / span, b / span) for k, (m, b) in sums.items()}
 
 
 # ---------------------------------------------------------------------------
@@ -256,9 +195,9 @@ class DashboardModel:
         self.leader_id: int | None = scenario.leader.id if scenario is not None else None
         self.processes: dict[tuple[str, str], bool] = {}   # (role, id) -> alive
         self.window = RateWindow(window)
-        self.totals: dict[str, list[int]] = {}             # class -> [msgs, bytes]
+        self.totals = Tally()                 # every class, since the start
         self.control_msgs = 0                 # state + cmd of the real robots, on the wire
-        self.robot_wire: dict[int, dict[str, int]] = {}    # robot id -> class -> msgs
+        self.robot_wire: dict[int, Tally] = {}   # robot id -> its classes
         self.contacts: int | None = None
         self.min_clearance: float | None = None
         self.truths = 0
@@ -420,14 +359,12 @@ class DashboardModel:
         """
         now = self._at(now)
         self.window.add(klass, n, now)
-        tot = self.totals.get(klass)
-        if tot is None:
-            tot = self.totals[klass] = [0, 0]
-        tot[0] += 1
-        tot[1] += n
+        self.totals.add(klass, n)
         if robot_id is not None:
-            per = self.robot_wire.setdefault(robot_id, {})
-            per[klass] = per.get(klass, 0) + 1
+            per = self.robot_wire.get(robot_id)
+            if per is None:
+                per = self.robot_wire[robot_id] = Tally()
+            per.add(klass, n)
         if klass in ("state", "cmd") and (robot_id is None or robot_id != self.leader_id):
             self.control_msgs += 1
 
@@ -466,8 +403,7 @@ class DashboardModel:
 
     def total(self, klass: str) -> tuple[int, int]:
         """``(msgs, bytes)`` of a class since the dashboard started."""
-        m, b = self.totals.get(klass, (0, 0))
-        return m, b
+        return self.totals.get(klass)
 
     @property
     def ticks_seen(self) -> float | None:

@@ -39,6 +39,7 @@ from rich.segment import Segment
 from rich.text import Text
 
 from dashboards.model import DashboardModel, RobotView
+from swarm.net.keys import DATA_CLASSES
 
 __all__ = [
     "MIN_HEIGHT",
@@ -70,6 +71,7 @@ _LEVEL_STYLE = {"error": "bold red", "warn": "yellow", "info": "cyan"}
 _WIRE_MIN_W = 34  # columns of the wire panel at 80 columns
 _MAP_MIN_W = 16
 _NONE = "–"
+_PER_ROBOT = DATA_CLASSES[:4]  # state cmd telemetry camera: the classes keyed by robot
 
 
 def _mode_style(v: RobotView) -> str:
@@ -381,8 +383,7 @@ def wire_panel(model: DashboardModel, width: int, height: int) -> list[Text]:
         for rid in sorted(model.robot_wire):
             per = model.robot_wire[rid]
             name = f"{rid} leader" if rid == model.leader_id else str(rid)
-            vals = [name, *(_si(per.get(k, 0)) for k in ("state", "cmd", "telemetry",
-                                                          "camera"))]
+            vals = [name, *(_si(per.msgs(k)) for k in _PER_ROBOT)]
             body.append(Text(" ".join(_cell(v, w, j) for v, (_h, w, j) in zip(vals, pcols))))
     return _boxed(f"wire · last {model.window.window:g} s", body, width, height, "grey50")
 

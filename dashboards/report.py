@@ -54,6 +54,7 @@ from swarm.config.scenario import Scenario, available_scenarios, load_scenario, 
 from swarm.control.linkage import desired_edge, wrap
 from swarm.control.potential import Box, Sphere
 from swarm.errors import MessageError, ScenarioError, SwarmError
+from swarm.net import keys
 from swarm.net.messages import CameraFix, Command, RobotState, Telemetry, Truth, decode
 from swarm.ops.bag import BagReader
 
@@ -82,7 +83,6 @@ FIGURES = (
 AVOID_COLOR = "#f2c200"   # the paper's yellow for avoidance mode
 LEADER_COLOR = "black"
 DPI = 100
-_CLASSES = ("state", "cmd", "telemetry", "camera", "truth")
 _CLASS_COLOR = {"state": "tab:red", "cmd": "tab:purple", "telemetry": "tab:green",
                 "camera": "tab:cyan", "truth": "tab:gray"}
 
@@ -605,7 +605,7 @@ def figure_comparison(a: BagData, b: BagData) -> Any:
     fig = _figure(13.0, 5.0)
     ax_m, ax_e = fig.subplots(1, 2)
     for data, style in ((a, "-"), (b, "--")):
-        for klass in _CLASSES:
+        for klass in keys.DATA_CLASSES:
             times = data.arrivals.get(klass)
             if times is None or not len(times):
                 continue

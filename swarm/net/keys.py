@@ -30,6 +30,7 @@ from swarm.errors import ConfigError
 __all__ = [
     "ANY",
     "CLASSES",
+    "DATA_CLASSES",
     "MAX_ROBOT_ID",
     "PREFIX",
     "KeyClass",
@@ -61,6 +62,10 @@ CLASSES: tuple[str, ...] = (
     "state", "cmd", "telemetry", "camera", "truth", "clock", "alive", "other",
 )
 """Every class :func:`parse` can return, in display order."""
+
+DATA_CLASSES: tuple[str, ...] = CLASSES[:5]
+"""The classes of the swarm's data (``state cmd telemetry camera truth``): what the wire
+monitor and the dashboard always list, zeros included."""
 
 _FORBIDDEN = frozenset("/*$#?")  # key-expression separators and wildcards, plus Zenoh's reserved
 _ROBOT_LEAVES = {"state": "state", "cmd": "cmd", "telemetry": "telemetry"}

@@ -59,6 +59,7 @@ import msgpack
 
 from swarm.errors import SwarmError
 from swarm.net import keys
+from swarm.net.tally import Tally
 
 __all__ = [
     "FORMAT",
@@ -427,17 +428,14 @@ def read_bag(path: str | Path, *, allow_truncated: bool = False
 def class_counts(records: Any) -> dict[str, dict[str, int]]:
     """``{class: {"msgs", "bytes"}}`` of ``(t_rel, key, payload)`` records (key classes of
     :func:`swarm.net.keys.parse`), classes in display order."""
-    counts: dict[str, list[int]] = {}
+    tally = Tally()
     cache: dict[str, str] = {}
     for _t, key, payload in records:
         klass = cache.get(key)
         if klass is None:
             klass = cache[key] = keys.parse(key).klass
-        c = counts.setdefault(klass, [0, 0])
-        c[0] += 1
-        c[1] += len(payload)
-    return {k: {"msgs": counts[k][0], "bytes": counts[k][1]}
-            for k in keys.CLASSES if k in counts}
+        tally.add(klass, len(payload))
+    return tally.as_dict()
 
 
 def rewrite_ns(key: str, old_ns: str, new_ns: str) -> str:
@@ -526,7 +524,7 @@ def record(config: Any, ns: str, path: str | Path, *, duration: float | None = N
             return
         append((monotonic(), str(sample.key_expr), sample.payload.to_bytes()))
 
-    counts: dict[str, list[int]] = {}
+    counts = Tally()
     writer_done = threading.Event()
     error: list[BaseException] = []
 
@@ -540,12 +538,7 @@ def record(config: Any, ns: str, path: str | Path, *, duration: float | None = N
                 while pending:
                     t, key, payload = popleft()
                     writer.write(max(t - mono0, writer.last_t), key, payload)
-                    klass = keys.parse(key).klass
-                    c = counts.get(klass)
-                    if c is None:
-                        c = counts[klass] = [0, 0]
-                    c[0] += 1
-                    c[1] += len(payload)
+                    counts.add(keys.parse(key).klass, len(payload))
 
             def write_loop() -> None:
                 next_flush = monotonic() + _FLUSH_S
@@ -582,13 +575,11 @@ def record(config: Any, ns: str, path: str | Path, *, duration: float | None = N
                 raise SwarmError(f"{path}: writing the recording failed: {error[0]}")
             drain()
             elapsed = monotonic() - start
-    classes = {k: {"msgs": counts[k][0], "bytes": counts[k][1]}
-               for k in keys.CLASSES if k in counts}
+    samples, nbytes = counts.total()
     return {
         "file": str(path), "ns": ns, "duration_s": elapsed,
-        "samples": sum(c["msgs"] for c in classes.values()),
-        "bytes": sum(c["bytes"] for c in classes.values()),
-        "deletes_ignored": deletes[0], "classes": classes,
+        "samples": samples, "bytes": nbytes,
+        "deletes_ignored": deletes[0], "classes": counts.as_dict(),
     }
 
 
@@ -658,7 +649,7 @@ def replay(config: Any, path: str | Path, *, ns: str | None = None, speed: float
     if not (speed > 0 and math.isfinite(speed)):
         raise ValueError(f"speed: expected a finite number > 0, got {speed!r}")
     stop = stop_event if stop_event is not None else threading.Event()
-    counts: dict[str, list[int]] = {}
+    counts = Tally()
     late = 0
     max_late = 0.0
     complete = True
@@ -693,12 +684,7 @@ def replay(config: Any, path: str | Path, *, ns: str | None = None, speed: float
                     pub = pubs[key] = session.declare_publisher(
                         rewrite_ns(key, old_ns, new_ns), congestion_control=block)
                 pub.put(payload)
-                klass = keys.parse(key).klass
-                c = counts.get(klass)
-                if c is None:
-                    c = counts[klass] = [0, 0]
-                c[0] += 1
-                c[1] += len(payload)
+                counts.add(keys.parse(key).klass, len(payload))
             if bag.truncated_at is not None:
                 print(f"replay: warning: {path}: incomplete last record at offset "
                       f"{bag.truncated_at} skipped", file=sys.stderr, flush=True)
@@ -707,14 +693,12 @@ def replay(config: Any, path: str | Path, *, ns: str | None = None, speed: float
             for pub in pubs.values():
                 pub.undeclare()
         elapsed = time.monotonic() - start
-    classes = {k: {"msgs": counts[k][0], "bytes": counts[k][1]}
-               for k in keys.CLASSES if k in counts}
+    samples, nbytes = counts.total()
     return {
         "file": str(path), "ns": new_ns, "source_ns": old_ns, "speed": speed,
-        "samples": sum(c["msgs"] for c in classes.values()),
-        "bytes": sum(c["bytes"] for c in classes.values()),
+        "samples": samples, "bytes": nbytes,
         "late": late, "max_late_s": max_late, "duration_s": elapsed,
-        "complete": complete, "classes": classes,
+        "complete": complete, "classes": counts.as_dict(),
     }
 
 

@@ -43,6 +43,7 @@ from typing import Any
 import zenoh
 
 from swarm.net import keys
+from swarm.net.tally import RATE_BUCKET_S, RATE_WINDOW_S, RateWindow, Tally
 from swarm.net.transport import handle_stop_signals, load_config, open_session
 
 __all__ = [
@@ -55,7 +56,7 @@ __all__ = [
     "write_json",
 ]
 
-DATA_CLASSES: tuple[str, ...] = ("state", "cmd", "telemetry", "camera", "truth")
+DATA_CLASSES = keys.DATA_CLASSES
 """Classes always present in :meth:`WireCounter.summary` ``["wire"]``."""
 
 READY_PREFIX = "wire listening on "
@@ -84,19 +85,17 @@ class WireCounter:
     def __init__(
         self,
         *,
-        window: float = 2.0,
-        bucket: float = 0.1,
+        window: float = RATE_WINDOW_S,
+        bucket: float = RATE_BUCKET_S,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
-        if not (window > 0 and bucket > 0 and bucket <= window):
-            raise ValueError(f"expected 0 < bucket <= window, got bucket={bucket}, window={window}")
-        self.window = window
-        self.bucket = bucket
         self._clock = clock
         self.start = clock()
-        self._totals: dict[str, list[int]] = {}
-        self._robots: dict[int, dict[str, list[int]]] = {}
-        self._buckets: collections.deque[tuple[int, dict[str, list[int]]]] = collections.deque()
+        self._window = RateWindow(window, bucket, start=self.start)
+        self.window = window
+        self.bucket = bucket
+        self._totals = Tally()
+        self._robots: dict[int, Tally] = {}
         self._cache: dict[str, tuple[str, int | None]] = {}
 
     def restart(self) -> None:
@@ -104,7 +103,7 @@ class WireCounter:
         self.start = self._clock()
         self._totals.clear()
         self._robots.clear()
-        self._buckets.clear()
+        self._window.restart(self.start)
 
     def _classify(self, key: str) -> tuple[str, int | None]:
         hit = self._cache.get(key)
@@ -119,28 +118,13 @@ class WireCounter:
     def observe(self, key: str, nbytes: int, now: float | None = None) -> None:
         """Count one message of ``nbytes`` payload bytes on ``key``."""
         klass, robot = self._classify(key)
-        tot = self._totals.get(klass)
-        if tot is None:
-            tot = self._totals[klass] = [0, 0]
-        tot[0] += 1
-        tot[1] += nbytes
+        self._totals.add(klass, nbytes)
         if robot is not None:
-            per = self._robots.setdefault(robot, {})
-            cnt = per.get(klass)
-            if cnt is None:
-                cnt = per[klass] = [0, 0]
-            cnt[0] += 1
-            cnt[1] += nbytes
-        idx = int((self._clock() if now is None else now) // self.bucket)
-        if not self._buckets or self._buckets[-1][0] != idx:
-            self._buckets.append((idx, {}))
-            self._prune(idx)
-        slot = self._buckets[-1][1]
-        cnt = slot.get(klass)
-        if cnt is None:
-            cnt = slot[klass] = [0, 0]
-        cnt[0] += 1
-        cnt[1] += nbytes
+            per = self._robots.get(robot)
+            if per is None:
+                per = self._robots[robot] = Tally()
+            per.add(klass, nbytes)
+        self._window.add(klass, nbytes, self._clock() if now is None else now)
 
     def observe_many(self, items: Iterable[tuple[str, int]], now: float | None = None) -> None:
         """:meth:`observe` each ``(key, nbytes)``, all at time ``now``."""
@@ -148,50 +132,30 @@ class WireCounter:
         for key, nbytes in items:
             self.observe(key, nbytes, t)
 
-    def _prune(self, idx: int) -> None:
-        oldest = idx - int(round(self.window / self.bucket)) + 1
-        while self._buckets and self._buckets[0][0] < oldest:
-            self._buckets.popleft()
-
     def totals(self) -> dict[str, dict[str, int]]:
         """``{class: {"msgs": n, "bytes": n}}`` since the start, for the classes seen."""
-        return {k: {"msgs": v[0], "bytes": v[1]} for k, v in self._totals.items()}
+        return self._totals.as_dict()
 
     def robots(self) -> dict[int, dict[str, dict[str, int]]]:
         """``{robot_id: {class: {"msgs": n, "bytes": n}}}`` since the start."""
-        return {
-            rid: {k: {"msgs": v[0], "bytes": v[1]} for k, v in per.items()}
-            for rid, per in sorted(self._robots.items())
-        }
+        return {rid: per.as_dict() for rid, per in sorted(self._robots.items())}
 
     def rates(self, now: float | None = None) -> dict[str, dict[str, float]]:
         """``{class: {"msgs_per_s": r, "bytes_per_s": r}}`` over the last ``window`` s.
 
         At the start, the rates are over the time elapsed (at least one bucket), not
-        the whole window, so that they are not underestimated.
+        the whole window, so that they are not underestimated (:meth:`RateWindow.rates`).
         """
         t = self._clock() if now is None else now
-        idx = int(t // self.bucket)
-        self._prune(idx)
-        span = max(self.bucket, min(self.window, t - self.start))
-        sums: dict[str, list[int]] = {}
-        for _i, slot in self._buckets:
-            for klass, (m, b) in slot.items():
-                acc = sums.setdefault(klass, [0, 0])
-                acc[0] += m
-                acc[1] += b
-        return {k: {"msgs_per_s": m / span, "bytes_per_s": b / span}
-                for k, (m, b) in sums.items()}
+        return {k: {"msgs_per_s": m, "bytes_per_s": b}
+                for k, (m, b) in self._window.rates(t).items()}
 
     def summary(self, now: float | None = None) -> dict[str, Any]:
         """The JSON summary: ``{"duration_s", "wire", "robots"}`` (module docstring)."""
         t = self._clock() if now is None else now
-        wire = {k: {"msgs": 0, "bytes": 0} for k in DATA_CLASSES}
-        wire.update(self.totals())
-        ordered = {k: wire[k] for k in keys.CLASSES if k in wire}
         return {
             "duration_s": max(0.0, t - self.start),
-            "wire": ordered,
+            "wire": self._totals.as_dict(zeros=DATA_CLASSES),
             "robots": {str(rid): per for rid, per in self.robots().items()},
         }
 
