@@ -75,7 +75,6 @@ class Feeder:
         self.clock = clock
         self.inbox = Inbox()
         self.samples = 0
-        self._cache: dict[str, keys.KeyInfo] = {}
         on = {
             "state": model.on_state, "telemetry": model.on_telemetry,
             "truth": model.on_truth, "camera": model.on_camera,
@@ -84,19 +83,11 @@ class Feeder:
             kind: self.inbox.handler(kind, on_message=on.get(kind)) for kind in _HANDLED
         }
 
-    def _info(self, key: str) -> keys.KeyInfo:
-        info = self._cache.get(key)
-        if info is None:
-            if len(self._cache) > 4096:
-                self._cache.clear()
-            info = self._cache[key] = keys.parse(key)
-        return info
-
     def sample(self, sample: zenoh.Sample, now: float | None = None) -> None:
         """Count one data sample on the wire panel and hand it to the model."""
         now = self.clock() if now is None else now
         self.model.advance(now)
-        info = self._info(str(sample.key_expr))
+        info = keys.classify(str(sample.key_expr))
         self.model.on_bytes(info.klass, len(sample.payload), now, robot_id=info.robot_id)
         handler = self._handlers.get(info.klass)
         if handler is not None:
@@ -105,7 +96,7 @@ class Feeder:
 
     def token(self, key: str, alive: bool, now: float | None = None) -> None:
         """A liveliness PUT (``alive``) or DELETE on ``key``."""
-        info = self._info(key)
+        info = keys.classify(key)
         if info.klass != "alive" or info.role is None:
             return
         ident = key.rsplit("/", 1)[-1]

@@ -28,7 +28,7 @@ its UI loop).
 from __future__ import annotations
 
 import math
-from collections import deque
+from collections import defaultdict, deque
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 
@@ -197,7 +197,7 @@ class DashboardModel:
         self.window = RateWindow(window)
         self.totals = Tally()                 # every class, since the start
         self.control_msgs = 0                 # state + cmd of the real robots, on the wire
-        self.robot_wire: dict[int, Tally] = {}   # robot id -> its classes
+        self.robot_wire: defaultdict[int, Tally] = defaultdict(Tally)   # robot id -> classes
         self.contacts: int | None = None
         self.min_clearance: float | None = None
         self.truths = 0
@@ -361,10 +361,7 @@ class DashboardModel:
         self.window.add(klass, n, now)
         self.totals.add(klass, n)
         if robot_id is not None:
-            per = self.robot_wire.get(robot_id)
-            if per is None:
-                per = self.robot_wire[robot_id] = Tally()
-            per.add(klass, n)
+            self.robot_wire[robot_id].add(klass, n)
         if klass in ("state", "cmd") and (robot_id is None or robot_id != self.leader_id):
             self.control_msgs += 1
 

@@ -67,3 +67,14 @@ def test_rate_window_divides_by_the_window_once_full():
     assert w.rates(12.95)["cmd"] == pytest.approx((10.0, 20.0))
     with pytest.raises(ValueError, match="bucket"):
         RateWindow(window=1.0, bucket=0.0)
+
+
+def test_classify_is_parse_remembered():
+    """Kills: a cache that answers one key's class for another (keyed on the wrong
+    thing), and a classify that parses differently from keys.parse."""
+    seen = ["swarm/a/robot/1/state", "swarm/a/camera/2", "swarm/a/alive/robot/3",
+            "swarm/a/robot/07/state", "elsewhere"]
+    for key in seen * 2:
+        assert keys.classify(key) == keys.parse(key)
+    assert keys.classify("swarm/a/robot/1/cmd").klass == "cmd"
+    assert keys.classify.cache_info().hits >= len(seen)

@@ -23,6 +23,7 @@ recognise as ``"other"``.
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import Literal, NamedTuple
 
 from swarm.errors import ConfigError
@@ -38,6 +39,7 @@ __all__ = [
     "alive_key",
     "all_keys",
     "camera_key",
+    "classify",
     "clock_key",
     "cmd_key",
     "parse",
@@ -237,3 +239,13 @@ def parse(key: str) -> KeyInfo:
         if role and ident and not (set(role) | set(ident)) & _FORBIDDEN:
             return KeyInfo(ns, "alive", _parse_id(ident), role)
     return KeyInfo(ns, "other", None)
+
+
+@lru_cache(maxsize=8192)
+def classify(key: str) -> KeyInfo:
+    """:func:`parse`, remembered for the last 8192 distinct keys.
+
+    For code that classifies every sample it sees (the wire monitor, the recorder, the
+    dashboard): a swarm has a few keys per robot, so nearly every call is a hit.
+    """
+    return parse(key)

@@ -80,10 +80,11 @@ class Tally:
         """Messages of one class."""
         return self.get(klass)[0]
 
-    def total(self) -> tuple[int, int]:
-        """``(msgs, bytes)`` of every class together."""
-        return (sum(c[0] for c in self._counts.values()),
-                sum(c[1] for c in self._counts.values()))
+    def total(self, classes: Iterable[str] | None = None) -> tuple[int, int]:
+        """``(msgs, bytes)`` of every class together, or of the given ``classes``."""
+        counts = (self._counts.values() if classes is None
+                  else [self._counts[k] for k in classes if k in self._counts])
+        return sum(c[0] for c in counts), sum(c[1] for c in counts)
 
     def __contains__(self, klass: object) -> bool:
         return klass in self._counts

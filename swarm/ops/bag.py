@@ -429,12 +429,8 @@ def class_counts(records: Any) -> dict[str, dict[str, int]]:
     """``{class: {"msgs", "bytes"}}`` of ``(t_rel, key, payload)`` records (key classes of
     :func:`swarm.net.keys.parse`), classes in display order."""
     tally = Tally()
-    cache: dict[str, str] = {}
     for _t, key, payload in records:
-        klass = cache.get(key)
-        if klass is None:
-            klass = cache[key] = keys.parse(key).klass
-        tally.add(klass, len(payload))
+        tally.add(keys.classify(key).klass, len(payload))
     return tally.as_dict()
 
 
@@ -538,7 +534,7 @@ def record(config: Any, ns: str, path: str | Path, *, duration: float | None = N
                 while pending:
                     t, key, payload = popleft()
                     writer.write(max(t - mono0, writer.last_t), key, payload)
-                    counts.add(keys.parse(key).klass, len(payload))
+                    counts.add(keys.classify(key).klass, len(payload))
 
             def write_loop() -> None:
                 next_flush = monotonic() + _FLUSH_S
@@ -684,7 +680,7 @@ def replay(config: Any, path: str | Path, *, ns: str | None = None, speed: float
                     pub = pubs[key] = session.declare_publisher(
                         rewrite_ns(key, old_ns, new_ns), congestion_control=block)
                 pub.put(payload)
-                counts.add(keys.parse(key).klass, len(payload))
+                counts.add(keys.classify(key).klass, len(payload))
             if bag.truncated_at is not None:
                 print(f"replay: warning: {path}: incomplete last record at offset "
                       f"{bag.truncated_at} skipped", file=sys.stderr, flush=True)

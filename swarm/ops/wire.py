@@ -62,8 +62,6 @@ DATA_CLASSES = keys.DATA_CLASSES
 READY_PREFIX = "wire listening on "
 """Start of the stderr line :func:`run` prints once subscribed."""
 
-_CACHE_MAX = 8192  # distinct keys remembered by WireCounter's classification cache
-
 
 class WireCounter:
     """Message and byte counts per class and per robot, with sliding-window rates.
@@ -95,8 +93,7 @@ class WireCounter:
         self.window = window
         self.bucket = bucket
         self._totals = Tally()
-        self._robots: dict[int, Tally] = {}
-        self._cache: dict[str, tuple[str, int | None]] = {}
+        self._robots: collections.defaultdict[int, Tally] = collections.defaultdict(Tally)
 
     def restart(self) -> None:
         """Zero every count and restart the clock of :meth:`summary`."""
@@ -106,24 +103,15 @@ class WireCounter:
         self._window.restart(self.start)
 
     def _classify(self, key: str) -> tuple[str, int | None]:
-        hit = self._cache.get(key)
-        if hit is None:
-            info = keys.parse(key)
-            hit = (info.klass, info.robot_id if info.klass != "alive" else None)
-            if len(self._cache) >= _CACHE_MAX:
-                self._cache.clear()
-            self._cache[key] = hit
-        return hit
+        info = keys.classify(key)
+        return info.klass, info.robot_id if info.klass != "alive" else None
 
     def observe(self, key: str, nbytes: int, now: float | None = None) -> None:
         """Count one message of ``nbytes`` payload bytes on ``key``."""
         klass, robot = self._classify(key)
         self._totals.add(klass, nbytes)
         if robot is not None:
-            per = self._robots.get(robot)
-            if per is None:
-                per = self._robots[robot] = Tally()
-            per.add(klass, nbytes)
+            self._robots[robot].add(klass, nbytes)
         self._window.add(klass, nbytes, self._clock() if now is None else now)
 
     def observe_many(self, items: Iterable[tuple[str, int]], now: float | None = None) -> None:
