@@ -8,7 +8,6 @@ it exactly. A queryable answers late joiners with the latest state.
 from __future__ import annotations
 
 import argparse
-import math
 import threading
 from contextlib import ExitStack
 from typing import Any
@@ -20,14 +19,19 @@ from swarm.control.leader import LeaderController
 from swarm.net import keys
 from swarm.net.clock import TickSchedule
 from swarm.net.messages import RobotState
-from swarm.net.node import LatestState, SeqCounter, resolve_clock, session_config, summary_line
-from swarm.net.transport import open_session
+from swarm.net.node import (
+    LatestState,
+    ProcessShell,
+    SeqCounter,
+    session_config,
+    summary_line,
+)
 from swarm.ops.router import handle_stop_signals
 
 __all__ = ["LeaderProcess", "main", "run"]
 
 
-class LeaderProcess:
+class LeaderProcess(ProcessShell):
     """The virtual leader's process: :meth:`declare`, :meth:`tick`, :meth:`summary`."""
 
     def __init__(self, scenario: Scenario, *, ns: str = "default") -> None:
@@ -62,29 +66,10 @@ class LeaderProcess:
         self.latest.set(payload)
         self.sent += 1
 
-    def run(self, conf: zenoh.Config, end_t: float, *, epoch: float | None = None,
-            speed: float | None = None, stop: threading.Event | None = None
-            ) -> dict[str, Any]:
-        """Tick until ``end_t`` (simulated s) or ``stop``; return :meth:`summary`."""
-        stop = stop or threading.Event()
-        with ExitStack() as stack:
-            session = stack.enter_context(open_session(conf))
-            self.declare(session, stack)
-            clock = resolve_clock(session, self.ns, epoch, speed, stop=stop)
-            self.sched = TickSchedule(clock, self.dt,
-                                      start_tick=max(0, math.ceil(clock.now() / self.dt)))
-            while True:
-                t = self.sched.next(stop)
-                if t is None or t >= end_t:
-                    break
-                self.tick(t)
-        return self.summary()
-
-    def summary(self) -> dict[str, Any]:
+    def summary(self, end_t: float) -> dict[str, Any]:
         """The leader's summary (the ``SUMMARY`` line's fields)."""
         return {"ticks": self.leader.ticks, "events": self.leader.events,
-                "state_msgs": self.sent,
-                "missed_ticks": self.sched.missed if self.sched is not None else 0}
+                "state_msgs": self.sent, "missed_ticks": self.missed_ticks}
 
 
 def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",

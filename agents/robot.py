@@ -18,7 +18,6 @@ engine. Around it, this shell does the I/O of a real robot:
 from __future__ import annotations
 
 import argparse
-import math
 import threading
 import time
 from collections import deque
@@ -42,12 +41,11 @@ from swarm.net.node import (
     Inbox,
     LatestState,
     Liveness,
+    ProcessShell,
     SeqCounter,
-    resolve_clock,
     session_config,
     summary_line,
 )
-from swarm.net.transport import open_session
 from swarm.ops.router import handle_stop_signals
 
 __all__ = ["LatencyStats", "Localization", "RobotCounts", "RobotProcess", "main",
@@ -108,7 +106,7 @@ def fetch_latest(session: zenoh.Session, key: str, inbox: Inbox, timeout: float 
             handler(reply.ok)
 
 
-class RobotProcess:
+class RobotProcess(ProcessShell):
     """One robot's process: the controller with its inputs and outputs on Zenoh.
 
     Build it, then :meth:`run`; one method per concern: :meth:`declare` (every Zenoh
@@ -346,33 +344,22 @@ class RobotProcess:
         self.counts.telemetry_msgs += 1
 
     # -- the process --------------------------------------------------------------------
-    def run(self, conf: zenoh.Config, end_t: float, *, epoch: float | None = None,
-            speed: float | None = None, stop: threading.Event | None = None
-            ) -> dict[str, Any]:
-        """Tick until ``end_t`` (simulated s) or ``stop``; return :meth:`summary`."""
-        stop = stop or threading.Event()
-        with ExitStack() as stack:
-            session = stack.enter_context(open_session(conf))
-            self.declare(session, stack)
-            self.clock = resolve_clock(session, self.ns, epoch, speed, stop=stop)
-            for source in (self.ctrl.parent_id, *self.ctrl.children):
-                fetch_latest(session, keys.state_key(self.ns, source), self.inbox)
-            self.first_tick = max(0, math.ceil(self.clock.now() / self.dt))
-            self.sched = TickSchedule(self.clock, self.dt, start_tick=self.first_tick)
-            self.sched.missed = self.first_tick   # a late start misses the ticks before it
-            while True:
-                t = self.sched.next(stop)
-                if t is None or t >= end_t:
-                    break
-                self.tick(t)
-        return self.summary(end_t)
+    def schedule(self, session: zenoh.Session, clock: SimClock) -> TickSchedule:
+        """Catch up on the parent's and children's latest states, then tick from now; a
+        late start counts the ticks before it as missed."""
+        self.clock = clock
+        for source in (self.ctrl.parent_id, *self.ctrl.children):
+            fetch_latest(session, keys.state_key(self.ns, source), self.inbox)
+        sched = TickSchedule.from_now(clock, self.dt)
+        self.first_tick = sched.missed = sched.k
+        return sched
 
     def summary(self, end_t: float) -> dict[str, Any]:
         """The robot's summary (the ``SUMMARY`` line's fields)."""
         c, ctrl = self.ctrl.counters, self.ctrl
         return {
             "ticks": c.ticks, "scheduled_ticks": int(round(end_t * self.scenario.tick_hz)),
-            "missed_ticks": self.sched.missed if self.sched is not None else 0,
+            "missed_ticks": self.missed_ticks,
             "events": c.events, "avoidance_ticks": c.avoidance_ticks, "updates": ctrl.updates,
             **asdict(self.counts), "dropped": self.inbox.drops.as_dict(),
             "injected_loss": self.loss.dropped if self.loss is not None else 0,

@@ -12,7 +12,6 @@ robots and obstacles within the robot's sensing radius.
 from __future__ import annotations
 
 import argparse
-import math
 import threading
 from contextlib import ExitStack
 from typing import Any
@@ -25,14 +24,19 @@ from swarm.config.scenario import Scenario, load_scenario
 from swarm.net import keys
 from swarm.net.clock import TickSchedule
 from swarm.net.messages import CameraFix, Truth
-from swarm.net.node import Inbox, SeqCounter, resolve_clock, session_config, summary_line
-from swarm.net.transport import open_session
+from swarm.net.node import (
+    Inbox,
+    ProcessShell,
+    SeqCounter,
+    session_config,
+    summary_line,
+)
 from swarm.ops.router import handle_stop_signals
 
 __all__ = ["CameraProcess", "main", "run"]
 
 
-class CameraProcess:
+class CameraProcess(ProcessShell):
     """The camera's process: :meth:`declare`, :meth:`frame` (one tick), :meth:`summary`.
 
     Parameters
@@ -85,28 +89,14 @@ class CameraProcess:
                                          tuple(fix.std), near, seen).encode())
             self.published += 1
 
-    def run(self, conf: zenoh.Config, end_t: float, *, epoch: float | None = None,
-            speed: float | None = None, stop: threading.Event | None = None
-            ) -> dict[str, Any]:
-        """Take frames until ``end_t`` (simulated s) or ``stop``; return :meth:`summary`."""
-        stop = stop or threading.Event()
-        with ExitStack() as stack:
-            session = stack.enter_context(open_session(conf))
-            self.declare(session, stack)
-            clock = resolve_clock(session, self.ns, epoch, speed, stop=stop)
-            self.sched = TickSchedule(clock, self.dt,
-                                      start_tick=max(0, math.ceil(clock.now() / self.dt)))
-            while True:
-                t = self.sched.next(stop)
-                if t is None or t >= end_t:
-                    break
-                self.frame()
-        return self.summary()
+    def tick(self, t: float) -> None:
+        """One tick: a :meth:`frame` (of the latest truth)."""
+        self.frame()
 
-    def summary(self) -> dict[str, Any]:
+    def summary(self, end_t: float) -> dict[str, Any]:
         """The camera's summary (the ``SUMMARY`` line's fields)."""
         return {"frames": self.frames, "fixes": self.published,
-                "missed_ticks": self.sched.missed if self.sched is not None else 0,
+                "missed_ticks": self.missed_ticks,
                 "dropped_on_purpose": self.model.dropped,
                 "calibration_rms_px": self.model.calibration_rms_px,
                 "dropped": self.inbox.drops.as_dict()}

@@ -33,8 +33,7 @@ from swarm.control.linkage import cumulative_angles, desired_edge
 from swarm.net import keys
 from swarm.net.clock import SimClock, TickSchedule
 from swarm.net.messages import POS_MAX, ClockInfo, Command, RobotState, Truth
-from swarm.net.node import Inbox, Liveness, SeqCounter, session_config, summary_line
-from swarm.net.transport import open_session
+from swarm.net.node import Inbox, Liveness, ProcessShell, SeqCounter, session_config, summary_line
 from swarm.ops.router import handle_stop_signals
 
 __all__ = ["FormationReferee", "PhysicsProcess", "main", "run"]
@@ -96,7 +95,7 @@ class FormationReferee:
         return out
 
 
-class PhysicsProcess:
+class PhysicsProcess(ProcessShell):
     """The pool's process: physics, truth publisher, clock master and referee.
 
     One method per concern: :meth:`declare` (every Zenoh declaration), :meth:`actuate`
@@ -194,21 +193,14 @@ class PhysicsProcess:
             truth[self.lid] = np.array(st.p) + np.array(st.u) * (t - st.t)
         self.referee.record(t, self.referee.errors(truth, states))
 
-    def run(self, conf: zenoh.Config, end_t: float,
-            stop: threading.Event | None = None) -> dict[str, Any]:
-        """Step until ``end_t`` (simulated s) or ``stop``; return :meth:`summary`."""
-        stop = stop or threading.Event()
-        with ExitStack() as stack:
-            session = stack.enter_context(open_session(conf))
-            self.declare(session, stack)
-            self.sched = TickSchedule(self.clock, self.dt,
-                                      start_tick=max(0, math.ceil(self.clock.now() / self.dt)))
-            while True:
-                t = self.sched.next(stop)
-                if t is None or t >= end_t:
-                    break
-                self.step(t)
-        return self.summary(end_t)
+    def start_clock(self, session: zenoh.Session, epoch: float | None, speed: float | None,
+                    stop: threading.Event) -> SimClock:
+        """Physics is the clock master: its own clock, which it serves."""
+        return self.clock
+
+    def tick(self, t: float) -> None:
+        """One tick: a physics :meth:`step`."""
+        self.step(t)
 
     def summary(self, end_t: float) -> dict[str, Any]:
         """The pool's summary (the ``SUMMARY`` line's fields)."""
@@ -217,7 +209,7 @@ class PhysicsProcess:
             "contacts": self.contact_log,
             "min_clearance_m": float(self.physics.min_clearance),
             "truth_msgs": self.truth_msgs,
-            "missed_ticks": self.sched.missed if self.sched is not None else 0,
+            "missed_ticks": self.missed_ticks,
             "watchdog_stops": self.watchdog_stops,
             "dropped": self.inbox.drops.as_dict(),
             "robots": self.referee.summary(end_t),

@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from swarm.errors import ConfigError
@@ -74,6 +75,21 @@ class TickSchedule:
         self.dt = dt
         self.k = start_tick
         self.missed = 0
+
+    @classmethod
+    def from_now(cls, clock: SimClock, dt: float) -> TickSchedule:
+        """Ticks from the first one not yet past on ``clock`` (a process joining a running
+        swarm does not replay the ticks before it)."""
+        return cls(clock, dt, start_tick=max(0, math.ceil(clock.now() / dt)))
+
+    def run(self, end_t: float, tick: Callable[[float], None],
+            stop: threading.Event | None = None) -> None:
+        """Call ``tick(t)`` at every tick ``t < end_t`` (simulated s), until ``stop``."""
+        while True:
+            t = self.next(stop)
+            if t is None or t >= end_t:
+                return
+            tick(t)
 
     def next(self, stop: threading.Event | None = None) -> float | None:
         """Wait for the next tick; return its time, or None if ``stop`` was set."""

@@ -10,6 +10,8 @@ style of the zenoh-python examples. What they share lives here:
   restart of the process (they start from the wall clock in µs), so receivers' stale
   filters accept a restarted publisher;
 * :func:`resolve_clock` — the shared clock from ``--epoch/--speed`` or from physics;
+* :class:`ProcessShell` — the run loop every ticking process shares: open the session,
+  declare into one ``ExitStack``, take the clock, tick until the end;
 * :func:`session_config` — the client config from ``--config/--connect``;
 * :func:`summary_line` / :func:`parse_summary_line` — the one stable JSON line a
   process prints when it ends, which the launcher collects.
@@ -23,23 +25,25 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable, Hashable
+from contextlib import ExitStack
 from typing import Any
 
 import zenoh
 
 from swarm.errors import ConfigError
 from swarm.net import keys
-from swarm.net.clock import SimClock
+from swarm.net.clock import SimClock, TickSchedule
 from swarm.net.faults import LossInjector
 from swarm.net.messages import DROP_STALE, ClockInfo, Message, decode
 from swarm.net.receive import DropCounter, SeqGuard, decode_or_drop
-from swarm.net.transport import load_config
+from swarm.net.transport import load_config, open_session
 
 __all__ = [
     "SUMMARY_PREFIX",
     "Inbox",
     "LatestState",
     "Liveness",
+    "ProcessShell",
     "SeqCounter",
     "parse_summary_line",
     "resolve_clock",
@@ -216,6 +220,62 @@ def resolve_clock(session: zenoh.Session, ns: str, epoch: float | None,
         time.sleep(0.2)
     raise ConfigError(f"no clock: give --epoch, or start the physics process of namespace "
                       f"{ns!r} (nothing answered on {key} within {timeout:g} s)")
+
+
+class ProcessShell:
+    """The run loop of a process that ticks on the shared clock (robot, leader, camera,
+    physics).
+
+    :meth:`run` opens the session, lets :meth:`declare` put every Zenoh declaration
+    into one ``ExitStack`` (undeclared in reverse order however the loop ends), takes
+    the clock (:meth:`start_clock`) and the tick schedule (:meth:`schedule`), calls
+    :meth:`tick` at every tick before ``end_t`` and returns :meth:`summary`. A subclass
+    sets :attr:`ns` and :attr:`dt` and writes :meth:`declare`, :meth:`tick` and
+    :meth:`summary`; the two hooks have defaults.
+    """
+
+    ns: str
+    dt: float                           # s (simulated) between two ticks
+    sched: TickSchedule | None = None   # set by :meth:`run`
+
+    def declare(self, session: zenoh.Session, stack: ExitStack) -> None:
+        """Declare publishers, subscribers, queryables and tokens into ``stack``."""
+        raise NotImplementedError
+
+    def tick(self, t: float) -> None:
+        """One tick's work at simulation time ``t``."""
+        raise NotImplementedError
+
+    def summary(self, end_t: float) -> dict[str, Any]:
+        """The process's summary (the ``SUMMARY`` line's fields)."""
+        raise NotImplementedError
+
+    def start_clock(self, session: zenoh.Session, epoch: float | None, speed: float | None,
+                    stop: threading.Event) -> SimClock:
+        """The shared clock, once declared: :func:`resolve_clock` by default."""
+        return resolve_clock(session, self.ns, epoch, speed, stop=stop)
+
+    def schedule(self, session: zenoh.Session, clock: SimClock) -> TickSchedule:
+        """The tick schedule: from the first tick not yet past by default."""
+        return TickSchedule.from_now(clock, self.dt)
+
+    @property
+    def missed_ticks(self) -> int:
+        """Ticks the schedule skipped so far (0 before :meth:`run`)."""
+        return self.sched.missed if self.sched is not None else 0
+
+    def run(self, conf: zenoh.Config, end_t: float, *, epoch: float | None = None,
+            speed: float | None = None, stop: threading.Event | None = None
+            ) -> dict[str, Any]:
+        """Tick until ``end_t`` (simulated s) or ``stop``; return :meth:`summary`."""
+        stop = stop or threading.Event()
+        with ExitStack() as stack:
+            session = stack.enter_context(open_session(conf))
+            self.declare(session, stack)
+            clock = self.start_clock(session, epoch, speed, stop)
+            self.sched = self.schedule(session, clock)
+            self.sched.run(end_t, self.tick, stop)
+        return self.summary(end_t)
 
 
 def summary_line(role: str, ident: int | str | None, data: dict[str, Any]) -> str:
