@@ -17,40 +17,23 @@ set -euo pipefail
 
 usage() { sed -n '2,16p' "$0" | sed 's/^# \{0,1\}//'; exit "${1:-2}"; }
 
-ROOT="$(cd "$(dirname "$0")/.." && pwd)"
-if [[ -z "${PYTHON:-}" ]]; then
-    if [[ -x "$ROOT/.venv/bin/python" ]]; then PYTHON="$ROOT/.venv/bin/python"; else PYTHON=python3; fi
-fi
+# shellcheck source=scripts/_common.sh
+source "$(dirname "$0")/_common.sh"
 
 DIR="" SCENARIO="paper_pool" DAYS=365 FORCE=0 SANS=(DNS:router DNS:localhost IP:127.0.0.1)
-while [[ $# -gt 0 ]]; do
+option() {
     case "$1" in
-        -h|--help) usage 0 ;;
         --san) [[ $# -ge 2 ]] || usage
                if [[ "$2" =~ ^[0-9.]+$ || "$2" == *:*:* ]]; then SANS+=("IP:$2"); else SANS+=("DNS:$2"); fi
-               shift 2 ;;
-        --days) [[ $# -ge 2 ]] || usage; DAYS="$2"; shift 2 ;;
-        --force) FORCE=1; shift ;;
-        -*) echo "make-certs: unknown option $1" >&2; usage ;;
-        *) if [[ -z "$DIR" ]]; then DIR="$1"; else SCENARIO="$1"; fi; shift ;;
+               TAKEN=2 ;;
+        --days) [[ $# -ge 2 ]] || usage; DAYS="$2"; TAKEN=2 ;;
     esac
-done
-[[ -n "$DIR" ]] || usage
-command -v openssl >/dev/null || { echo "make-certs: openssl not found" >&2; exit 1; }
+}
+parse_args make-certs "$@"
+need_openssl make-certs
 
 DIR="$(realpath -m "$DIR")"
-# Keys never in the repository: refuse a directory git would track.
-if git -C "$ROOT" rev-parse --is-inside-work-tree >/dev/null 2>&1; then
-    case "$DIR/" in
-        "$ROOT"/*)
-            if ! git -C "$ROOT" check-ignore -q --no-index "$DIR/tls/x.key" \
-                    || ! git -C "$ROOT" check-ignore -q --no-index "$DIR/tls/x.pem"; then
-                echo "make-certs: $DIR is inside the repository and not git-ignored;" \
-                     "use a directory outside it or one listed in .gitignore (secrets/)" >&2
-                exit 1
-            fi ;;
-    esac
-fi
+refuse_tracked_dir make-certs "$DIR" tls/x.key tls/x.pem   # keys never in the repository
 
 umask 077
 TLS="$DIR/tls"

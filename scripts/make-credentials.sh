@@ -24,40 +24,22 @@ set -euo pipefail
 
 usage() { sed -n '2,25p' "$0" | sed 's/^# \{0,1\}//'; exit "${1:-2}"; }
 
-ROOT="$(cd "$(dirname "$0")/.." && pwd)"
-if [[ -z "${PYTHON:-}" ]]; then
-    if [[ -x "$ROOT/.venv/bin/python" ]]; then PYTHON="$ROOT/.venv/bin/python"; else PYTHON=python3; fi
-fi
+# shellcheck source=scripts/_common.sh
+source "$(dirname "$0")/_common.sh"
 
 DIR="" SCENARIO="paper_pool" FORCE=0 EXTRA=()
-while [[ $# -gt 0 ]]; do
+option() {
     case "$1" in
-        -h|--help) usage 0 ;;
-        --ns|--endpoint) [[ $# -ge 2 ]] || usage; EXTRA+=("$1" "$2"); shift 2 ;;
-        --tls) EXTRA+=(--tls); shift ;;
-        --force) FORCE=1; shift ;;
-        -*) echo "make-credentials: unknown option $1" >&2; usage ;;
-        *) if [[ -z "$DIR" ]]; then DIR="$1"; else SCENARIO="$1"; fi; shift ;;
+        --ns|--endpoint) [[ $# -ge 2 ]] || usage; EXTRA+=("$1" "$2"); TAKEN=2 ;;
+        --tls) EXTRA+=(--tls); TAKEN=1 ;;
     esac
-done
-[[ -n "$DIR" ]] || usage
+}
+parse_args make-credentials "$@"
 
-command -v openssl >/dev/null || { echo "make-credentials: openssl not found" >&2; exit 1; }
+need_openssl make-credentials
 DIR="$(realpath -m "$DIR")"
-
-# Secrets never in the repository: refuse a directory git would track (checked before
-# anything is created).
-if git -C "$ROOT" rev-parse --is-inside-work-tree >/dev/null 2>&1; then
-    case "$DIR/" in
-        "$ROOT"/*)
-            if ! git -C "$ROOT" check-ignore -q --no-index "$DIR/passwords.txt" \
-                    || ! git -C "$ROOT" check-ignore -q --no-index "$DIR/clients/x.json5"; then
-                echo "make-credentials: $DIR is inside the repository and not git-ignored;" \
-                     "use a directory outside it or one listed in .gitignore (secrets/)" >&2
-                exit 1
-            fi ;;
-    esac
-fi
+# Secrets never in the repository (checked before anything is created).
+refuse_tracked_dir make-credentials "$DIR" passwords.txt clients/x.json5
 
 umask 077
 mkdir -p "$DIR/clients"
