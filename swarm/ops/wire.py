@@ -193,47 +193,59 @@ def listen(
         raise ValueError("listen: give a duration or a stop_event")
     key_expr = keys.all_keys(ns)
     stop = stop_event if stop_event is not None else threading.Event()
-    counter = WireCounter()
-    pending: collections.deque[tuple[str, int]] = collections.deque()
-    append = pending.append
+    pending = _Pending(WireCounter())
+    with open_session(config) as session, \
+            session.declare_subscriber(key_expr, pending.on_sample):
+        pending.counter.restart()
+        if on_ready is not None:
+            on_ready(key_expr)
+        deadline = None if duration is None else pending.counter.start + duration
+        _count_until(pending, stop, deadline, update_interval, on_update)
+    pending.drain()
+    return pending.counter.summary()
 
-    def on_sample(sample: zenoh.Sample) -> None:
-        # Runs on Zenoh's callback thread, which every subscriber of the session
-        # shares: only queue (ZENOH-NOTES, slow callbacks).
-        append((str(sample.key_expr), len(sample.payload)))
 
-    def drain() -> None:
+class _Pending:
+    """Samples queued by Zenoh's callback thread and counted in :func:`listen`'s own loop.
+
+    Every subscriber of a session shares that one thread: its callback only queues.
+    """
+
+    def __init__(self, counter: WireCounter) -> None:
+        self.counter = counter
+        self.queue: collections.deque[tuple[str, int]] = collections.deque()
+
+    def on_sample(self, sample: zenoh.Sample) -> None:
+        self.queue.append((str(sample.key_expr), len(sample.payload)))
+
+    def drain(self) -> None:
+        """Count everything queued, at the time of the call."""
         now = time.monotonic()
-        popleft = pending.popleft
-        while pending:
+        popleft, observe = self.queue.popleft, self.counter.observe
+        while self.queue:
             key, nbytes = popleft()
-            counter.observe(key, nbytes, now)
+            observe(key, nbytes, now)
 
-    with open_session(config) as session:
-        subscriber = session.declare_subscriber(key_expr, on_sample)
-        try:
-            counter.restart()
-            if on_ready is not None:
-                on_ready(key_expr)
-            deadline = None if duration is None else counter.start + duration
-            next_update = counter.start + update_interval
-            while not stop.is_set():
-                now = time.monotonic()
-                if deadline is not None and now >= deadline:
-                    break
-                wake = next_update if deadline is None else min(next_update, deadline)
-                stop.wait(max(0.0, min(0.05, wake - now)))
-                drain()
-                if time.monotonic() >= next_update:
-                    # Advance even without a display: a deadline in the past would make
-                    # the wait above return at once and the loop spin.
-                    if on_update is not None:
-                        on_update(counter)
-                    next_update += update_interval
-        finally:
-            subscriber.undeclare()
-    drain()
-    return counter.summary()
+
+def _count_until(pending: _Pending, stop: threading.Event, deadline: float | None,
+                 update_interval: float,
+                 on_update: Callable[[WireCounter], None] | None) -> None:
+    """Drain ``pending`` until ``deadline`` (monotonic s; None: no deadline) or ``stop``,
+    calling ``on_update`` every ``update_interval`` s."""
+    next_update = pending.counter.start + update_interval
+    while not stop.is_set():
+        now = time.monotonic()
+        if deadline is not None and now >= deadline:
+            break
+        wake = next_update if deadline is None else min(next_update, deadline)
+        stop.wait(max(0.0, min(0.05, wake - now)))
+        pending.drain()
+        if time.monotonic() >= next_update:
+            # Advance even without a display: a deadline in the past would make
+            # the wait above return at once and the loop spin.
+            if on_update is not None:
+                on_update(pending.counter)
+            next_update += update_interval
 
 
 def _fmt_bytes(n: float) -> str:
