@@ -50,6 +50,7 @@ import sys
 import threading
 import time
 from collections.abc import Iterator, Mapping
+from contextlib import ExitStack
 from importlib import metadata
 from pathlib import Path
 from types import TracebackType
@@ -499,84 +500,110 @@ def record(config: Any, ns: str, path: str | Path, *, duration: float | None = N
         ``{"file", "ns", "duration_s", "samples", "bytes", "deletes_ignored",
         "classes": {class: {"msgs", "bytes"}}}``.
     """
-    import zenoh
-
     from swarm.net.transport import open_session
 
     if duration is None and stop_event is None:
         raise ValueError("record: give a duration or a stop_event")
     key_expr = keys.all_keys(ns)
     stop = stop_event if stop_event is not None else threading.Event()
-    pending: collections.deque[tuple[float, str, bytes]] = collections.deque()
-    append = pending.append
-    deletes = [0]
-    put_kind = zenoh.SampleKind.PUT
-    monotonic = time.monotonic
-
-    def on_sample(sample: zenoh.Sample) -> None:
-        # Zenoh's callback thread: only queue.
-        if sample.kind != put_kind:
-            deletes[0] += 1
-            return
-        append((monotonic(), str(sample.key_expr), sample.payload.to_bytes()))
-
-    counts = Tally()
-    writer_done = threading.Event()
-    error: list[BaseException] = []
-
     with open_session(config) as session:
-        mono0 = monotonic()
+        mono0 = time.monotonic()
         with BagWriter(path, ns=ns, scenario=scenario, scenario_source=scenario_source,
                        source="zenoh", start_time=time.time()) as writer:
-
-            def drain() -> None:
-                popleft = pending.popleft
-                while pending:
-                    t, key, payload = popleft()
-                    writer.write(max(t - mono0, writer.last_t), key, payload)
-                    counts.add(keys.classify(key).klass, len(payload))
-
-            def write_loop() -> None:
-                next_flush = monotonic() + _FLUSH_S
-                try:
-                    while not writer_done.is_set():
-                        if pending:
-                            drain()
-                        else:
-                            writer_done.wait(_POLL_S)
-                        if monotonic() >= next_flush:
-                            writer.flush()
-                            next_flush = monotonic() + _FLUSH_S
-                except BaseException as exc:  # reported by the main thread
-                    error.append(exc)
-
-            thread = threading.Thread(target=write_loop, name="bag-writer", daemon=True)
-            thread.start()
-            subscriber = session.declare_subscriber(key_expr, on_sample)
+            rec = _Recorder(writer, mono0)
             try:
-                start = monotonic()
-                if on_ready is not None:
-                    on_ready(key_expr)
-                deadline = None if duration is None else start + duration
-                while not stop.is_set() and not error:
-                    now = monotonic()
-                    if deadline is not None and now >= deadline:
-                        break
-                    stop.wait(0.1 if deadline is None else max(0.0, min(0.1, deadline - now)))
+                with session.declare_subscriber(key_expr, rec.on_sample):
+                    start = time.monotonic()
+                    if on_ready is not None:
+                        on_ready(key_expr)
+                    _wait(stop, None if duration is None else start + duration, rec.failed)
             finally:
-                subscriber.undeclare()
-                writer_done.set()
-                thread.join(timeout=30.0)
-            if error:
-                raise SwarmError(f"{path}: writing the recording failed: {error[0]}")
-            drain()
-            elapsed = monotonic() - start
-    samples, nbytes = counts.total()
+                rec.stop()
+            rec.finish(path)
+            elapsed = time.monotonic() - start
+    samples, nbytes = rec.counts.total()
     return {
         "file": str(path), "ns": ns, "duration_s": elapsed,
         "samples": samples, "bytes": nbytes,
-        "deletes_ignored": deletes[0], "classes": counts.as_dict(),
+        "deletes_ignored": rec.deletes, "classes": rec.counts.as_dict(),
     }
+
+
+class _Recorder:
+    """The moving parts of :func:`record`: Zenoh's callback queues, a thread writes.
+
+    The callback only appends ``(monotonic time, key, payload)`` to a deque (callbacks
+    of a session share one thread); the writer thread writes the queue to ``writer``,
+    flushing every :data:`_FLUSH_S`, and counts what it wrote per key class.
+    """
+
+    def __init__(self, writer: BagWriter, mono0: float) -> None:
+        import zenoh
+
+        self.writer = writer
+        self.mono0 = mono0              # monotonic time of t_rel = 0
+        self.pending: collections.deque[tuple[float, str, bytes]] = collections.deque()
+        self.counts = Tally()
+        self.deletes = 0                # DELETE samples: not recorded, counted
+        self.error: BaseException | None = None
+        self._put = zenoh.SampleKind.PUT
+        self._done = threading.Event()
+        self._thread = threading.Thread(target=self._write_loop, name="bag-writer",
+                                        daemon=True)
+        self._thread.start()
+
+    def on_sample(self, sample: Any) -> None:
+        """Zenoh's callback thread: only queue."""
+        if sample.kind != self._put:
+            self.deletes += 1
+            return
+        self.pending.append((time.monotonic(), str(sample.key_expr), sample.payload.to_bytes()))
+
+    def drain(self) -> None:
+        """Write and count everything queued."""
+        writer, popleft = self.writer, self.pending.popleft
+        while self.pending:
+            t, key, payload = popleft()
+            writer.write(max(t - self.mono0, writer.last_t), key, payload)
+            self.counts.add(keys.classify(key).klass, len(payload))
+
+    def _write_loop(self) -> None:
+        next_flush = time.monotonic() + _FLUSH_S
+        try:
+            while not self._done.is_set():
+                if self.pending:
+                    self.drain()
+                else:
+                    self._done.wait(_POLL_S)
+                if time.monotonic() >= next_flush:
+                    self.writer.flush()
+                    next_flush = time.monotonic() + _FLUSH_S
+        except BaseException as exc:  # reported by the main thread (finish)
+            self.error = exc
+
+    def failed(self) -> bool:
+        """Whether the writer thread stopped on an error."""
+        return self.error is not None
+
+    def stop(self) -> None:
+        """Stop the writer thread (it finishes the write it is doing)."""
+        self._done.set()
+        self._thread.join(timeout=30.0)
+
+    def finish(self, path: str | Path) -> None:
+        """After :meth:`stop`: raise the writer thread's error, else write what is left."""
+        if self.error is not None:
+            raise SwarmError(f"{path}: writing the recording failed: {self.error}")
+        self.drain()
+
+
+def _wait(stop: threading.Event, deadline: float | None, failed: Any) -> None:
+    """Wait until ``deadline`` (monotonic s; None: none), ``stop`` or ``failed()``."""
+    while not stop.is_set() and not failed():
+        now = time.monotonic()
+        if deadline is not None and now >= deadline:
+            break
+        stop.wait(0.1 if deadline is None else max(0.0, min(0.1, deadline - now)))
 
 
 def run_record(args: argparse.Namespace) -> int:
@@ -638,64 +665,74 @@ def replay(config: Any, path: str | Path, *, ns: str | None = None, speed: float
         ``{"file", "ns", "samples", "bytes", "late", "max_late_s", "duration_s",
         "classes", "complete"}``.
     """
-    import zenoh
-
     from swarm.net.transport import open_session
 
     if not (speed > 0 and math.isfinite(speed)):
         raise ValueError(f"speed: expected a finite number > 0, got {speed!r}")
     stop = stop_event if stop_event is not None else threading.Event()
-    counts = Tally()
-    late = 0
-    max_late = 0.0
-    complete = True
     with BagReader(path, allow_truncated=True) as bag, open_session(config) as session:
         old_ns = bag.ns
         new_ns = keys.validate_ns(ns) if ns is not None else old_ns
         if on_ready is not None:
             on_ready(new_ns)
-        pubs: dict[str, Any] = {}
-        block = zenoh.CongestionControl.BLOCK
-        t_first: float | None = None
-        start = time.monotonic()
-        try:
-            for t_rel, key, payload in bag:
-                if t_first is None:
-                    t_first = t_rel
-                    start = time.monotonic()
-                due = start + (t_rel - t_first) / speed
-                wait = due - time.monotonic()
-                if wait > 0 and stop.wait(wait):
-                    complete = False
-                    break
-                if stop.is_set():
-                    complete = False
-                    break
-                lag = -wait
-                if lag > 0.05:
-                    late += 1
-                max_late = max(max_late, lag)
-                pub = pubs.get(key)
-                if pub is None:
-                    pub = pubs[key] = session.declare_publisher(
-                        rewrite_ns(key, old_ns, new_ns), congestion_control=block)
-                pub.put(payload)
-                counts.add(keys.classify(key).klass, len(payload))
+        with ExitStack() as pubs:
+            player = _Player(session, pubs, lambda key: rewrite_ns(key, old_ns, new_ns),
+                             speed, stop)
+            complete = all(player.play(t_rel, key, payload) for t_rel, key, payload in bag)
             if bag.truncated_at is not None:
                 print(f"replay: warning: {path}: incomplete last record at offset "
                       f"{bag.truncated_at} skipped", file=sys.stderr, flush=True)
             stop.wait(linger)   # let the last puts leave before the session closes
-        finally:
-            for pub in pubs.values():
-                pub.undeclare()
-        elapsed = time.monotonic() - start
-    samples, nbytes = counts.total()
+        elapsed = time.monotonic() - player.start
+    samples, nbytes = player.counts.total()
     return {
         "file": str(path), "ns": new_ns, "source_ns": old_ns, "speed": speed,
         "samples": samples, "bytes": nbytes,
-        "late": late, "max_late_s": max_late, "duration_s": elapsed,
-        "complete": complete, "classes": counts.as_dict(),
+        "late": player.late, "max_late_s": player.max_late, "duration_s": elapsed,
+        "complete": complete, "classes": player.counts.as_dict(),
     }
+
+
+class _Player:
+    """Puts the samples of :func:`replay` at their relative times, on one declared
+    publisher per key (congestion control BLOCK), entered into ``pubs``."""
+
+    def __init__(self, session: Any, pubs: ExitStack, target: Any, speed: float,
+                 stop: threading.Event) -> None:
+        import zenoh
+
+        self.session = session
+        self.pubs = pubs
+        self.target = target            # recorded key -> key to publish on
+        self.speed = speed
+        self.stop = stop
+        self.block = zenoh.CongestionControl.BLOCK
+        self.publishers: dict[str, Any] = {}
+        self.counts = Tally()
+        self.late = 0                   # samples put more than 0.05 s after their time
+        self.max_late = 0.0
+        self.start = time.monotonic()   # monotonic time of the first sample
+        self.t_first: float | None = None
+
+    def play(self, t_rel: float, key: str, payload: bytes) -> bool:
+        """Wait for the sample's time, then put it; False if ``stop`` came first."""
+        if self.t_first is None:
+            self.t_first = t_rel
+            self.start = time.monotonic()
+        due = self.start + (t_rel - self.t_first) / self.speed
+        wait = due - time.monotonic()
+        if (wait > 0 and self.stop.wait(wait)) or self.stop.is_set():
+            return False
+        if -wait > 0.05:
+            self.late += 1
+        self.max_late = max(self.max_late, -wait)
+        pub = self.publishers.get(key)
+        if pub is None:
+            pub = self.publishers[key] = self.pubs.enter_context(
+                self.session.declare_publisher(self.target(key), congestion_control=self.block))
+        pub.put(payload)
+        self.counts.add(keys.classify(key).klass, len(payload))
+        return True
 
 
 def run_replay(args: argparse.Namespace) -> int:
