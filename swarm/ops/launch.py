@@ -285,55 +285,18 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
     sup = Supervisor(logdir, quiet=quiet, policy=restart or RestartPolicy())
     wall0 = time.time()
     try:
-        router = sup.start("router", ["router", "--listen", endpoint])
-        _wait_for_line(router, ROUTER_READY_PREFIX, 15.0)
-        common = ["--connect", endpoint, "--ns", ns]
-        wire_json = logdir / "wire.json"
-        wire = sup.start("wire", ["wire", *common, "--quiet", "--json", str(wire_json)],
-                         essential=False)
-        _wait_for_line(wire, WIRE_READY_PREFIX, 15.0)
-        n = len(scenario.robots)
-        epoch = time.time() + 4.0 + 0.3 * n       # start-up grace (imports, sessions)
-        clock = ["--epoch", repr(epoch), "--speed", repr(speed)]
+        common = _start_router_and_wire(sup, endpoint, ns, logdir)
+        epoch = time.time() + 4.0 + 0.3 * len(scenario.robots)  # start-up grace (imports, sessions)
         if not quiet:
             print(f"launch: clock epoch {epoch!r} speed {speed!r} (simulated t = 0 at the "
                   f"epoch, {duration:g} s of mission)", file=sys.stderr, flush=True)
-        dur = ["--duration", repr(duration)]
-        sup.start("physics", ["physics", scenario_arg, *common, *clock, *dur,
-                              "--seed", str(seed)])
-        sup.start("camera", ["camera", scenario_arg, *common, *clock, *dur, "--seed",
-                             str(seed), *([] if camera_noise else ["--no-noise"])])
-        sup.start("leader", ["leader", scenario_arg, *common, *clock, *dur])
-        for r in scenario.robots:
-            faults = ["--keepalive", repr(keepalive), "--drop-state", repr(drop_state),
-                      "--seed", str(seed)]
-            sup.start(f"robot{r.id}", ["agent", scenario_arg, "--id", str(r.id), *common,
-                                       *clock, *dur, "--trigger", trigger, *faults])
-        if record:
-            rec = sup.start("record", ["record", record, *common, "--scenario", scenario_arg],
-                            essential=False)
-            _wait_for_line(rec, RECORD_READY_PREFIX, 15.0)
-        if dashboard:
-            sup.start("dashboard", ["dashboard", *common, "--scenario", scenario_arg],
-                      essential=False, inherit_stdout=True)
-        workers = ["physics", "camera", "leader", *(f"robot{r.id}" for r in scenario.robots)]
-        end_wall = epoch + duration / speed
-        next_sample = 0.0
-        while not stop.is_set():
-            sup.poll(expected_end=end_wall)
-            if time.monotonic() >= next_sample:
-                sup.sample_usage()
-                next_sample = time.monotonic() + 1.0
-            if not sup.alive(workers) and not sup.pending_restarts():
-                break
-            if time.time() > end_wall + 20.0:
-                if not quiet:
-                    print("launch: processes still running 20 s after the end; stopping "
-                          "them", file=sys.stderr, flush=True)
-                break
-            stop.wait(POLL_S)
-        for c in sup.alive(["record", "wire", "dashboard"]):
-            sup.stop(c)
+        run_args = [*common, "--epoch", repr(epoch), "--speed", repr(speed),
+                    "--duration", repr(duration)]
+        faults = ["--keepalive", repr(keepalive), "--drop-state", repr(drop_state)]
+        workers = _start_workers(sup, scenario_arg, scenario, run_args, trigger=trigger,
+                                 seed=seed, camera_noise=camera_noise, faults=faults)
+        _start_observers(sup, scenario_arg, common, record=record, dashboard=dashboard)
+        _supervise(sup, workers, epoch + duration / speed, stop, quiet)
     finally:
         sup.stop_all()
     wall = time.time() - wall0
@@ -341,6 +304,68 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
         duration = max(0.0, min(duration, (time.time() - epoch) * speed))
     return build_summary(scenario, trigger, duration, speed, wall, sup, logdir, camera_noise,
                          interrupted=stop.is_set())
+
+
+def _start_router_and_wire(sup: Supervisor, endpoint: str, ns: str, logdir: Path
+                           ) -> list[str]:
+    """Start the router and the wire monitor (writing ``<logdir>/wire.json``), each
+    waited for until ready; return the ``--connect``/``--ns`` arguments of the others."""
+    router = sup.start("router", ["router", "--listen", endpoint])
+    _wait_for_line(router, ROUTER_READY_PREFIX, 15.0)
+    common = ["--connect", endpoint, "--ns", ns]
+    wire = sup.start("wire", ["wire", *common, "--quiet", "--json", str(logdir / "wire.json")],
+                     essential=False)
+    _wait_for_line(wire, WIRE_READY_PREFIX, 15.0)
+    return common
+
+
+def _start_workers(sup: Supervisor, scenario_arg: str, scenario: Scenario,
+                   run_args: list[str], *, trigger: str, seed: int, camera_noise: bool,
+                   faults: list[str]) -> list[str]:
+    """Start physics, the camera, the leader and every robot (each with ``run_args``:
+    connection, clock, duration); return their names."""
+    sup.start("physics", ["physics", scenario_arg, *run_args, "--seed", str(seed)])
+    sup.start("camera", ["camera", scenario_arg, *run_args, "--seed", str(seed),
+                         *([] if camera_noise else ["--no-noise"])])
+    sup.start("leader", ["leader", scenario_arg, *run_args])
+    for r in scenario.robots:
+        sup.start(f"robot{r.id}", ["agent", scenario_arg, "--id", str(r.id), *run_args,
+                                   "--trigger", trigger, *faults, "--seed", str(seed)])
+    return ["physics", "camera", "leader", *(f"robot{r.id}" for r in scenario.robots)]
+
+
+def _start_observers(sup: Supervisor, scenario_arg: str, common: list[str], *,
+                     record: str | None, dashboard: bool) -> None:
+    """Start the recorder (waited for until it listens) and the dashboard, if asked."""
+    if record:
+        rec = sup.start("record", ["record", record, *common, "--scenario", scenario_arg],
+                        essential=False)
+        _wait_for_line(rec, RECORD_READY_PREFIX, 15.0)
+    if dashboard:
+        sup.start("dashboard", ["dashboard", *common, "--scenario", scenario_arg],
+                  essential=False, inherit_stdout=True)
+
+
+def _supervise(sup: Supervisor, workers: list[str], end_wall: float,
+               stop: threading.Event, quiet: bool) -> None:
+    """Watch the children (restarts, CPU and memory every second) until every worker
+    is done, ``stop``, or 20 s past ``end_wall``; then stop the listeners."""
+    next_sample = 0.0
+    while not stop.is_set():
+        sup.poll(expected_end=end_wall)
+        if time.monotonic() >= next_sample:
+            sup.sample_usage()
+            next_sample = time.monotonic() + 1.0
+        if not sup.alive(workers) and not sup.pending_restarts():
+            break
+        if time.time() > end_wall + 20.0:
+            if not quiet:
+                print("launch: processes still running 20 s after the end; stopping "
+                      "them", file=sys.stderr, flush=True)
+            break
+        stop.wait(POLL_S)
+    for c in sup.alive(["record", "wire", "dashboard"]):
+        sup.stop(c)
 
 
 def build_summary(scenario: Scenario, trigger: str, duration: float, speed: float,
@@ -353,38 +378,11 @@ def build_summary(scenario: Scenario, trigger: str, duration: float, speed: floa
     wire_file = logdir / "wire.json"
     if wire_file.is_file():
         wire = json.loads(wire_file.read_text())
-    wire_robots = wire.get("robots", {})
     ticks = int(round(duration * scenario.tick_hz))
-    robots: dict[str, Any] = {}
-    triggering: set[str] = set()
-    for r in scenario.robots:
-        own = sums.get(f"robot{r.id}", {})
-        ref = physics.get("robots", {}).get(str(r.id), {})
-        seen = wire_robots.get(str(r.id), {})
-        state_msgs = seen.get("state", {}).get("msgs", 0)
-        cmd_msgs = seen.get("cmd", {}).get("msgs", 0)
-        updates = own.get("updates", 0)
-        triggering.update(own.get("obstacles_triggering_avoidance", []))
-        robots[str(r.id)] = {
-            "ticks": ticks,
-            "events": own.get("events", 0),
-            "avoidance_ticks": own.get("avoidance_ticks", 0),
-            "updates": updates,
-            "update_reduction": 1.0 - updates / ticks if ticks else 0.0,
-            "state_msgs": state_msgs,
-            "cmd_msgs": cmd_msgs,
-            "reduction": 1.0 - (state_msgs + cmd_msgs) / (2.0 * ticks) if ticks else 0.0,
-            "own_state_msgs": own.get("state_msgs", 0),
-            "keepalive_msgs": own.get("keepalive_msgs", 0),
-            "injected_loss": own.get("injected_loss", 0),
-            "own_cmd_msgs": own.get("cmd_msgs", 0),
-            "executed_ticks": own.get("ticks", 0),
-            "waiting_ticks": own.get("waiting_ticks", 0),
-            "missed_ticks": own.get("missed_ticks", 0),
-            "dropped": own.get("dropped", {}),
-            "final_error_m": ref.get("final_error_m", float("nan")),
-            "rms_error_last10pct_m": ref.get("rms_error_last10pct_m", float("nan")),
-        }
+    owns = {r.id: sums.get(f"robot{r.id}", {}) for r in scenario.robots}
+    robots = {str(rid): _robot_summary(own, physics.get("robots", {}).get(str(rid), {}),
+                                       wire.get("robots", {}).get(str(rid), {}), ticks)
+              for rid, own in owns.items()}
     return {
         "scenario": scenario.name,
         "trigger": trigger.split(":")[0],
@@ -398,7 +396,8 @@ def build_summary(scenario: Scenario, trigger: str, duration: float, speed: floa
         "contacts": physics.get("contacts", []),
         "min_clearance_m": physics.get("min_clearance_m", float("nan")),
         "watchdog_stops": physics.get("watchdog_stops", 0),
-        "obstacles_triggering_avoidance": sorted(triggering),
+        "obstacles_triggering_avoidance": sorted(
+            {o for own in owns.values() for o in own.get("obstacles_triggering_avoidance", [])}),
         "wire": wire.get("wire", {}),
         "robots": robots,
         "leader": sums.get("leader", {}),
@@ -409,6 +408,35 @@ def build_summary(scenario: Scenario, trigger: str, duration: float, speed: floa
         "restarts": sup.restarted,
         "interrupted": interrupted,
         "logdir": str(logdir),
+    }
+
+
+def _robot_summary(own: dict[str, Any], ref: dict[str, Any], seen: dict[str, Any],
+                   ticks: int) -> dict[str, Any]:
+    """One robot's row of the run summary: its own ``SUMMARY`` line (``own``), the
+    referee's errors (``ref``, from physics) and what the wire monitor saw (``seen``)."""
+    state_msgs = seen.get("state", {}).get("msgs", 0)
+    cmd_msgs = seen.get("cmd", {}).get("msgs", 0)
+    updates = own.get("updates", 0)
+    return {
+        "ticks": ticks,
+        "events": own.get("events", 0),
+        "avoidance_ticks": own.get("avoidance_ticks", 0),
+        "updates": updates,
+        "update_reduction": 1.0 - updates / ticks if ticks else 0.0,
+        "state_msgs": state_msgs,
+        "cmd_msgs": cmd_msgs,
+        "reduction": 1.0 - (state_msgs + cmd_msgs) / (2.0 * ticks) if ticks else 0.0,
+        "own_state_msgs": own.get("state_msgs", 0),
+        "keepalive_msgs": own.get("keepalive_msgs", 0),
+        "injected_loss": own.get("injected_loss", 0),
+        "own_cmd_msgs": own.get("cmd_msgs", 0),
+        "executed_ticks": own.get("ticks", 0),
+        "waiting_ticks": own.get("waiting_ticks", 0),
+        "missed_ticks": own.get("missed_ticks", 0),
+        "dropped": own.get("dropped", {}),
+        "final_error_m": ref.get("final_error_m", float("nan")),
+        "rms_error_last10pct_m": ref.get("rms_error_last10pct_m", float("nan")),
     }
 
 
