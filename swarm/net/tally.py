@@ -2,7 +2,7 @@
 
 Pure bookkeeping (no Zenoh, no clock, no I/O), shared by every tool that counts traffic:
 the wire monitor (:mod:`swarm.ops.wire`), the recorder and the replayer
-(:mod:`swarm.ops.bag`) and the live dashboard (:mod:`dashboards.model`).
+(:mod:`swarm.ops.recording`) and the live dashboard (:mod:`dashboards.model`).
 
 * :class:`Tally` -- messages and payload bytes per key class (the classes of
   :func:`swarm.net.keys.parse`), summed since it was made.
