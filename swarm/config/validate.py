@@ -17,7 +17,7 @@ import math
 import re
 import sys
 from collections.abc import Mapping
-from typing import Annotated, Any, TypeVar, Union, get_args, get_origin
+from typing import Annotated, Any, NamedTuple, TypeVar, Union, get_args, get_origin
 
 import msgspec
 from msgspec import Meta
@@ -27,13 +27,16 @@ from swarm.errors import ScenarioError
 __all__ = [
     "ANGLE_PATTERN",
     "Angle",
+    "ErrorPlace",
     "Finite",
     "NonNegative",
     "Positive",
     "Vec3",
     "convert",
     "drop_nulls",
+    "error_place",
     "parse_angle",
+    "unwrap",
 ]
 
 _FMAX = sys.float_info.max
@@ -140,11 +143,39 @@ _STEP = re.compile(r"\.(\w+)|\[(\d+)\]")
 _FIELD = re.compile(r"(?:missing required|unknown) field `(\w+)`")
 
 
-def _unwrap(tp: Any) -> tuple[Any, Meta | None]:
+def unwrap(tp: Any) -> tuple[Any, Meta | None]:
+    """``(type, its Meta or None)`` of a type that may be ``Annotated[type, Meta(...)]``.
+
+    Shared with the wire schemas' error messages (:mod:`swarm.net.messages`).
+    """
     if get_origin(tp) is Annotated:
         base, *extra = get_args(tp)
         return base, next((e for e in extra if isinstance(e, Meta)), None)
     return tp, None
+
+
+class ErrorPlace(NamedTuple):
+    """Where a msgspec validation message points (see :func:`error_place`)."""
+
+    what: str                          # the message without its " - at `$...`" suffix
+    path: str | None                   # ".links[0].d"; None if it names no place
+    steps: list[str | int]             # ["links", 0, "d"]
+    key: bool                          # about a mapping's key ("`key` in `$...`")
+
+
+def error_place(text: str) -> ErrorPlace:
+    """Split msgspec's ``"Expected `float` > 0.0 - at `$.links[0].d`"`` into its parts.
+
+    Shared by the scenario validator and the wire schemas' error messages.
+
+    >>> error_place("Expected `int` - at `$.a[2]`")
+    ErrorPlace(what='Expected `int`', path='.a[2]', steps=['a', 2], key=False)
+    """
+    m = _AT.match(text)
+    if m is None or m["path"] is None:
+        return ErrorPlace(text, None, [], False)
+    return ErrorPlace(m["what"], m["path"], [a or int(b) for a, b in _STEP.findall(m["path"])],
+                      bool(m["key"]))
 
 
 def _fields(tp: Any) -> dict[str, msgspec.structs.FieldInfo]:
@@ -154,7 +185,7 @@ def _fields(tp: Any) -> dict[str, msgspec.structs.FieldInfo]:
 
 def _struct_types(tp: Any) -> list[Any]:
     """The Struct types of a (possibly optional / union) type."""
-    base, _ = _unwrap(tp)
+    base, _ = unwrap(tp)
     if get_origin(base) is Union:
         return [t for a in get_args(base) for t in _struct_types(a)]
     return [base] if isinstance(base, type) and hasattr(base, "__struct_fields__") else []
@@ -174,9 +205,7 @@ def _field_type(tp: Any, name: str, value: Any) -> Any:
 
 def explain(tp: Any, text: str, data: Any) -> tuple[str, str]:
     """Turn msgspec's message about ``data`` as ``tp`` into ``(".a.b[2]", problem)``."""
-    m = _AT.match(text)
-    what, path = (m["what"], m["path"] or "") if m else (text, "")
-    steps: list[str | int] = [a or int(b) for a, b in _STEP.findall(path)]
+    what, _path, steps, about_key = error_place(text)
     value, where = data, ""
     parent_tp = tp
     for step in steps:
@@ -186,7 +215,7 @@ def explain(tp: Any, text: str, data: Any) -> tuple[str, str]:
             value = value.get(step) if isinstance(value, Mapping) else None
             where += f".{step}"
         else:
-            base, _ = _unwrap(tp)
+            base, _ = unwrap(tp)
             args = get_args(base)
             tp = args[0] if len(args) == 1 or (len(args) == 2 and args[1] is Ellipsis) else (
                 args[step] if step < len(args) else None)
@@ -200,7 +229,7 @@ def explain(tp: Any, text: str, data: Any) -> tuple[str, str]:
         known = sorted(_field_names(tp, value))
         return (f"{where}.{named[1]}",
                 f"unknown field; expected one of {known}, got the unknown key {named[1]!r}")
-    if m and m["key"]:
+    if about_key:
         return where, f"expected string keys only ({what})"
     if what.startswith("Invalid value") and _struct_types(parent_tp):  # a union's tag
         tags = [st.__struct_config__.tag for st in _struct_types(parent_tp)]
@@ -244,7 +273,7 @@ def expected(tp: Any, x: Any, fallback: str) -> str:
     """What ``tp`` expects and what ``x`` is."""
     if tp == Angle:
         return f"expected an angle in rad, 'Npi/M' or 'Ndeg', got {x!r}"
-    base, meta = _unwrap(tp)
+    base, meta = unwrap(tp)
     if get_origin(base) is Union:  # an optional field: explain its non-null member
         members = [a for a in get_args(base) if a is not type(None)]
         if len(members) == 1:

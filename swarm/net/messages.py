@@ -86,7 +86,6 @@ from __future__ import annotations
 
 import math
 import numbers
-import re
 import threading
 from collections.abc import Iterable, Mapping
 from types import MappingProxyType
@@ -95,6 +94,7 @@ from typing import Annotated, Any, ClassVar, Union, get_args, get_origin
 import msgspec
 from msgspec import Meta
 
+from swarm.config.validate import error_place, unwrap
 from swarm.errors import MessageError
 
 __all__ = [
@@ -309,43 +309,32 @@ def _convert(cls: type[_Message], values: dict[str, Any]) -> Any:
 # error messages: what was expected, what was found, which field
 # ---------------------------------------------------------------------------
 
-_PATH = re.compile(r"^(?P<what>.*?) - at (?:`key` in )?`\$(?P<path>[^`]*)`$")
-_STEP = re.compile(r"\.(\w+)|\[(\d+)\]")
-
-
-def _unwrap(tp: Any) -> tuple[Any, Meta | None]:
-    if get_origin(tp) is Annotated:
-        base, *extra = get_args(tp)
-        return base, next((e for e in extra if isinstance(e, Meta)), None)
-    return tp, None
-
-
 def _field_error(cls: type[_Message], text: str, values: Mapping[str, Any]) -> MessageError:
-    match = _PATH.match(text)
-    if match is None:  # not about one field
+    place = error_place(text)
+    if place.path is None:  # not about one field
         return MessageError(f"{cls.KIND}: {text}")
-    steps = [(a, int(b)) if b else (a, None) for a, b in _STEP.findall(match["path"])]
-    if not steps or steps[0][0] not in cls.__struct_encode_fields__:  # e.g. "$.k"
-        return MessageError(f"{cls.KIND}{match['path']}: {match['what']}")
-    wire = steps[0][0]
+    steps = place.steps
+    if not steps or steps[0] not in cls.__struct_encode_fields__:  # e.g. "$.k"
+        return MessageError(f"{cls.KIND}{place.path}: {place.what}")
+    wire = steps[0]
     info = next(f for f in msgspec.structs.fields(cls) if f.encode_name == wire)
     where, tp, value = f"{cls.KIND}.{info.name}", info.type, values.get(wire)
-    for _, index in steps[1:]:
-        base, _ = _unwrap(tp)
+    for index in steps[1:]:
+        base, _ = unwrap(tp)
         args = get_args(base)
-        if index is None or not args or not isinstance(value, (list, tuple)):
+        if not isinstance(index, int) or not args or not isinstance(value, (list, tuple)):
             break
         tp = args[0] if len(args) == 2 and args[1] is Ellipsis else args[min(index, len(args) - 1)]
         value = value[index] if index < len(value) else None
         where += f"[{index}]"
     if "`key` in" in text:
-        return MessageError(f"{where} key: {match['what'].lower()}")
-    return MessageError(f"{where}: {_expected(tp, value, match['what'])}")
+        return MessageError(f"{where} key: {place.what.lower()}")
+    return MessageError(f"{where}: {_expected(tp, value, place.what)}")
 
 
 def _expected(tp: Any, x: Any, fallback: str) -> str:
     """What ``tp`` expects and what ``x`` is, in the words of the old messages."""
-    base, meta = _unwrap(tp)
+    base, meta = unwrap(tp)
     lo, hi = (meta.ge, meta.le) if meta is not None else (None, None)
     if base is float:
         if isinstance(x, bool) or not isinstance(x, (int, float)):
