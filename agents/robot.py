@@ -347,7 +347,6 @@ class RobotProcess(ProcessShell):
     def schedule(self, session: zenoh.Session, clock: SimClock) -> TickSchedule:
         """Catch up on the parent's and children's latest states, then tick from now; a
         late start counts the ticks before it as missed."""
-        self.clock = clock
         for source in (self.ctrl.parent_id, *self.ctrl.children):
             fetch_latest(session, keys.state_key(self.ns, source), self.inbox)
         sched = TickSchedule.from_now(clock, self.dt)

@@ -236,7 +236,8 @@ class ProcessShell:
 
     ns: str
     dt: float                           # s (simulated) between two ticks
-    sched: TickSchedule | None = None   # set by :meth:`run`
+    clock: SimClock | None = None       # set by :meth:`run` (:meth:`start_clock`)
+    sched: TickSchedule | None = None   # set by :meth:`run` (:meth:`schedule`)
 
     def declare(self, session: zenoh.Session, stack: ExitStack) -> None:
         """Declare publishers, subscribers, queryables and tokens into ``stack``."""
@@ -272,7 +273,7 @@ class ProcessShell:
         with ExitStack() as stack:
             session = stack.enter_context(open_session(conf))
             self.declare(session, stack)
-            clock = self.start_clock(session, epoch, speed, stop)
+            clock = self.clock = self.start_clock(session, epoch, speed, stop)
             self.sched = self.schedule(session, clock)
             self.sched.run(end_t, self.tick, stop)
         return self.summary(end_t)
