@@ -20,17 +20,13 @@ import numpy as np
 import zenoh
 
 from simulator.camera import CameraModel, within
+from swarm.config.coverage import fix_seq, split_frame
 from swarm.config.scenario import Scenario, load_scenario
+from swarm.errors import SwarmError
 from swarm.net import keys
-from swarm.net.clock import TickSchedule
+from swarm.net.clock import SimClock, TickSchedule
 from swarm.net.messages import CameraFix, Truth
-from swarm.net.node import (
-    Inbox,
-    ProcessShell,
-    SeqCounter,
-    session_config,
-    summary_line,
-)
+from swarm.net.node import Inbox, ProcessShell, session_config, summary_line
 from swarm.ops.router import handle_stop_signals
 
 __all__ = ["CameraProcess", "main", "run"]
@@ -45,22 +41,30 @@ class CameraProcess(ProcessShell):
         False for an ideal camera (no noise, blur or misses).
     rate : float, optional
         Frames per simulated second (default: the scenario camera's rate).
+    tile : int
+        Which camera of the scenario's set-up (swarm/config/coverage.py): it reports only
+        the robots its tile owns, and renders nothing while no robot is in its view.
     """
 
     def __init__(self, scenario: Scenario, *, ns: str = "default", seed: int = 0,
-                 noise: bool = True, rate: float | None = None) -> None:
+                 noise: bool = True, rate: float | None = None, tile: int = 0) -> None:
         self.scenario = scenario
         self.ns = ns
-        self.spec = scenario.camera if noise else scenario.camera.noiseless()
+        self.tile = tile
+        self.cam = scenario.cameras[tile]
+        self.spec = self.cam.spec if noise else self.cam.spec.noiseless()
         self.model = CameraModel(self.spec, max(scenario.robot_ids), seed)
         self.model.calibrate()
         self.d_sen = scenario.apf.d_sen
         self.dt = 1.0 / (rate if rate is not None else self.spec.rate_hz)
         self.inbox = Inbox()
-        self.seqs = {rid: SeqCounter() for rid in scenario.robot_ids}   # one per key
+        # Fix sequence numbers from the frame instant (fix_seq), the same in every camera
+        # process: a robot handed over between tiles keeps its fixes.
+        self.clock: SimClock | None = None
         self.pubs: dict[int, zenoh.Publisher] = {}
         self.published = 0
         self.frames = 0
+        self.empty = 0
         self.sched: TickSchedule | None = None
 
     def declare(self, session: zenoh.Session, stack: ExitStack) -> None:
@@ -70,22 +74,29 @@ class CameraProcess(ProcessShell):
                                                        self.inbox.handler("truth")))
         self.pubs = {rid: stack.enter_context(session.declare_publisher(keys.camera_key(ns, rid)))
                      for rid in self.scenario.robot_ids}
-        stack.enter_context(session.liveliness().declare_token(keys.alive_key(ns, "camera", 0)))
+        stack.enter_context(session.liveliness().declare_token(
+            keys.alive_key(ns, "camera", self.tile)))
 
     def frame(self) -> None:
         """Render and detect the latest truth; publish one fix per detected robot."""
         truth = self.inbox.get("truth")
         if not isinstance(truth, Truth):
             return
-        positions = {i: np.array(p) for i, p in zip(truth.ids, truth.p)}
-        fixes = self.model.observe(positions)
+        in_view, owned = split_frame(self.cam, dict(zip(truth.ids, truth.p)))
+        if not in_view:
+            self.empty += 1             # nobody in this tile: nothing to render
+            return
+        fixes = self.model.observe({i: np.array(p) for i, p in in_view.items()})
         self.frames += 1
         d_sen = self.d_sen
+        seq = fix_seq(self.clock.wall_of(truth.t) if self.clock is not None else truth.t)
         for rid, fix in fixes.items():
+            if rid not in owned:
+                continue                # another tile's robot: that camera reports it
             near = [(j, *map(float, p)) for j, p in within(rid, fixes, d_sen).items()]
             seen = [o.name for o in self.scenario.obstacles
                     if o.distance(fix.p, 0.0)[0] < d_sen]
-            self.pubs[rid].put(CameraFix(rid, self.seqs[rid](), truth.t, tuple(fix.p),
+            self.pubs[rid].put(CameraFix(rid, seq, truth.t, tuple(fix.p),
                                          tuple(fix.std), near, seen).encode())
             self.published += 1
 
@@ -95,8 +106,8 @@ class CameraProcess(ProcessShell):
 
     def summary(self, end_t: float) -> dict[str, Any]:
         """The camera's summary (the ``SUMMARY`` line's fields)."""
-        return {"frames": self.frames, "fixes": self.published,
-                "missed_ticks": self.missed_ticks,
+        return {"tile": self.tile, "frames": self.frames, "empty_frames": self.empty,
+                "fixes": self.published, "missed_ticks": self.missed_ticks,
                 "dropped_on_purpose": self.model.dropped,
                 "calibration_rms_px": self.model.calibration_rms_px,
                 "dropped": self.inbox.drops.as_dict()}
@@ -105,20 +116,23 @@ class CameraProcess(ProcessShell):
 def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
          epoch: float | None = None, speed: float | None = None, seed: int = 0,
          noise: bool = True, rate: float | None = None, duration: float | None = None,
-         stop: threading.Event | None = None) -> dict[str, Any]:
-    """Run the camera until ``duration`` (simulated s) or ``stop``; return its summary."""
+         stop: threading.Event | None = None, tile: int = 0) -> dict[str, Any]:
+    """Run camera ``tile`` until ``duration`` (simulated s) or ``stop``; return its summary."""
     end_t = scenario.duration_s if duration is None else duration
-    camera = CameraProcess(scenario, ns=ns, seed=seed, noise=noise, rate=rate)
+    camera = CameraProcess(scenario, ns=ns, seed=seed, noise=noise, rate=rate, tile=tile)
     return camera.run(conf, end_t, epoch=epoch, speed=speed, stop=stop)
 
 
 def run(args: argparse.Namespace) -> int:
     """``swarm camera SCENARIO``."""
     scenario = load_scenario(args.scenario)
+    if not 0 <= args.tile < len(scenario.cameras):
+        raise SwarmError(f"--tile {args.tile}: the scenario has {len(scenario.cameras)} "
+                         f"camera(s), 0..{len(scenario.cameras) - 1}")
     stop = threading.Event()
     with handle_stop_signals(stop):
         summary = main(session_config(args), scenario, ns=args.ns, epoch=args.epoch,
                        speed=args.speed, seed=args.seed, noise=not args.no_noise,
-                       rate=args.rate, duration=args.duration, stop=stop)
-    print(summary_line("camera", None, summary), flush=True)
+                       rate=args.rate, duration=args.duration, stop=stop, tile=args.tile)
+    print(summary_line("camera", args.tile, summary), flush=True)
     return 0

@@ -31,6 +31,12 @@ def register_physics(sub: Subparsers) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--watchdog", type=positive_float, default=0.2, metavar="S",
                    help="stop a robot S simulated s after its process is gone (default 0.2)")
+    p.add_argument("--follow-clock", action="store_true",
+                   help="without --epoch: take the clock from the master (swarm launch's "
+                        "start-up barrier) instead of being it")
+    p.add_argument("--barrier", action="store_true",
+                   help="as clock master: fix t = 0 only once every camera, the leader and "
+                        "every robot of the scenario declared its token (docker compose)")
     p.set_defaults(func=lazy("simulator.physics_node"))
 
 
@@ -40,4 +46,6 @@ def register_camera(sub: Subparsers) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--no-noise", action="store_true", help="ideal camera: no noise, blur or misses")
     p.add_argument("--rate", type=positive_float, default=None, help="frames per simulated second")
+    p.add_argument("--tile", type=int, default=0, metavar="K",
+                   help="which camera of the scenario's set-up (0..; several for a large pool)")
     p.set_defaults(func=lazy("simulator.camera_node"))

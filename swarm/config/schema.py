@@ -56,6 +56,11 @@ PHYSICS_MIN_RATE_HZ = 50.0
 """Slowest default step rate of the physics process, Hz (see :func:`physics_rate_hz`)."""
 
 
+DEFAULT_TOLERANCE_M = 0.1
+"""m: a robot whose final formation error is above it has not converged (the run's
+verdict, swarm/ops/verdict.py), unless the scenario's ``tolerance_m`` says otherwise."""
+
+
 def physics_rate_hz(tick_hz: float, given: float | None = None) -> float:
     """The physics process's step rate: ``physics.rate_hz`` if given, else the control
     tick but at least :data:`PHYSICS_MIN_RATE_HZ` (so a slow tick still gets contact
@@ -212,6 +217,7 @@ class ScenarioFile(_Section, frozen=True, kw_only=True):
     tick_hz: Positive
     settle_s: NonNegative = 10.0
     planar: bool = False
+    tolerance_m: Positive = DEFAULT_TOLERANCE_M
     robot_defaults: RobotDefaults = msgspec.field(default_factory=RobotDefaults)
     robots: list[RobotEntry]
     leader: LeaderSection
