@@ -16,7 +16,8 @@ def register_agent(sub: Subparsers) -> None:
     p = sub.add_parser("agent", help="one robot's process: estimator, triggers, controller")
     add_process_args(p)
     p.add_argument("--id", required=True, type=int, help="robot id in the scenario")
-    p.add_argument("--trigger", type=trigger_spec, default="event")
+    p.add_argument("--trigger", type=trigger_spec, default=None,
+                   help="default: the scenario's trigger.policy (event)")
     p.add_argument("--keepalive", type=non_negative_float, default=0.0, metavar="S",
                    help="re-publish the last state after S simulated s of silence (0 = off)")
     p.add_argument("--drop-state", type=probability, default=0.0, metavar="P",

@@ -11,8 +11,8 @@ engine. Around it, this shell does the I/O of a real robot:
 * neighbours: the last state its parent broadcast (and its children's, which law (14)
   needs in avoidance mode); a late joiner asks the publishers' queryables for them;
 * output: its state **only at an event** (every tick in avoidance mode), an actuation
-  command **only when its control changes**, telemetry at a low rate, and a liveliness
-  token while it lives.
+  command **only when its control changes**, telemetry on a mode change or every 5 s
+  (swarm/net/telemetry.py), and a liveliness token while it lives.
 """
 
 from __future__ import annotations
@@ -46,12 +46,12 @@ from swarm.net.node import (
     session_config,
     summary_line,
 )
+from swarm.net.telemetry import TelemetryGate
 from swarm.ops.router import handle_stop_signals
 
 __all__ = ["LatencyStats", "Localization", "RobotCounts", "RobotProcess", "main",
            "neighbour_state", "run"]
 
-TELEMETRY_HZ = 5.0  # Hz of simulated time
 REJOIN_M = 0.1      # m: a (re)started robot has joined once its link error is below this
 
 
@@ -158,7 +158,7 @@ class RobotProcess(ProcessShell):
         # Loop state:
         self.kf: PositionKalman | None = None
         self.u_prev = np.zeros(3)
-        self.next_tel = 0.0
+        self.tel_gate = TelemetryGate()      # on a mode change, else a 5 s heartbeat
         self.last_event: tuple | None = None   # fields of the last state sent at an event
         self.last_event_t = self.last_sent_t = -1.0
         self.rejoined_t: float | None = None
@@ -292,8 +292,8 @@ class RobotProcess(ProcessShell):
         self.publish_state(t, d, p_hat)
         self.publish_command(t, d, loc.frame_t)
         self.u_prev = np.array(d.u)
-        if t >= self.next_tel and p_hat is not None and parent is not None:
-            self.next_tel = t + 1.0 / TELEMETRY_HZ
+        if (p_hat is not None and parent is not None
+                and self.tel_gate.due(t, int(d.avoidance))):
             self.publish_telemetry(t, d, p_hat, parent)
 
     # -- output -------------------------------------------------------------------------
@@ -301,7 +301,7 @@ class RobotProcess(ProcessShell):
         """The state at an event (every tick in avoidance mode), else maybe a keep-alive."""
         assert self.pub_state is not None
         if d.publish and p_hat is not None:
-            fields = (t, tuple(p_hat), tuple(d.u), d.A, d.B, int(d.avoidance),
+            fields = (t, tuple(p_hat), tuple(d.u_broadcast), d.A, d.B, int(d.avoidance),
                       self.ctrl.counters.events)
             payload = RobotState(self.robot_id, self.state_seq(), *fields).encode()
             self.pub_state.put(payload)
@@ -408,7 +408,8 @@ def run(args: argparse.Namespace) -> int:
         loss = (LossInjector(args.drop_state, {"state"}, seed=args.seed * 1000 + args.id)
                 if args.drop_state > 0 else None)
         summary = main(session_config(args), scenario, args.id, ns=args.ns,
-                       trigger=args.trigger, epoch=args.epoch, speed=args.speed,
+                       trigger=args.trigger or scenario.default_trigger,
+                       epoch=args.epoch, speed=args.speed,
                        duration=args.duration, stop=stop, keepalive_s=args.keepalive,
                        loss=loss)
     print(summary_line("robot", args.id, summary), flush=True)

@@ -40,7 +40,7 @@ from swarm.config.camera import CameraSection
 from swarm.config.validate import Angle, Finite, NonNegative, Positive, Vec3
 from swarm.control.laws import ControlParams
 from swarm.control.pendulum import PendulumParams
-from swarm.control.trigger import TriggerParams
+from swarm.control.trigger import PredictiveParams, TriggerParams
 
 __all__ = [
     "PHYSICS_MIN_RATE_HZ",
@@ -165,14 +165,34 @@ class APFSection(_Section, frozen=True, kw_only=True):
     delta: Finite
 
 
+class PredictiveSection(_Section, frozen=True, kw_only=True):
+    """``trigger.predictive:``: the predictive trigger's parameters (docs/PREDICTIVE.md §9;
+    ranges: ``PredictiveParams``). ``theta`` absent: the static rule; ``lag_tau`` absent:
+    the scenario's ``physics.actuator_tau``."""
+
+    rho: Finite = PredictiveParams.rho
+    floor: Finite = PredictiveParams.floor
+    pred: Finite = PredictiveParams.pred
+    heartbeat_s: Finite = PredictiveParams.heartbeat_s
+    lam: Finite = PredictiveParams.lam
+    theta: Finite | None = None
+    cmd_deadband: Finite = PredictiveParams.cmd_deadband
+    drift_gain: Finite = PredictiveParams.drift_gain
+    drift_min_s: Finite = PredictiveParams.drift_min_s
+    lag_tau: Finite | None = None
+
+
 class TriggerSection(_Section, frozen=True, kw_only=True):
-    """``trigger:``: the communication trigger (ranges: ``TriggerParams``)."""
+    """``trigger:``: the communication trigger (ranges: ``TriggerParams``); ``policy`` is
+    what ``--trigger`` defaults to (``event``, the paper's, unless it says otherwise)."""
 
     sigma: Finite
     gamma: Finite
     c0: Finite = TriggerParams.c0
     reset_on_cruise: bool = TriggerParams.reset_on_cruise
     min_interval: Finite = TriggerParams.min_interval
+    policy: str = "event"
+    predictive: PredictiveSection = msgspec.field(default_factory=PredictiveSection)
 
 
 class PendulumSection(_Section, frozen=True, kw_only=True):

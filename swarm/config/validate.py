@@ -8,7 +8,9 @@ YAML against such a type and turns msgspec's error (``Expected `float` > 0.0 - a
 (``paper_sim.yaml.links[0].d: expected > 0, got -1.0``).
 
 This module holds the constrained number types the declarations share and nothing
-specific to one section.
+specific to one section. :func:`locate` (where in a type and a value msgspec's error
+points) also serves the wire schemas (``swarm.net.messages``), which phrase their own
+messages.
 """
 
 from __future__ import annotations
@@ -17,7 +19,8 @@ import math
 import re
 import sys
 from collections.abc import Mapping
-from typing import Annotated, Any, NamedTuple, TypeVar, Union, get_args, get_origin
+from dataclasses import dataclass
+from typing import Annotated, Any, TypeVar, Union, get_args, get_origin
 
 import msgspec
 from msgspec import Meta
@@ -27,14 +30,14 @@ from swarm.errors import ScenarioError
 __all__ = [
     "ANGLE_PATTERN",
     "Angle",
-    "ErrorPlace",
     "Finite",
+    "Location",
     "NonNegative",
     "Positive",
     "Vec3",
     "convert",
     "drop_nulls",
-    "error_place",
+    "locate",
     "parse_angle",
     "unwrap",
 ]
@@ -144,43 +147,11 @@ _FIELD = re.compile(r"(?:missing required|unknown) field `(\w+)`")
 
 
 def unwrap(tp: Any) -> tuple[Any, Meta | None]:
-    """``(type, its Meta or None)`` of a type that may be ``Annotated[type, Meta(...)]``.
-
-    Shared with the wire schemas' error messages (:mod:`swarm.net.messages`).
-    """
+    """``Annotated[base, Meta(...)]`` -> ``(base, meta)``; ``(tp, None)`` otherwise."""
     if get_origin(tp) is Annotated:
         base, *extra = get_args(tp)
         return base, next((e for e in extra if isinstance(e, Meta)), None)
     return tp, None
-
-
-class ErrorPlace(NamedTuple):
-    """Where a msgspec validation message points (see :func:`error_place`)."""
-
-    what: str                          # the message without its " - at `$...`" suffix
-    path: str | None                   # ".links[0].d"; None if it names no place
-    steps: list[str | int]             # ["links", 0, "d"]
-    key: bool                          # about a mapping's key ("`key` in `$...`")
-
-
-def error_place(text: str) -> ErrorPlace:
-    """Split msgspec's ``"Expected `float` > 0.0 - at `$.links[0].d`"`` into its parts.
-
-    Shared by the scenario validator and the wire schemas' error messages.
-
-    >>> error_place("Expected `int` - at `$.a[2]`")
-    ErrorPlace(what='Expected `int`', path='.a[2]', steps=['a', 2], key=False)
-    """
-    m = _AT.match(text)
-    if m is None or m["path"] is None:
-        return ErrorPlace(text, None, [], False)
-    return ErrorPlace(m["what"], m["path"], [a or int(b) for a, b in _STEP.findall(m["path"])],
-                      bool(m["key"]))
-
-
-def _fields(tp: Any) -> dict[str, msgspec.structs.FieldInfo]:
-    info = msgspec.inspect.type_info(tp)
-    return {f.encode_name: f for f in getattr(info, "fields", ())}
 
 
 def _struct_types(tp: Any) -> list[Any]:
@@ -191,29 +162,74 @@ def _struct_types(tp: Any) -> list[Any]:
     return [base] if isinstance(base, type) and hasattr(base, "__struct_fields__") else []
 
 
-def _field_type(tp: Any, name: str, value: Any) -> Any:
-    """The type of field ``name`` of the Struct(s) in ``tp`` (a tagged union picks by tag)."""
+def _matching_structs(tp: Any, value: Any) -> list[Any]:
+    """The Struct types of ``tp`` that ``value`` may be (a tagged union picks by tag)."""
+    out = []
     for st in _struct_types(tp):
         tag_field, tag = st.__struct_config__.tag_field, st.__struct_config__.tag
-        if tag_field is not None and isinstance(value, Mapping) and value.get(tag_field) != tag:
-            continue
+        if tag_field is None or not isinstance(value, Mapping) or value.get(tag_field, tag) == tag:
+            out.append(st)
+    return out
+
+
+def _field(tp: Any, name: str, value: Any) -> msgspec.structs.FieldInfo | None:
+    """Field ``name`` (wire name) of the Struct that ``value`` is as ``tp``."""
+    for st in _matching_structs(tp, value):
         for f in msgspec.structs.fields(st):
             if f.encode_name == name:
-                return f.type
+                return f
     return None
 
 
-def explain(tp: Any, text: str, data: Any) -> tuple[str, str]:
-    """Turn msgspec's message about ``data`` as ``tp`` into ``(".a.b[2]", problem)``."""
-    what, _path, steps, about_key = error_place(text)
+@dataclass(frozen=True)
+class Location:
+    """Where msgspec's validation error points, resolved against the type and the data.
+
+    Attributes
+    ----------
+    path : str
+        ``".links[0].alpha"``: attribute names and indices ("" for the whole object).
+    type : Any
+        The declared type there (None where the data has no counterpart in the type).
+    value : Any
+        The value found there (None if absent).
+    parent_type : Any
+        The declared type one step up (a tagged union, for an invalid tag).
+    what : str
+        msgspec's message without its location (``"Expected `float` > 0.0"``).
+    key : bool
+        The error is about a mapping's key, not a value.
+    """
+
+    path: str
+    type: Any
+    value: Any
+    parent_type: Any
+    what: str
+    key: bool
+
+
+def locate(tp: Any, text: str, data: Any) -> Location:
+    """Resolve msgspec's error ``text`` about ``data`` converted as ``tp``.
+
+    >>> class Tank(msgspec.Struct):
+    ...     lo: Vec3
+    >>> loc = locate(Tank, "Expected `float`, got `str` - at `$.lo[1]`", {"lo": [0, "a", 1]})
+    >>> loc.path, loc.value, loc.type is get_args(Vec3)[1]
+    ('.lo[1]', 'a', True)
+    """
+    m = _AT.match(text)
+    what, path = (m["what"], m["path"] or "") if m else (text, "")
+    steps: list[str | int] = [a or int(b) for a, b in _STEP.findall(path)]
     value, where = data, ""
     parent_tp = tp
     for step in steps:
         parent_tp = tp
         if isinstance(step, str):
-            tp = _field_type(tp, step, value)
+            info = _field(tp, step, value)
+            tp = info.type if info is not None else None
             value = value.get(step) if isinstance(value, Mapping) else None
-            where += f".{step}"
+            where += f".{info.name if info is not None else step}"
         else:
             base, _ = unwrap(tp)
             args = get_args(base)
@@ -222,30 +238,36 @@ def explain(tp: Any, text: str, data: Any) -> tuple[str, str]:
             value = (value[step] if isinstance(value, (list, tuple)) and step < len(value)
                      else None)
             where += f"[{step}]"
+    return Location(where, tp, value, parent_tp, what, bool(m and m["key"]))
+
+
+def explain(tp: Any, text: str, data: Any) -> tuple[str, str]:
+    """Turn msgspec's message about ``data`` as ``tp`` into ``(".a.b[2]", problem)``."""
+    loc = locate(tp, text, data)
+    where, value, what = loc.path, loc.value, loc.what
     named = _FIELD.search(what)
     if named and what.startswith("Object missing"):
         return f"{where}.{named[1]}", "missing (required)"
     if named:
-        known = sorted(_field_names(tp, value))
+        known = sorted(_field_names(loc.type, value))
         return (f"{where}.{named[1]}",
                 f"unknown field; expected one of {known}, got the unknown key {named[1]!r}")
-    if about_key:
+    if loc.key:
         return where, f"expected string keys only ({what})"
-    if what.startswith("Invalid value") and _struct_types(parent_tp):  # a union's tag
-        tags = [st.__struct_config__.tag for st in _struct_types(parent_tp)]
+    if what.startswith("Invalid value") and _struct_types(loc.parent_type):  # a union's tag
+        tags = [st.__struct_config__.tag for st in _struct_types(loc.parent_type)]
         words = ", ".join(tags[:-1]) + f" or {tags[-1]}" if len(tags) > 1 else tags[0]
         return where, f"expected {words}, got {value!r}"
-    return where, expected(tp, value, what)
+    return where, expected(loc.type, value, what)
 
 
 def _field_names(tp: Any, value: Any) -> list[str]:
-    names: list[str] = []
-    for st in _struct_types(tp):
-        tag_field, tag = st.__struct_config__.tag_field, st.__struct_config__.tag
-        if tag_field is not None and isinstance(value, Mapping) and value.get(tag_field) != tag:
-            continue
-        names += [f.encode_name for f in msgspec.structs.fields(st)]
-    return names
+    names = set()
+    for st in _matching_structs(tp, value):
+        names |= {f.encode_name for f in msgspec.structs.fields(st)}
+        if st.__struct_config__.tag_field is not None:
+            names.add(st.__struct_config__.tag_field)
+    return sorted(names)
 
 
 def _is_number(x: Any) -> bool:

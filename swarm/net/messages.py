@@ -94,7 +94,7 @@ from typing import Annotated, Any, ClassVar, Union, get_args, get_origin
 import msgspec
 from msgspec import Meta
 
-from swarm.config.validate import error_place, unwrap
+from swarm.config.validate import locate, unwrap
 from swarm.errors import MessageError
 
 __all__ = [
@@ -310,26 +310,12 @@ def _convert(cls: type[_Message], values: dict[str, Any]) -> Any:
 # ---------------------------------------------------------------------------
 
 def _field_error(cls: type[_Message], text: str, values: Mapping[str, Any]) -> MessageError:
-    place = error_place(text)
-    if place.path is None:  # not about one field
-        return MessageError(f"{cls.KIND}: {text}")
-    steps = place.steps
-    if not steps or steps[0] not in cls.__struct_encode_fields__:  # e.g. "$.k"
-        return MessageError(f"{cls.KIND}{place.path}: {place.what}")
-    wire = steps[0]
-    info = next(f for f in msgspec.structs.fields(cls) if f.encode_name == wire)
-    where, tp, value = f"{cls.KIND}.{info.name}", info.type, values.get(wire)
-    for index in steps[1:]:
-        base, _ = unwrap(tp)
-        args = get_args(base)
-        if not isinstance(index, int) or not args or not isinstance(value, (list, tuple)):
-            break
-        tp = args[0] if len(args) == 2 and args[1] is Ellipsis else args[min(index, len(args) - 1)]
-        value = value[index] if index < len(value) else None
-        where += f"[{index}]"
-    if "`key` in" in text:
-        return MessageError(f"{where} key: {place.what.lower()}")
-    return MessageError(f"{where}: {_expected(tp, value, place.what)}")
+    loc = locate(cls, text, values)
+    if not loc.path or loc.type is None:  # not about one field
+        return MessageError(f"{cls.KIND}{loc.path}: {text}")
+    if loc.key:
+        return MessageError(f"{cls.KIND}{loc.path} key: {loc.what[:1].lower()}{loc.what[1:]}")
+    return MessageError(f"{cls.KIND}{loc.path}: {_expected(loc.type, loc.value, loc.what)}")
 
 
 def _expected(tp: Any, x: Any, fallback: str) -> str:

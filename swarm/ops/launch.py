@@ -10,7 +10,11 @@ run stops every process it started, by PID, leaving none behind.
 
 Its summary extends the ``swarm simulate`` JSON with what the wire monitor saw:
 ``"wire": {"<class>": {"msgs", "bytes"}}`` and, per robot, ``state_msgs``, ``cmd_msgs``
-(on the wire) and ``reduction = 1 − (state + cmd) / (2 × control ticks)`` (SPEC §9).
+(on the wire), ``reduction = 1 − (state + cmd) / (2 × control ticks)`` (SPEC §9), the
+bytes of everything the robot published (``bytes`` per class, ``total_bytes``) and
+``link_bytes_est``, what its TCP link to the router carries for them. With
+``--compare`` each robot also gets ``byte_saving`` and ``msg_saving``: 1 − its bytes
+(link estimate) / messages (everything it published) over the continuous run's.
 """
 
 from __future__ import annotations
@@ -25,7 +29,7 @@ import tempfile
 import threading
 import time
 import uuid
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -46,6 +50,7 @@ from swarm.ops.router import READY_PREFIX as ROUTER_READY_PREFIX
 from swarm.ops.scene import BRIDGE_READY_PREFIX
 from swarm.ops.verdict import failures, fmt_reduction, reduction
 from swarm.ops.wire import READY_PREFIX as WIRE_READY_PREFIX
+from swarm.ops.wire import ROBOT_CLASSES
 
 __all__ = ["Child", "RestartPolicy", "Supervisor", "launch", "proc_usage", "run"]
 
@@ -344,13 +349,16 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
            logdir: Path | None = None, stop: threading.Event | None = None,
            quiet: bool = False, restart: RestartPolicy | None = None,
            keepalive: float = 0.0, drop_state: float = 0.0,
-           late_start: dict[int, float] | None = None) -> dict[str, Any]:
+           late_start: dict[int, float] | None = None,
+           robot_connect: Callable[[int], str] | None = None) -> dict[str, Any]:
     """Run one swarm to the end of its mission (or ``stop``) and return its summary.
 
     Every worker is started without an epoch and holds at the start-up barrier
     (swarm/ops/barrier.py) until all of them are ready; then the launcher fixes t = 0.
     ``late_start`` (robot id -> wall s, for tests) starts those robots' processes that
     long after the others: they are not waited for, and join late.
+    ``robot_connect(robot_id)``, if given, is the endpoint that robot connects to instead
+    of the router's (a benchmark puts a counting TCP proxy there: bench/link_bytes.py).
     """
     stop = stop or threading.Event()
     duration = scenario.duration_s if duration is None else duration
@@ -367,12 +375,14 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
         common = _start_router_and_wire(sup, endpoint, ns, logdir)
         master = ClockMaster(endpoint, ns, {c.index: c.name for c in scenario.cameras})
         # no --epoch: they wait at the barrier
-        run_args = [*common, "--speed", repr(speed), "--duration", repr(duration)]
+        run_args = ["--speed", repr(speed), "--duration", repr(duration)]
         faults = ["--keepalive", repr(keepalive), "--drop-state", repr(drop_state),
                   "--seed", str(seed)]
-        deferred = _start_workers(sup, scenario_arg, scenario, run_args, trigger=trigger,
-                                  seed=seed, camera_noise=camera_noise, faults=faults,
-                                  late_start=late_start or {})
+        own = None if robot_connect is None else (
+            lambda rid: ["--connect", robot_connect(rid), "--ns", ns])
+        deferred = _start_workers(sup, scenario_arg, scenario, common, run_args,
+                                  trigger=trigger, seed=seed, camera_noise=camera_noise,
+                                  faults=faults, late_start=late_start or {}, robot_common=own)
         _start_observers(sup, scenario_arg, common, trigger=trigger, seed=seed,
                          record=record, foxglove=foxglove, dashboard=dashboard,
                          duration=duration)
@@ -423,23 +433,25 @@ _Deferred = list[tuple[float, str, list[str]]]   # (wall time, name, argv), in s
 
 
 def _start_workers(sup: Supervisor, scenario_arg: str, scenario: Scenario,
-                   run_args: list[str], *, trigger: str, seed: int, camera_noise: bool,
-                   faults: list[str], late_start: dict[int, float]) -> _Deferred:
+                   common: list[str], run_args: list[str], *, trigger: str, seed: int,
+                   camera_noise: bool, faults: list[str], late_start: dict[int, float],
+                   robot_common: Callable[[int], list[str]] | None = None) -> _Deferred:
     """Start physics, one camera process per tile, the leader and every robot (each with
-    ``run_args``: connection, speed, duration); return the robots of ``late_start``,
-    not started yet."""
-    sup.start("physics", ["physics", scenario_arg, *run_args, "--seed", str(seed),
+    ``common``, the connection, or ``robot_common(id)`` for a robot, then ``run_args``:
+    speed, duration); return the robots of ``late_start``, not started yet."""
+    sup.start("physics", ["physics", scenario_arg, *common, *run_args, "--seed", str(seed),
                           "--follow-clock"])
     for cam in scenario.cameras:      # one process per camera tile
-        sup.start(cam.name, ["camera", scenario_arg, *run_args, "--tile", str(cam.index),
-                             "--seed", str(seed + 101 * cam.index),
+        sup.start(cam.name, ["camera", scenario_arg, *common, *run_args, "--tile",
+                             str(cam.index), "--seed", str(seed + 101 * cam.index),
                              *([] if camera_noise else ["--no-noise"])])
-    sup.start("leader", ["leader", scenario_arg, *run_args])
+    sup.start("leader", ["leader", scenario_arg, *common, *run_args])
     deferred: _Deferred = []
     t_started = time.time()
     for r in scenario.robots:
-        argv = ["agent", scenario_arg, "--id", str(r.id), *run_args, "--trigger", trigger,
-                *faults]
+        own = common if robot_common is None else robot_common(r.id)
+        argv = ["agent", scenario_arg, "--id", str(r.id), *own, *run_args,
+                "--trigger", trigger, *faults]
         if r.id in late_start:
             deferred.append((t_started + late_start[r.id], f"robot{r.id}", argv))
         else:
@@ -616,7 +628,28 @@ def _robot_summary(own: dict[str, Any], ref: dict[str, Any], seen: dict[str, Any
         "dropped": own.get("dropped", {}),
         "final_error_m": ref.get("final_error_m", float("nan")),
         "rms_error_last10pct_m": ref.get("rms_error_last10pct_m", float("nan")),
+        # everything the robot published, as the wire monitor saw it (swarm.ops.wire)
+        "telemetry_msgs": seen.get("telemetry", {}).get("msgs", 0),
+        "bytes": {k: seen.get(k, {}).get("bytes", 0) for k in ROBOT_CLASSES},
+        "total_msgs": seen.get("total", {}).get("msgs", 0),
+        "total_bytes": seen.get("total", {}).get("bytes", 0),
+        "link_bytes_est": seen.get("link_bytes_est", 0),
     }
+
+
+def _pct(x: float | None) -> str:
+    return "–" if x is None else f"{100 * x:.1f} %"
+
+
+def add_savings(summary: dict[str, Any], baseline: dict[str, Any]) -> None:
+    """Per robot, ``msg_saving`` and ``byte_saving`` against the continuous ``baseline``:
+    1 − (all messages the robot published) / baseline's, and the same for its link bytes.
+    None when the baseline saw nothing of that robot (no ratio to report)."""
+    for rid, r in summary["robots"].items():
+        b = baseline["robots"].get(rid, {})
+        bm, bb = b.get("total_msgs", 0), b.get("link_bytes_est", 0)
+        r["msg_saving"] = 1.0 - r.get("total_msgs", 0) / bm if bm else None
+        r["byte_saving"] = 1.0 - r.get("link_bytes_est", 0) / bb if bb else None
 
 
 def print_summary(summary: dict[str, Any], other: dict[str, Any] | None = None) -> None:
@@ -628,19 +661,28 @@ def print_summary(summary: dict[str, Any], other: dict[str, Any] | None = None) 
     table = Table(title=f"{summary['scenario']} on Zenoh — {summary['duration_s']:.1f} s at "
                         f"{summary['tick_hz']:g} Hz, speed {summary['speed']:g}",
                   caption="messages seen on the wire; reduction = 1 − (state + cmd) / "
-                          "(2 × control ticks); err = RMS formation error, last 10 %")
+                          "(2 × control ticks); kB = the robot's link bytes (everything it "
+                          "published: state, cmd, telemetry, liveliness, with framing); "
+                          "err = RMS formation error, last 10 %")
     table.add_column("robot", justify="right")
     for run_ in runs:
         tag = run_["trigger_spec"].replace("continuous", "cont.").replace("periodic", "per.")
-        for col in ("state", "cmd", "reduction", "err (m)"):
+        for col in ("state", "cmd", "reduction", "kB", "err (m)"):
             table.add_column(f"{tag}\n{col}", justify="right")
     failing = {f["robot"] for f in summary.get("failures", [])}
+    if other is not None:
+        table.add_column("msgs saved\nvs cont.", justify="right")
+        table.add_column("bytes saved\nvs cont.", justify="right")
     for rid in summary["robots"]:
         row = [rid]
         for run_ in runs:
             r = run_["robots"][rid]
             row += [str(r["state_msgs"]), str(r["cmd_msgs"]), fmt_reduction(r["reduction"]),
+                    f"{r.get('link_bytes_est', 0) / 1000:.1f}",
                     f"{r['rms_error_last10pct_m']:.3f}"]
+        if other is not None:
+            r = summary["robots"][rid]
+            row += [_pct(r.get("msg_saving")), _pct(r.get("byte_saving"))]
         table.add_row(*row, style="red" if int(rid) in failing else None)
     console = Console()
     console.print(table)
@@ -681,9 +723,11 @@ def run(args: argparse.Namespace) -> int:
         if args.compare:
             baseline = launch(args.scenario, scenario, trigger="continuous", ns=args.ns,
                               dashboard=False, **common)
-        summary = launch(args.scenario, scenario, trigger=args.trigger, ns=args.ns,
+        summary = launch(args.scenario, scenario, trigger=args.trigger or scenario.default_trigger,
+                         ns=args.ns,
                          dashboard=dashboard, **common)
     if baseline is not None:
+        add_savings(summary, baseline)
         summary["baseline"] = baseline
     print_summary(summary, baseline)
     if args.summary_json:
