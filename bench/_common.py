@@ -19,7 +19,7 @@ import sys
 import tempfile
 import threading
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -108,6 +108,16 @@ def write_results(name: str, data: dict[str, Any]) -> Path:
     path = RESULTS / f"{name}.json"
     path.write_text(json.dumps(_finite(data), indent=2, default=_json_default) + "\n")
     return path
+
+
+def finish(name: str, data: dict[str, Any], report: Callable[[dict[str, Any]], str],
+           note: str = "") -> int:
+    """The end of a benchmark's ``main``: write ``bench/results/<name>.json``, print the
+    report, say on stderr where the results went (``note`` after it); exit status 0."""
+    path = write_results(name, data)
+    print(report(data))
+    print(f"wrote {path}{note}", file=sys.stderr)
+    return 0
 
 
 def _finite(o: Any) -> Any:

@@ -34,12 +34,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import (
     RESULTS,
     all_summaries,
+    finish,
     launch,
     loadavg,
     machine_info,
     md_table,
     steady_usage,
-    write_results,
 )
 
 DEFAULT = ["paper_pool:continuous", "paper_pool:event", "paper_sim:continuous",
@@ -129,10 +129,7 @@ def main(argv: list[str] | None = None) -> int:
                   f"{loadavg()})", file=sys.stderr, flush=True)
             data["runs"].append(one(scenario, trigger or "event", args.seed + k, args.duration))
     data["wall_s"] = time.time() - t0
-    path = write_results(args.out, data)
-    print(report(data))
-    print(f"wrote {path} in {data['wall_s']:.0f} s", file=sys.stderr)
-    return 0
+    return finish(args.out, data, report, f" in {data['wall_s']:.0f} s")
 
 
 if __name__ == "__main__":

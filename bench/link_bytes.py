@@ -35,6 +35,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import (
     RESULTS,
+    finish,
     frontier_scenario,
     loadavg,
     machine_info,
@@ -249,10 +250,7 @@ def main(argv: list[str] | None = None) -> int:
             data["runs"].append(run_one(name, trig))
             write_results(args.out, data)          # nothing lost if a later run fails
     data["savings"] = savings(data["runs"])
-    path = write_results(args.out, data)
-    print(report(data))
-    print(f"wrote {path}", file=sys.stderr)
-    return 0
+    return finish(args.out, data, report)
 
 
 if __name__ == "__main__":

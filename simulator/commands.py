@@ -5,18 +5,16 @@ from __future__ import annotations
 from swarm.ops.commands import (
     Subparsers,
     add_process_args,
+    add_trigger_arg,
     lazy,
     positive_float,
-    trigger_spec,
 )
 
 
 def register_simulate(sub: Subparsers) -> None:
     p = sub.add_parser("simulate", help="run a scenario in the fast in-process engine")
     add_process_args(p, zenoh=False, clock=False, duration="simulated seconds")
-    p.add_argument("--trigger", type=trigger_spec, default=None,
-                   help="event | continuous | periodic:SECONDS | predictive (default: the "
-                        "scenario's trigger.policy, event unless it says otherwise)")
+    add_trigger_arg(p)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", metavar="FILE", help="write the run summary as JSON")
     p.add_argument("--trace", metavar="FILE", help="write a per-tick trace as .npz")

@@ -15,6 +15,7 @@ from typing import Any, Literal
 __all__ = [
     "add_clock_args",
     "add_process_args",
+    "add_trigger_arg",
     "add_zenoh_args",
     "lazy",
     "non_negative_float",
@@ -137,6 +138,14 @@ def add_process_args(p: argparse.ArgumentParser, *,
         p.add_argument("--duration", type=positive_float, default=None, help=duration)
 
 
+def add_trigger_arg(p: argparse.ArgumentParser) -> None:
+    """``--trigger`` of the commands that run a whole mission (``simulate``, ``launch``);
+    None means the scenario's ``trigger.policy``."""
+    p.add_argument("--trigger", type=trigger_spec, default=None,
+                   help="event | continuous | periodic:SECONDS | predictive (default: the "
+                        "scenario's trigger.policy, event unless it says otherwise)")
+
+
 def register_router(sub: Subparsers) -> None:
     p = sub.add_parser("router", help="run a Zenoh router in this process")
     p.add_argument("--config", metavar="FILE", help="router JSON5 config (default: embedded)")
@@ -158,9 +167,7 @@ def register_wire(sub: Subparsers) -> None:
 def register_launch(sub: Subparsers) -> None:
     p = sub.add_parser("launch", help="run a whole swarm as local processes")
     add_process_args(p, zenoh=False, clock=False, duration="simulated seconds")
-    p.add_argument("--trigger", type=trigger_spec, default=None,
-                   help="event | continuous | periodic:SECONDS | predictive (default: the "
-                        "scenario's trigger.policy, event unless it says otherwise)")
+    add_trigger_arg(p)
     p.add_argument("--speed", type=positive_float, default=1.0, help="simulated s per wall s")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--headless", action="store_true", help="no dashboard, summary only")
