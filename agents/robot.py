@@ -36,6 +36,7 @@ from swarm.control.linkage import wrap
 from swarm.net import keys
 from swarm.net.clock import SimClock, TickSchedule
 from swarm.net.faults import LossInjector
+from swarm.net.link import RouterLink
 from swarm.net.messages import CameraFix, Command, RobotState, Telemetry
 from swarm.net.node import (
     Inbox,
@@ -82,6 +83,7 @@ class RobotCounts:
     fixes: int = 0            # camera fixes fused
     keepalive_msgs: int = 0   # of state_msgs, the keep-alives
     waiting_ticks: int = 0    # ticks not localized, or without a parent state
+    rejoin_msgs: int = 0      # of state_msgs, re-announced after a cut (swarm/net/link.py)
 
 
 class Localization(NamedTuple):
@@ -163,6 +165,17 @@ class RobotProcess(ProcessShell):
         self.last_event_t = self.last_sent_t = -1.0
         self.rejoined_t: float | None = None
         self.localized_t: float | None = None   # tick of the first camera fix
+        # The router link (swarm/net/link.py): hold while cut, re-fetch and re-announce
+        # once back; physics' token, to re-announce the command when physics is back.
+        self.router_link = RouterLink()
+        self.announce = self.announce_cmd = False   # re-send state+command / command
+        self.refetch_t = 0.0
+        self.physics_back: list[int] = []
+        self.physics_seen = 0
+        # The leader's token re-appearing: our session was replaced (a cut about as long
+        # as the lease can be noticed and repaired between two ticks): a rejoin too.
+        self.leader_back: list[int] = []
+        self.leader_seen = 0
 
     # -- Zenoh --------------------------------------------------------------------------
     def _on_parent_state(self, msg: Any) -> None:
@@ -189,6 +202,16 @@ class RobotProcess(ProcessShell):
                                       self.liveness.callback, history=True))
         for c in ctrl.children:
             enter(session.declare_subscriber(keys.state_key(ns, c), inbox.handler("state")))
+        # Physics' token: when it comes back (physics was cut from the router), physics
+        # missed our commands meanwhile and holds a stale one: re-announce it.
+        enter(live.declare_subscriber(
+            keys.alive_key(ns, "leader", self.leader_id),
+            lambda s: self.leader_back.append(1) if s.kind == zenoh.SampleKind.PUT else None,
+            history=True))
+        enter(live.declare_subscriber(
+            keys.alive_key(ns, "physics", keys.ANY),
+            lambda s: self.physics_back.append(1) if s.kind == zenoh.SampleKind.PUT else None,
+            history=True))
         enter(session.declare_subscriber(keys.camera_key(ns, rid),
                                          inbox.handler("camera", queue=16)))
         self.pub_state = enter(session.declare_publisher(keys.state_key(ns, rid)))
@@ -202,8 +225,9 @@ class RobotProcess(ProcessShell):
     # -- the concerns of one tick -------------------------------------------------------
     def localize(self, t: float) -> Localization:
         """Predict with the held command, update with the camera's fixes (latency-corrected)."""
-        if self.kf is not None:
-            self.kf.predict(self.u_prev, self.dt)
+        if self.kf is not None:     # ṗ = u + ĉ: the current estimate (docs/SAFETY.md §2)
+            obs = self.ctrl.observer
+            self.kf.predict(self.u_prev + obs.c if obs is not None else self.u_prev, self.dt)
         near: tuple = ()
         frame_t = None
         for fix in self.inbox.drain("camera", self.robot_id):
@@ -224,6 +248,44 @@ class RobotProcess(ProcessShell):
             latest = self.inbox.get("camera", self.robot_id)
             near = latest.near if isinstance(latest, CameraFix) else ()
         return Localization(self.kf.x if self.kf is not None else None, near, frame_t)
+
+    def hold_for_link(self, t: float) -> bool:
+        """The router link this tick (swarm/net/link.py): True = cut, hold (no control).
+
+        A cut is no router, or a router that lost the rest of the swarm (the leader's
+        and every ancestor's tokens gone at once: a router-to-router link is down). On
+        rejoin: forget the neighbours' states, fetch the latest from their queryables
+        (never act on a pre-cut state), re-announce state and command.
+        """
+        ctrl, lost, session = self.ctrl, self.liveness.lost, self.session
+        assert session is not None
+        isolated = self.leader_id in lost and all(a in lost for a in self.ancestors)
+        event = self.router_link.check(session, t, isolated=isolated)
+        if len(self.physics_back) > max(1, self.physics_seen):
+            self.announce_cmd = True                   # physics is back from a cut
+        self.physics_seen = len(self.physics_back)
+        if len(self.leader_back) > max(1, self.leader_seen) and event is None and (
+                self.router_link.connected):
+            event = "rejoined"                         # a silent reconnect, or the leader back
+        self.leader_seen = len(self.leader_back)
+        if event == "rejoined":
+            for source in (ctrl.parent_id, *ctrl.children):
+                self.inbox.forget("state", source)     # pre-cut: never acted on again
+                fetch_latest(session, keys.state_key(self.ns, source), self.inbox)
+            self.refetch_t = t + 0.5
+            self.announce = True
+        if not self.router_link.connected:
+            return True
+        missing = [s for s in dict.fromkeys((ctrl.parent_id, ctrl.nominal_parent_id))
+                   if self.inbox.get("state", s) is None]
+        # after a rejoin only (refetch_t > 0): its queryable may not be routed yet. (Not
+        # at start-up: there the first fetch and the parent's next event suffice, and
+        # extra replies would shift the seeded --drop-state loss pattern.)
+        if missing and 0.0 < self.refetch_t <= t:
+            for source in missing:
+                fetch_latest(session, keys.state_key(self.ns, source), self.inbox, 0.25)
+            self.refetch_t = t + 0.5
+        return False
 
     def choose_parent(self, t: float) -> None:
         """A lost parent: follow the nearest live ancestor through the composed link."""
@@ -275,6 +337,9 @@ class RobotProcess(ProcessShell):
     def tick(self, t: float) -> None:
         """One control tick: localize, choose whom to follow, step the controller, publish."""
         loc = self.localize(t)
+        if self.hold_for_link(t):
+            self.u_prev = np.zeros(3)                  # held; physics' watchdog agrees
+            return
         self.choose_parent(t)
         parent, children, near = self.neighbours(loc.near)
         p_hat = loc.p_hat
@@ -317,11 +382,18 @@ class RobotProcess(ProcessShell):
             self.counts.state_msgs += 1
             self.counts.keepalive_msgs += 1
             self.last_sent_t = t
+        if self.announce and self.last_event is not None and not d.publish:
+            # back from a cut: children and physics missed what we sent meanwhile
+            self.pub_state.put(
+                RobotState(self.robot_id, self.state_seq(), *self.last_event).encode())
+            self.counts.state_msgs += 1
+            self.counts.rejoin_msgs += 1
 
     def publish_command(self, t: float, d: Decision, frame_t: float | None) -> None:
-        """The actuation command, only when the control changed."""
-        if not d.command_changed:
+        """The actuation command, only when the control changed (or to re-announce it)."""
+        if not (d.command_changed or self.announce or self.announce_cmd):
             return
+        self.announce = self.announce_cmd = False
         assert self.pub_cmd is not None and self.clock is not None
         self.pub_cmd.put(Command(self.robot_id, self.cmd_seq(), t, tuple(d.u)).encode())
         self.counts.cmd_msgs += 1
@@ -368,10 +440,13 @@ class RobotProcess(ProcessShell):
             **asdict(self.counts), "dropped": self.inbox.drops.as_dict(),
             "injected_loss": self.loss.dropped if self.loss is not None else 0,
             "obstacles_triggering_avoidance": sorted(self.triggering),
+            "safety_interventions": c.interventions, "safety_infeasible": c.infeasible,
             "link_deflection_rad": [wrap(a) for a in ctrl.adapt.deflection],
             "reattachments": self.reattachments,
             "started_t": self.first_tick * self.dt,
             "rejoined_t": self.rejoined_t,
+            "router_cuts": self.router_link.cuts,
+            "held_ticks": self.router_link.held_ticks,
             "latency": {"parent_state": self.state_latency.summary(),
                         "camera_frame_to_command": self.frame_latency.summary()},
         }
@@ -402,6 +477,8 @@ def main(conf: zenoh.Config, scenario: Scenario, robot_id: int, *, ns: str = "de
 def run(args: argparse.Namespace) -> int:
     """``swarm agent SCENARIO --id N``."""
     scenario = load_scenario(args.scenario)
+    if getattr(args, "no_safety", False):
+        scenario = scenario.without_safety()     # the paper's controller (docs/SAFETY.md)
     scenario.robot(args.id)  # a clear error for an unknown id, before any I/O
     stop = threading.Event()
     with handle_stop_signals(stop):

@@ -291,6 +291,7 @@ class PhysicsProcess(ProcessShell):
             "missed_ticks": self.missed_ticks,
             "steps_caught_up": self.caught_up,
             "watchdog_stops": self.watchdog_stops,
+            "violations": self.physics.violations(),
             "dropped": self.inbox.drops.as_dict(),
             "robots": self.referee.summary(end_t),
             "epoch": self.clock.epoch,

@@ -34,6 +34,7 @@ from swarm.control.leader import ReferenceTrajectory
 from swarm.control.linkage import LinkSpec, desired_positions
 from swarm.control.pendulum import PendulumParams
 from swarm.control.potential import APFParams, Box, Obstacle, Plane, Sphere
+from swarm.control.safety import SafetyParams
 from swarm.control.trigger import PredictiveParams, TriggerParams, parse_policy
 from swarm.errors import ConfigError, GraphError, ScenarioError
 
@@ -168,6 +169,7 @@ class Scenario:
     cameras: tuple[CameraTile, ...] = ()
     """The camera processes (swarm/config/coverage.py): one, or the tiles of a large pool;
     ``camera`` is the first one's spec."""
+    safety: SafetyParams = field(default_factory=SafetyParams)
 
     @property
     def tick(self) -> float:
@@ -178,6 +180,11 @@ class Scenario:
     def duration_s(self) -> float:
         """The mission's length: the leader's trajectory plus the settling time, s."""
         return self.leader.trajectory().end_time + self.settle_s
+
+    def without_safety(self) -> Scenario:
+        """The same scenario with the safety filter and current rejection off (the paper's
+        controller; ``--no-safety``, docs/SAFETY.md)."""
+        return replace(self, safety=replace(self.safety, enabled=False))
 
     @property
     def robot_ids(self) -> tuple[int, ...]:
@@ -231,7 +238,9 @@ class Scenario:
         return RobotController(
             robot_id, parent, self.link_of(robot_id), self.child_lengths(robot_id),
             spec.radius, control, trig, self.apf, self.pendulum,
-            self.obstacles, self.tick, policy, period, planar=self.planar)
+            self.obstacles, self.tick, policy, period, planar=self.planar,
+            safety=self.safety, actuator_tau=self.physics.actuator_tau,
+            virtual_ids=(self.leader.id,))
 
     def obstacle_names(self) -> tuple[str, ...]:
         """Names of every obstacle, tank walls included."""
@@ -397,7 +406,8 @@ def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
         obstacles=tuple(obstacles), tank=tank, control=control, apf=apf, trigger=trigger,
         pendulum=pendulum, physics=physics, localization=localization,
         camera=cameras[0].spec, raw=dict(data), tolerance_m=f.tolerance_m, cameras=cameras,
-        default_trigger=default_trigger)
+        default_trigger=default_trigger,
+        safety=_params(SafetyParams, f"{source}.safety", **msgspec.structs.asdict(f.safety)))
 
 
 def _robots(f: schema.ScenarioFile, source: str) -> list[RobotSpec]:

@@ -40,6 +40,7 @@ from swarm.config.camera import CameraSection
 from swarm.config.validate import Angle, Finite, NonNegative, Positive, Vec3
 from swarm.control.laws import ControlParams
 from swarm.control.pendulum import PendulumParams
+from swarm.control.safety import SafetyParams
 from swarm.control.trigger import PredictiveParams, TriggerParams
 
 __all__ = [
@@ -229,6 +230,19 @@ class LocalizationSection(_Section, frozen=True, kw_only=True):
     q: NonNegative = 0.002
 
 
+class SafetySection(_Section, frozen=True, kw_only=True):
+    """``safety:``: the safety filter and current rejection (docs/SAFETY.md; ranges:
+    ``SafetyParams``). ``enabled: false`` is the paper's controller."""
+
+    enabled: bool = SafetyParams.enabled
+    filter: bool = SafetyParams.filter
+    gamma: Finite = SafetyParams.gamma
+    margin: Finite = SafetyParams.margin
+    current: bool = SafetyParams.current
+    current_bandwidth: Finite = SafetyParams.current_bandwidth
+    current_max: Finite = SafetyParams.current_max
+
+
 class ScenarioFile(_Section, frozen=True, kw_only=True):
     """A whole scenario file, as written."""
 
@@ -251,6 +265,7 @@ class ScenarioFile(_Section, frozen=True, kw_only=True):
     physics: PhysicsSection = msgspec.field(default_factory=PhysicsSection)
     localization: LocalizationSection = msgspec.field(default_factory=LocalizationSection)
     camera: CameraSection = msgspec.field(default_factory=CameraSection)  # type: ignore[valid-type]
+    safety: SafetySection = msgspec.field(default_factory=SafetySection)
 
 
 def json_schema() -> dict[str, Any]:

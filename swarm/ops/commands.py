@@ -185,6 +185,8 @@ def register_launch(sub: Subparsers) -> None:
     p.add_argument("--listen", metavar="ENDPOINT", default=None,
                    help="endpoint of the embedded router (default: a free loopback port)")
     p.add_argument("--no-camera-noise", action="store_true", help="ideal camera")
+    p.add_argument("--no-safety", action="store_true",
+                   help="the paper's controller: no safety filter, no current rejection")
     p.add_argument("--restart", choices=("never", "on-failure"), default="on-failure",
                    help="restart a robot, camera, leader or router that dies (default)")
     p.add_argument("--max-restarts", type=int, default=3, help="per process (default 3)")
@@ -194,6 +196,10 @@ def register_launch(sub: Subparsers) -> None:
                    help="robots re-publish their last state after S s of silence (0 = off)")
     p.add_argument("--drop-state", type=probability, default=0.0, metavar="P",
                    help="fault injection: robots drop incoming states with probability P")
+    p.add_argument("--secure", nargs="?", const="usrpwd", choices=("usrpwd", "tls"),
+                   default=None, metavar="usrpwd|tls",
+                   help="per-run credentials and the scenario's access control; every "
+                        "process with its own client config (tls: mTLS too)")
     p.set_defaults(func=lazy("swarm.ops.launch"))
 
 

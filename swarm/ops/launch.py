@@ -120,6 +120,9 @@ class Supervisor:
     quiet: bool = False
     policy: RestartPolicy = field(default_factory=lambda: RestartPolicy("never"))
     restarted: list[dict[str, Any]] = field(default_factory=list)
+    # Arguments appended to a child's command line, by child name (--secure: its own
+    # client config, swarm/ops/secure.py).
+    child_args: Callable[[str], list[str]] | None = None
 
     def _spawn(self, argv: list[str], log: Path, inherit_stdout: bool,
                append: bool = False) -> subprocess.Popen[bytes]:
@@ -135,7 +138,8 @@ class Supervisor:
     def start(self, name: str, args: Sequence[str], *, essential: bool = True,
               inherit_stdout: bool = False) -> Child:
         """Start ``python -m swarm ARGS...`` with its output in ``<logdir>/<name>.log``."""
-        argv = [sys.executable, "-m", "swarm", *args]
+        extra = self.child_args(name) if self.child_args is not None else []
+        argv = [sys.executable, "-m", "swarm", *args, *extra]
         log = self.logdir / f"{name}.log"
         proc = self._spawn(argv, log, inherit_stdout)
         child = Child(name, argv, proc, log, essential, pids=[proc.pid])
@@ -277,7 +281,8 @@ class ClockMaster:
     processes waiting at the barrier (swarm/ops/barrier.py) get it at once.
     """
 
-    def __init__(self, endpoint: str, ns: str, camera_names: dict[int, str]) -> None:
+    def __init__(self, endpoint: str, ns: str, camera_names: dict[int, str],
+                 config: str | None = None) -> None:
         import zenoh
 
         from swarm.net import keys
@@ -289,7 +294,8 @@ class ClockMaster:
         self.tokens: dict[str, float] = {}        # process name -> wall time seen
         self.payload: bytes | None = None
         self._lock = threading.Lock()
-        self.session = zenoh.open(load_config(None, role="client", connect=[endpoint]))
+        # (config: the launcher's own credentials under --secure, swarm/ops/secure.py)
+        self.session = zenoh.open(load_config(config, role="client", connect=[endpoint]))
         self._sub = self.session.liveliness().declare_subscriber(
             keys.alive_key(ns, keys.ANY, keys.ANY), self._on_token, history=True)
         self._queryable = self.session.declare_queryable(keys.clock_key(ns), self._answer)
@@ -350,7 +356,8 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
            quiet: bool = False, restart: RestartPolicy | None = None,
            keepalive: float = 0.0, drop_state: float = 0.0,
            late_start: dict[int, float] | None = None,
-           robot_connect: Callable[[int], str] | None = None) -> dict[str, Any]:
+           robot_connect: Callable[[int], str] | None = None,
+           safety: bool = True, secure: str | None = None) -> dict[str, Any]:
     """Run one swarm to the end of its mission (or ``stop``) and return its summary.
 
     Every worker is started without an epoch and holds at the start-up barrier
@@ -359,30 +366,32 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
     long after the others: they are not waited for, and join late.
     ``robot_connect(robot_id)``, if given, is the endpoint that robot connects to instead
     of the router's (a benchmark puts a counting TCP proxy there: bench/link_bytes.py).
+    ``safety`` False: the paper's controller (``--no-safety``). ``secure`` (``"usrpwd"`` or
+    ``"tls"``): per-run credentials, each process with its own client config
+    (:func:`_secure_run`).
     """
     stop = stop or threading.Event()
     duration = scenario.duration_s if duration is None else duration
-    ns = ns or f"run{uuid.uuid4().hex[:8]}"
-    endpoint = listen or f"tcp/127.0.0.1:{free_tcp_port()}"
-    logdir = logdir or Path(tempfile.mkdtemp(prefix=f"swarm-{scenario.name}-"))
-    logdir.mkdir(parents=True, exist_ok=True)
+    ns, endpoint, logdir = _run_place(scenario, ns, listen, logdir)
     epoch = time.time()
     sup = Supervisor(logdir, quiet=quiet, policy=restart or RestartPolicy())
+    secured = _secure_run(scenario_arg, ns, endpoint, secure, sup, quiet)
+    listen_ep, endpoint = (secured.listen, secured.connect) if secured else (endpoint, endpoint)
     wall0 = time.time()
     master: ClockMaster | None = None
     barrier_info: dict[str, Any] = {}
     try:
-        common = _start_router_and_wire(sup, endpoint, ns, logdir)
-        master = ClockMaster(endpoint, ns, {c.index: c.name for c in scenario.cameras})
+        common = _start_router_and_wire(sup, listen_ep, endpoint, ns, logdir)
+        master = ClockMaster(endpoint, ns, {c.index: c.name for c in scenario.cameras},
+                             config=secured.args_for("launcher")[1] if secured else None)
         # no --epoch: they wait at the barrier
         run_args = ["--speed", repr(speed), "--duration", repr(duration)]
         faults = ["--keepalive", repr(keepalive), "--drop-state", repr(drop_state),
-                  "--seed", str(seed)]
-        own = None if robot_connect is None else (
-            lambda rid: ["--connect", robot_connect(rid), "--ns", ns])
+                  "--seed", str(seed), *([] if safety else ["--no-safety"])]
         deferred = _start_workers(sup, scenario_arg, scenario, common, run_args,
                                   trigger=trigger, seed=seed, camera_noise=camera_noise,
-                                  faults=faults, late_start=late_start or {}, robot_common=own)
+                                  faults=faults, late_start=late_start or {},
+                                  robot_connect=robot_connect)
         _start_observers(sup, scenario_arg, common, trigger=trigger, seed=seed,
                          record=record, foxglove=foxglove, dashboard=dashboard,
                          duration=duration)
@@ -398,16 +407,52 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
         sup.stop_all()
         if master is not None:
             master.close()
+        if secured is not None:
+            secured.close()
     wall = time.time() - wall0
     if stop.is_set():   # interrupted: count only the simulated time that went by
         duration = max(0.0, min(duration, (time.time() - epoch) * speed))
     summary = build_summary(scenario, trigger, duration, speed, wall, sup, logdir,
-                            camera_noise, interrupted=stop.is_set())
-    # Who missed t = 0: not ready at the barrier, or started after it.
-    late = sorted({*barrier_info.get("not_ready", []), *(f"robot{i}" for i in late_start or {})}
-                  & {f"robot{r.id}" for r in scenario.robots}, key=lambda n: int(n[5:]))
-    summary["barrier"] = {**barrier_info, "epoch": epoch, "late": late}
+                            camera_noise, interrupted=stop.is_set(), safety=safety)
+    summary["barrier"] = {**barrier_info, "epoch": epoch,
+                          "late": _late_robots(scenario, barrier_info, late_start or {})}
+    summary["secure"] = secured.summary() if secured is not None else None
     return summary
+
+
+def _secure_run(scenario_arg: str, ns: str, endpoint: str, mode: str | None,
+                sup: Supervisor, quiet: bool) -> Any:
+    """``--secure``: the run's credentials (a :class:`swarm.ops.secure.SecureRun`) on
+    the port of ``endpoint``, each child given its own config; None without it."""
+    if mode is None:
+        return None
+    from swarm.ops.secure import SecureRun
+
+    port = int(endpoint.rsplit(":", 1)[1])
+    secured = SecureRun.create(scenario_arg, ns, port, mode)
+    sup.child_args = secured.args_for
+    if not quiet:
+        print(f"launch: secure ({mode}): secrets in {secured.root}, router "
+              f"{secured.connect}", file=sys.stderr, flush=True)
+    return secured
+
+
+def _run_place(scenario: Scenario, ns: str | None, listen: str | None,
+               logdir: Path | None) -> tuple[str, str, Path]:
+    """The run's namespace (default a fresh one), router endpoint (default a free
+    loopback port) and log directory (default a new temporary one, created)."""
+    ns = ns or f"run{uuid.uuid4().hex[:8]}"
+    endpoint = listen or f"tcp/127.0.0.1:{free_tcp_port()}"
+    logdir = logdir or Path(tempfile.mkdtemp(prefix=f"swarm-{scenario.name}-"))
+    logdir.mkdir(parents=True, exist_ok=True)
+    return ns, endpoint, logdir
+
+
+def _late_robots(scenario: Scenario, barrier_info: dict[str, Any],
+                 late_start: dict[int, float]) -> list[str]:
+    """The robots that missed t = 0: not ready at the barrier, or started after it."""
+    return sorted({*barrier_info.get("not_ready", []), *(f"robot{i}" for i in late_start)}
+                  & {f"robot{r.id}" for r in scenario.robots}, key=lambda n: int(n[5:]))
 
 
 def _worker_names(scenario: Scenario) -> list[str]:
@@ -416,11 +461,12 @@ def _worker_names(scenario: Scenario) -> list[str]:
             *(f"robot{r.id}" for r in scenario.robots)]
 
 
-def _start_router_and_wire(sup: Supervisor, endpoint: str, ns: str, logdir: Path
-                           ) -> list[str]:
-    """Start the router and the wire monitor (writing ``<logdir>/wire.json``), each
-    waited for until ready; return the ``--connect``/``--ns`` arguments of the others."""
-    router = sup.start("router", ["router", "--listen", endpoint])
+def _start_router_and_wire(sup: Supervisor, listen: str, endpoint: str, ns: str,
+                           logdir: Path) -> list[str]:
+    """Start the router (on ``listen``) and the wire monitor (writing
+    ``<logdir>/wire.json``), each waited for until ready; return the ``--connect``
+    (``endpoint``) and ``--ns`` arguments of the others."""
+    router = sup.start("router", ["router", "--listen", listen])
     _wait_for_line(router, ROUTER_READY_PREFIX, 15.0)
     common = ["--connect", endpoint, "--ns", ns]
     wire = sup.start("wire", ["wire", *common, "--quiet", "--json", str(logdir / "wire.json")],
@@ -435,10 +481,10 @@ _Deferred = list[tuple[float, str, list[str]]]   # (wall time, name, argv), in s
 def _start_workers(sup: Supervisor, scenario_arg: str, scenario: Scenario,
                    common: list[str], run_args: list[str], *, trigger: str, seed: int,
                    camera_noise: bool, faults: list[str], late_start: dict[int, float],
-                   robot_common: Callable[[int], list[str]] | None = None) -> _Deferred:
+                   robot_connect: Callable[[int], str] | None = None) -> _Deferred:
     """Start physics, one camera process per tile, the leader and every robot (each with
-    ``common``, the connection, or ``robot_common(id)`` for a robot, then ``run_args``:
-    speed, duration); return the robots of ``late_start``, not started yet."""
+    ``common``, the connection, or a robot's own endpoint ``robot_connect(id)``, then
+    ``run_args``: speed, duration); return the robots of ``late_start``, not started yet."""
     sup.start("physics", ["physics", scenario_arg, *common, *run_args, "--seed", str(seed),
                           "--follow-clock"])
     for cam in scenario.cameras:      # one process per camera tile
@@ -449,7 +495,8 @@ def _start_workers(sup: Supervisor, scenario_arg: str, scenario: Scenario,
     deferred: _Deferred = []
     t_started = time.time()
     for r in scenario.robots:
-        own = common if robot_common is None else robot_common(r.id)
+        own = common if robot_connect is None else [
+            "--connect", robot_connect(r.id), *common[2:]]   # its endpoint, same --ns
         argv = ["agent", scenario_arg, "--id", str(r.id), *own, *run_args,
                 "--trigger", trigger, *faults]
         if r.id in late_start:
@@ -547,7 +594,7 @@ def _supervise(sup: Supervisor, workers: list[str], end_wall: float,
 
 def build_summary(scenario: Scenario, trigger: str, duration: float, speed: float,
                   wall: float, sup: Supervisor, logdir: Path, camera_noise: bool,
-                  interrupted: bool = False) -> dict[str, Any]:
+                  interrupted: bool = False, safety: bool = True) -> dict[str, Any]:
     """Merge the children's summaries and the wire counts into the run summary."""
     sums = sup.summaries()
     physics = sums.get("physics", {})
@@ -573,6 +620,8 @@ def build_summary(scenario: Scenario, trigger: str, duration: float, speed: floa
         "camera_noise": camera_noise,
         "collisions": physics.get("collisions", -1),
         "contacts": physics.get("contacts", []),
+        "safety": scenario.safety.enabled and safety,
+        "violations": physics.get("violations", {}),
         "min_clearance_m": physics.get("min_clearance_m", float("nan")),
         "watchdog_stops": physics.get("watchdog_stops", 0),
         "obstacles_triggering_avoidance": sorted(
@@ -626,6 +675,8 @@ def _robot_summary(own: dict[str, Any], ref: dict[str, Any], seen: dict[str, Any
         "waiting_ticks": own.get("waiting_ticks", 0),
         "missed_ticks": own.get("missed_ticks", 0),
         "dropped": own.get("dropped", {}),
+        "safety_interventions": own.get("safety_interventions", 0),
+        "safety_infeasible": own.get("safety_infeasible", 0),
         "final_error_m": ref.get("final_error_m", float("nan")),
         "rms_error_last10pct_m": ref.get("rms_error_last10pct_m", float("nan")),
         # everything the robot published, as the wire monitor saw it (swarm.ops.wire)
@@ -717,7 +768,8 @@ def run(args: argparse.Namespace) -> int:
     common = dict(speed=args.speed, duration=args.duration, seed=args.seed,
                   listen=args.listen, camera_noise=not args.no_camera_noise, stop=stop,
                   record=args.record, foxglove=args.foxglove, restart=policy,
-                  keepalive=args.keepalive, drop_state=args.drop_state)
+                  keepalive=args.keepalive, drop_state=args.drop_state,
+                  safety=not args.no_safety, secure=getattr(args, "secure", None))
     with handle_stop_signals(stop):
         baseline = None
         if args.compare:
