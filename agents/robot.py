@@ -129,7 +129,7 @@ class RobotProcess(ProcessShell):
         self.spec = scenario.robot(robot_id)
         self.radius = {r.id: r.radius for r in scenario.robots}
         self.dt = scenario.tick
-        self.inbox = Inbox(loss=loss)
+        self.inbox = Inbox(loss=loss, arena=scenario.tank)   # drops what the tank cannot hold
         # One contiguous sequence per key, so a receiver can tell a lost sample from a gap.
         self.state_seq, self.cmd_seq, self.tel_seq = SeqCounter(), SeqCounter(), SeqCounter()
         self.counts = RobotCounts()
@@ -422,6 +422,7 @@ class RobotProcess(ProcessShell):
     def schedule(self, session: zenoh.Session, clock: SimClock) -> TickSchedule:
         """Catch up on the parent's and children's latest states, then tick from now; a
         late start counts the ticks before it as missed."""
+        self.inbox.now = clock.now     # from now on, messages from the future drop
         for source in (self.ctrl.parent_id, *self.ctrl.children):
             fetch_latest(session, keys.state_key(self.ns, source), self.inbox)
         sched = TickSchedule.from_now(clock, self.dt)
@@ -438,6 +439,7 @@ class RobotProcess(ProcessShell):
             "localized_t": self.localized_t,
             "events": c.events, "avoidance_ticks": c.avoidance_ticks, "updates": ctrl.updates,
             **asdict(self.counts), "dropped": self.inbox.drops.as_dict(),
+            "seq_resyncs": self.inbox.resync_counts(),
             "injected_loss": self.loss.dropped if self.loss is not None else 0,
             "obstacles_triggering_avoidance": sorted(self.triggering),
             "safety_interventions": c.interventions, "safety_infeasible": c.infeasible,

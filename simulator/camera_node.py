@@ -57,7 +57,7 @@ class CameraProcess(ProcessShell):
         self.model.calibrate()
         self.d_sen = scenario.apf.d_sen
         self.dt = 1.0 / (rate if rate is not None else self.spec.rate_hz)
-        self.inbox = Inbox()
+        self.inbox = Inbox(arena=scenario.tank)   # drops what the tank cannot hold
         # Fix sequence numbers from the frame instant (fix_seq), the same in every camera
         # process: a robot handed over between tiles keeps its fixes.
         self.clock: SimClock | None = None
@@ -100,6 +100,13 @@ class CameraProcess(ProcessShell):
                                          tuple(fix.std), near, seen).encode())
             self.published += 1
 
+    def start_clock(self, session: zenoh.Session, epoch: float | None, speed: float | None,
+                    stop: threading.Event) -> SimClock:
+        """The shared clock; from then on, truths dated in the future are dropped."""
+        clock = super().start_clock(session, epoch, speed, stop)
+        self.inbox.now = clock.now
+        return clock
+
     def tick(self, t: float) -> None:
         """One tick: a :meth:`frame` (of the latest truth)."""
         self.frame()
@@ -110,7 +117,8 @@ class CameraProcess(ProcessShell):
                 "fixes": self.published, "missed_ticks": self.missed_ticks,
                 "dropped_on_purpose": self.model.dropped,
                 "calibration_rms_px": self.model.calibration_rms_px,
-                "dropped": self.inbox.drops.as_dict()}
+                "dropped": self.inbox.drops.as_dict(),
+                "seq_resyncs": self.inbox.resync_counts()}
 
 
 def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",

@@ -182,7 +182,10 @@ def repulsion_magnitude(s: float, params: APFParams) -> float:
     if s <= params.d0:
         return params.f_max
     x = s - params.d0
-    f = params.eta * (1.0 / x - 1.0 / (params.d_r - params.d0)) / (x * x)
+    xx = x * x
+    if xx == 0.0:       # s a hair above d0: x * x underflows, the force is far past f_max
+        return params.f_max
+    f = params.eta * (1.0 / x - 1.0 / (params.d_r - params.d0)) / xx
     return min(f, params.f_max)
 
 
