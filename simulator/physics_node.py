@@ -37,12 +37,12 @@ from swarm.net.messages import POS_MAX, ClockInfo, Command, RobotState, Truth
 from swarm.net.node import (
     Inbox,
     Liveness,
+    ProcessShell,
     SeqCounter,
     resolve_clock,
     session_config,
     summary_line,
 )
-from swarm.net.transport import open_session
 from swarm.ops.barrier import (
     LEAD_PER_WORKER_S,
     LEAD_S,
@@ -144,7 +144,7 @@ class FormationReferee:
         return out
 
 
-class PhysicsProcess:
+class PhysicsProcess(ProcessShell):
     """The pool's process: physics, truth publisher, clock master and referee.
 
     One method per concern: :meth:`declare` (every Zenoh declaration), :meth:`actuate`
@@ -272,22 +272,15 @@ class PhysicsProcess:
             truth[self.lid] = np.array(st.p) + np.array(st.u) * (t - st.t)
         self.referee.record(t, self.referee.errors(truth, states))
 
-    def run(self, conf: zenoh.Config, end_t: float,
-            stop: threading.Event | None = None) -> dict[str, Any]:
-        """Step until ``end_t`` (simulated s) or ``stop``; return :meth:`summary`."""
-        stop = stop or threading.Event()
-        with ExitStack() as stack:
-            session = stack.enter_context(open_session(conf))
-            self.declare(session, stack)
-            self.settle_clock(session, stop)
-            self.sched = TickSchedule(self.clock, self.dt,
-                                      start_tick=max(0, math.ceil(self.clock.now() / self.dt)))
-            while True:
-                t = self.sched.next(stop)
-                if t is None or t >= end_t:
-                    break
-                self.step(t)
-        return self.summary(end_t)
+    def start_clock(self, session: zenoh.Session, epoch: float | None, speed: float | None,
+                    stop: threading.Event) -> SimClock:
+        """Physics serves the clock: its own, once :meth:`settle_clock` made it final."""
+        self.settle_clock(session, stop)
+        return self.clock
+
+    def tick(self, t: float) -> None:
+        """One tick: a physics :meth:`step`."""
+        self.step(t)
 
     def summary(self, end_t: float) -> dict[str, Any]:
         """The pool's summary (the ``SUMMARY`` line's fields)."""
@@ -296,7 +289,7 @@ class PhysicsProcess:
             "contacts": self.contact_log,
             "min_clearance_m": float(self.physics.min_clearance),
             "truth_msgs": self.truth_msgs,
-            "missed_ticks": self.sched.missed if self.sched is not None else 0,
+            "missed_ticks": self.missed_ticks,
             "steps_caught_up": self.caught_up,
             "watchdog_stops": self.watchdog_stops,
             "violations": self.physics.violations(),

@@ -23,6 +23,7 @@ recognise as ``"other"``.
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import Literal, NamedTuple
 
 from swarm.errors import ConfigError
@@ -30,6 +31,7 @@ from swarm.errors import ConfigError
 __all__ = [
     "ANY",
     "CLASSES",
+    "DATA_CLASSES",
     "MAX_ROBOT_ID",
     "PREFIX",
     "KeyClass",
@@ -37,6 +39,7 @@ __all__ = [
     "alive_key",
     "all_keys",
     "camera_key",
+    "classify",
     "clock_key",
     "cmd_key",
     "parse",
@@ -61,6 +64,10 @@ CLASSES: tuple[str, ...] = (
     "state", "cmd", "telemetry", "camera", "truth", "clock", "alive", "other",
 )
 """Every class :func:`parse` can return, in display order."""
+
+DATA_CLASSES: tuple[str, ...] = CLASSES[:5]
+"""The classes of the swarm's data (``state cmd telemetry camera truth``): what the wire
+monitor and the dashboard always list, zeros included."""
 
 _FORBIDDEN = frozenset("/*$#?")  # key-expression separators and wildcards, plus Zenoh's reserved
 _ROBOT_LEAVES = {"state": "state", "cmd": "cmd", "telemetry": "telemetry"}
@@ -232,3 +239,13 @@ def parse(key: str) -> KeyInfo:
         if role and ident and not (set(role) | set(ident)) & _FORBIDDEN:
             return KeyInfo(ns, "alive", _parse_id(ident), role)
     return KeyInfo(ns, "other", None)
+
+
+@lru_cache(maxsize=8192)
+def classify(key: str) -> KeyInfo:
+    """:func:`parse`, remembered for the last 8192 distinct keys.
+
+    For code that classifies every sample it sees (the wire monitor, the recorder, the
+    dashboard): a swarm has a few keys per robot, so nearly every call is a hit.
+    """
+    return parse(key)

@@ -366,15 +366,13 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
     long after the others: they are not waited for, and join late.
     ``robot_connect(robot_id)``, if given, is the endpoint that robot connects to instead
     of the router's (a benchmark puts a counting TCP proxy there: bench/link_bytes.py).
-           safety: bool = True) -> dict[str, Any]:
-           secure: str | None = None) -> dict[str, Any]:
+    ``safety`` False: the paper's controller (``--no-safety``). ``secure`` (``"usrpwd"`` or
+    ``"tls"``): per-run credentials, each process with its own client config
+    (:func:`_secure_run`).
     """
     stop = stop or threading.Event()
     duration = scenario.duration_s if duration is None else duration
-    ns = ns or f"run{uuid.uuid4().hex[:8]}"
-    endpoint = listen or f"tcp/127.0.0.1:{free_tcp_port()}"
-    logdir = logdir or Path(tempfile.mkdtemp(prefix=f"swarm-{scenario.name}-"))
-    logdir.mkdir(parents=True, exist_ok=True)
+    ns, endpoint, logdir = _run_place(scenario, ns, listen, logdir)
     epoch = time.time()
     sup = Supervisor(logdir, quiet=quiet, policy=restart or RestartPolicy())
     secured = _secure_run(scenario_arg, ns, endpoint, secure, sup, quiet)
@@ -382,105 +380,29 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
     wall0 = time.time()
     master: ClockMaster | None = None
     barrier_info: dict[str, Any] = {}
-    late_names = {f"robot{i}" for i in (late_start or {})}
     try:
-        router = sup.start("router", ["router", "--listen", listen_ep])
-        _wait_for_line(router, ROUTER_READY_PREFIX, 15.0)
-        common = ["--connect", endpoint, "--ns", ns]
-        wire_json = logdir / "wire.json"
-        wire = sup.start("wire", ["wire", *common, "--quiet", "--json", str(wire_json)],
-                         essential=False)
-        _wait_for_line(wire, WIRE_READY_PREFIX, 15.0)
+        common = _start_router_and_wire(sup, listen_ep, endpoint, ns, logdir)
         master = ClockMaster(endpoint, ns, {c.index: c.name for c in scenario.cameras},
                              config=secured.args_for("launcher")[1] if secured else None)
-        clock = ["--speed", repr(speed)]        # no --epoch: they wait at the barrier
-        dur = ["--duration", repr(duration)]
-        sup.start("physics", ["physics", scenario_arg, *common, *clock, *dur,
-                              "--seed", str(seed), "--follow-clock"])
-        for cam in scenario.cameras:      # one process per camera tile
-            sup.start(cam.name, ["camera", scenario_arg, *common, *clock, *dur, "--tile",
-                                 str(cam.index), "--seed", str(seed + 101 * cam.index),
-                                 *([] if camera_noise else ["--no-noise"])])
-        sup.start("leader", ["leader", scenario_arg, *common, *clock, *dur])
-        late_start = dict(late_start or {})
-        deferred: list[tuple[float, str, list[str]]] = []
-        t_started = time.time()
-        for r in scenario.robots:
-            faults = ["--keepalive", repr(keepalive), "--drop-state", repr(drop_state),
-                      "--seed", str(seed), *([] if safety else ["--no-safety"])]
-            own = common if robot_connect is None else [
-                "--connect", robot_connect(r.id), "--ns", ns]
-            argv = ["agent", scenario_arg, "--id", str(r.id), *own, *clock, *dur,
-                    "--trigger", trigger, *faults]
-            if r.id in late_start:
-                deferred.append((t_started + late_start[r.id], f"robot{r.id}", argv))
-            else:
-                sup.start(f"robot{r.id}", argv)
-        if record:
-            rec = sup.start("record", ["record", record, *common, "--scenario", scenario_arg,
-                                       "--trigger", trigger, "--seed", str(seed)],
-                            essential=False)
-            _wait_for_line(rec, RECORD_READY_PREFIX, 15.0)
-        if foxglove is not None:
-            fox = sup.start("foxglove", ["foxglove", *common, "--scenario", scenario_arg,
-                                         "--trigger", trigger, "--port", str(foxglove)],
-                            essential=False)
-            _wait_for_line(fox, BRIDGE_READY_PREFIX, 15.0)
-        if dashboard:
-            sup.start("dashboard", ["dashboard", *common, "--scenario", scenario_arg,
-                                    "--end-t", repr(duration)],
-                      essential=False, inherit_stdout=True)
-        worker_names = {"physics", "leader", *(c.name for c in scenario.cameras),
-                        *(f"robot{r.id}" for r in scenario.robots)}
-        workers_now = [c.name for c in sup.children if c.name in worker_names]
-        barrier = StartBarrier(workers_now, time.time(), barrier_timeout(len(workers_now)))
-        if not quiet:
-            print(f"launch: waiting for {len(workers_now)} workers to be ready (start-up "
-                  f"barrier, at most {barrier.timeout:.0f} s)", file=sys.stderr, flush=True)
-        while not stop.is_set():
-            now = time.time()
-            for name, at in master.seen().items():
-                barrier.ready(name, at)
-            for c in sup.poll():
-                barrier.died(c.name)
-            if barrier.done(now):
-                break
-            if deferred and now >= deferred[0][0]:
-                _, name, argv = deferred.pop(0)
-                sup.start(name, argv)
-            stop.wait(0.02)
-        epoch = time.time() + LEAD_S + LEAD_PER_WORKER_S * len(workers_now)
+        # no --epoch: they wait at the barrier
+        run_args = ["--speed", repr(speed), "--duration", repr(duration)]
+        faults = ["--keepalive", repr(keepalive), "--drop-state", repr(drop_state),
+                  "--seed", str(seed), *([] if safety else ["--no-safety"])]
+        deferred = _start_workers(sup, scenario_arg, scenario, common, run_args,
+                                  trigger=trigger, seed=seed, camera_noise=camera_noise,
+                                  faults=faults, late_start=late_start or {},
+                                  robot_connect=robot_connect)
+        _start_observers(sup, scenario_arg, common, trigger=trigger, seed=seed,
+                         record=record, foxglove=foxglove, dashboard=dashboard,
+                         duration=duration)
+        barrier = _hold_at_barrier(sup, master, scenario, deferred, stop, quiet)
+        epoch = time.time() + LEAD_S + LEAD_PER_WORKER_S * len(barrier.expected)
         master.fix(epoch, speed)
         barrier_info = barrier.report()
         if not quiet:
-            print(f"launch: {barrier_info['ready']}/{barrier_info['expected']} workers ready "
-                  f"after {barrier_info['wait_s']:.1f} s"
-                  + (f"; not ready: {barrier_info['not_ready']}"
-                     if barrier_info["not_ready"] else ""), file=sys.stderr, flush=True)
-            print(f"launch: clock epoch {epoch!r} speed {speed!r} (simulated t = 0 at the "
-                  f"epoch, {duration:g} s of mission)", file=sys.stderr, flush=True)
-        workers = ["physics", *(c.name for c in scenario.cameras), "leader",
-                   *(f"robot{r.id}" for r in scenario.robots)]
-        end_wall = epoch + duration / speed
-        next_sample = 0.0
-        while not stop.is_set():
-            if deferred and time.time() >= deferred[0][0]:
-                _, name, argv = deferred.pop(0)
-                sup.start(name, argv)
-            sup.poll(expected_end=end_wall)
-            if time.monotonic() >= next_sample:
-                sup.sample_usage()
-                next_sample = time.monotonic() + 1.0
-            if not sup.alive(workers) and not sup.pending_restarts() and not deferred:
-                break
-            if time.time() > end_wall + 20.0:
-                if not quiet:
-                    print("launch: processes still running 20 s after the end; stopping "
-                          "them", file=sys.stderr, flush=True)
-                break
-            stop.wait(POLL_S)
-        for c in sup.alive(["record", "foxglove", "wire", "dashboard"]):
-            sup.stop(c)
+            _print_start(barrier_info, epoch, speed, duration)
+        _supervise(sup, _worker_names(scenario), epoch + duration / speed, stop, quiet,
+                   deferred)
     finally:
         sup.stop_all()
         if master is not None:
@@ -492,10 +414,8 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
         duration = max(0.0, min(duration, (time.time() - epoch) * speed))
     summary = build_summary(scenario, trigger, duration, speed, wall, sup, logdir,
                             camera_noise, interrupted=stop.is_set(), safety=safety)
-    # Who missed t = 0: not ready at the barrier, or started after it.
-    late = sorted({*barrier_info.get("not_ready", []), *late_names}
-                  & {f"robot{r.id}" for r in scenario.robots}, key=lambda n: int(n[5:]))
-    summary["barrier"] = {**barrier_info, "epoch": epoch, "late": late}
+    summary["barrier"] = {**barrier_info, "epoch": epoch,
+                          "late": _late_robots(scenario, barrier_info, late_start or {})}
     summary["secure"] = secured.summary() if secured is not None else None
     return summary
 
@@ -517,6 +437,161 @@ def _secure_run(scenario_arg: str, ns: str, endpoint: str, mode: str | None,
     return secured
 
 
+def _run_place(scenario: Scenario, ns: str | None, listen: str | None,
+               logdir: Path | None) -> tuple[str, str, Path]:
+    """The run's namespace (default a fresh one), router endpoint (default a free
+    loopback port) and log directory (default a new temporary one, created)."""
+    ns = ns or f"run{uuid.uuid4().hex[:8]}"
+    endpoint = listen or f"tcp/127.0.0.1:{free_tcp_port()}"
+    logdir = logdir or Path(tempfile.mkdtemp(prefix=f"swarm-{scenario.name}-"))
+    logdir.mkdir(parents=True, exist_ok=True)
+    return ns, endpoint, logdir
+
+
+def _late_robots(scenario: Scenario, barrier_info: dict[str, Any],
+                 late_start: dict[int, float]) -> list[str]:
+    """The robots that missed t = 0: not ready at the barrier, or started after it."""
+    return sorted({*barrier_info.get("not_ready", []), *(f"robot{i}" for i in late_start)}
+                  & {f"robot{r.id}" for r in scenario.robots}, key=lambda n: int(n[5:]))
+
+
+def _worker_names(scenario: Scenario) -> list[str]:
+    """Physics, the cameras, the leader and the robots: the processes of the mission."""
+    return ["physics", *(c.name for c in scenario.cameras), "leader",
+            *(f"robot{r.id}" for r in scenario.robots)]
+
+
+def _start_router_and_wire(sup: Supervisor, listen: str, endpoint: str, ns: str,
+                           logdir: Path) -> list[str]:
+    """Start the router (on ``listen``) and the wire monitor (writing
+    ``<logdir>/wire.json``), each waited for until ready; return the ``--connect``
+    (``endpoint``) and ``--ns`` arguments of the others."""
+    router = sup.start("router", ["router", "--listen", listen])
+    _wait_for_line(router, ROUTER_READY_PREFIX, 15.0)
+    common = ["--connect", endpoint, "--ns", ns]
+    wire = sup.start("wire", ["wire", *common, "--quiet", "--json", str(logdir / "wire.json")],
+                     essential=False)
+    _wait_for_line(wire, WIRE_READY_PREFIX, 15.0)
+    return common
+
+
+_Deferred = list[tuple[float, str, list[str]]]   # (wall time, name, argv), in start order
+
+
+def _start_workers(sup: Supervisor, scenario_arg: str, scenario: Scenario,
+                   common: list[str], run_args: list[str], *, trigger: str, seed: int,
+                   camera_noise: bool, faults: list[str], late_start: dict[int, float],
+                   robot_connect: Callable[[int], str] | None = None) -> _Deferred:
+    """Start physics, one camera process per tile, the leader and every robot (each with
+    ``common``, the connection, or a robot's own endpoint ``robot_connect(id)``, then
+    ``run_args``: speed, duration); return the robots of ``late_start``, not started yet."""
+    sup.start("physics", ["physics", scenario_arg, *common, *run_args, "--seed", str(seed),
+                          "--follow-clock"])
+    for cam in scenario.cameras:      # one process per camera tile
+        sup.start(cam.name, ["camera", scenario_arg, *common, *run_args, "--tile",
+                             str(cam.index), "--seed", str(seed + 101 * cam.index),
+                             *([] if camera_noise else ["--no-noise"])])
+    sup.start("leader", ["leader", scenario_arg, *common, *run_args])
+    deferred: _Deferred = []
+    t_started = time.time()
+    for r in scenario.robots:
+        own = common if robot_connect is None else [
+            "--connect", robot_connect(r.id), *common[2:]]   # its endpoint, same --ns
+        argv = ["agent", scenario_arg, "--id", str(r.id), *own, *run_args,
+                "--trigger", trigger, *faults]
+        if r.id in late_start:
+            deferred.append((t_started + late_start[r.id], f"robot{r.id}", argv))
+        else:
+            sup.start(f"robot{r.id}", argv)
+    return deferred
+
+
+def _start_due(sup: Supervisor, deferred: _Deferred, now: float) -> None:
+    """Start the next deferred robot if its time has come."""
+    if deferred and now >= deferred[0][0]:
+        _, name, argv = deferred.pop(0)
+        sup.start(name, argv)
+
+
+def _start_observers(sup: Supervisor, scenario_arg: str, common: list[str], *,
+                     trigger: str, seed: int, record: str | None, foxglove: int | None,
+                     dashboard: bool, duration: float) -> None:
+    """Start the recorder and the Foxglove bridge (each waited for until it listens) and
+    the dashboard, if asked."""
+    if record:
+        rec = sup.start("record", ["record", record, *common, "--scenario", scenario_arg,
+                                   "--trigger", trigger, "--seed", str(seed)],
+                        essential=False)
+        _wait_for_line(rec, RECORD_READY_PREFIX, 15.0)
+    if foxglove is not None:
+        fox = sup.start("foxglove", ["foxglove", *common, "--scenario", scenario_arg,
+                                     "--trigger", trigger, "--port", str(foxglove)],
+                        essential=False)
+        _wait_for_line(fox, BRIDGE_READY_PREFIX, 15.0)
+    if dashboard:
+        sup.start("dashboard", ["dashboard", *common, "--scenario", scenario_arg,
+                                "--end-t", repr(duration)],
+                  essential=False, inherit_stdout=True)
+
+
+def _hold_at_barrier(sup: Supervisor, master: ClockMaster, scenario: Scenario,
+                     deferred: _Deferred, stop: threading.Event, quiet: bool
+                     ) -> StartBarrier:
+    """Wait until every worker started so far declared its token (or died, or the
+    barrier's time limit); start the deferred robots meanwhile."""
+    names = set(_worker_names(scenario))
+    workers_now = [c.name for c in sup.children if c.name in names]
+    barrier = StartBarrier(workers_now, time.time(), barrier_timeout(len(workers_now)))
+    if not quiet:
+        print(f"launch: waiting for {len(workers_now)} workers to be ready (start-up "
+              f"barrier, at most {barrier.timeout:.0f} s)", file=sys.stderr, flush=True)
+    while not stop.is_set():
+        now = time.time()
+        for name, at in master.seen().items():
+            barrier.ready(name, at)
+        for c in sup.poll():
+            barrier.died(c.name)
+        if barrier.done(now):
+            break
+        _start_due(sup, deferred, now)
+        stop.wait(0.02)
+    return barrier
+
+
+def _print_start(barrier_info: dict[str, Any], epoch: float, speed: float,
+                 duration: float) -> None:
+    print(f"launch: {barrier_info['ready']}/{barrier_info['expected']} workers ready "
+          f"after {barrier_info['wait_s']:.1f} s"
+          + (f"; not ready: {barrier_info['not_ready']}"
+             if barrier_info["not_ready"] else ""), file=sys.stderr, flush=True)
+    print(f"launch: clock epoch {epoch!r} speed {speed!r} (simulated t = 0 at the "
+          f"epoch, {duration:g} s of mission)", file=sys.stderr, flush=True)
+
+
+def _supervise(sup: Supervisor, workers: list[str], end_wall: float,
+               stop: threading.Event, quiet: bool, deferred: _Deferred) -> None:
+    """Watch the children (restarts, CPU and memory every second; the deferred robots'
+    starts) until every worker is done, ``stop``, or 20 s past ``end_wall``; then stop
+    the listeners."""
+    next_sample = 0.0
+    while not stop.is_set():
+        _start_due(sup, deferred, time.time())
+        sup.poll(expected_end=end_wall)
+        if time.monotonic() >= next_sample:
+            sup.sample_usage()
+            next_sample = time.monotonic() + 1.0
+        if not sup.alive(workers) and not sup.pending_restarts() and not deferred:
+            break
+        if time.time() > end_wall + 20.0:
+            if not quiet:
+                print("launch: processes still running 20 s after the end; stopping "
+                      "them", file=sys.stderr, flush=True)
+            break
+        stop.wait(POLL_S)
+    for c in sup.alive(["record", "foxglove", "wire", "dashboard"]):
+        sup.stop(c)
+
+
 def build_summary(scenario: Scenario, trigger: str, duration: float, speed: float,
                   wall: float, sup: Supervisor, logdir: Path, camera_noise: bool,
                   interrupted: bool = False, safety: bool = True) -> dict[str, Any]:
@@ -527,56 +602,13 @@ def build_summary(scenario: Scenario, trigger: str, duration: float, speed: floa
     wire_file = logdir / "wire.json"
     if wire_file.is_file():
         wire = json.loads(wire_file.read_text())
-    wire_robots = wire.get("robots", {})
     ticks = int(round(duration * scenario.tick_hz))
     restarts = {c.name: c.restarts for c in sup.children}
-    robots: dict[str, Any] = {}
-    triggering: set[str] = set()
-    for r in scenario.robots:
-        own = sums.get(f"robot{r.id}", {})
-        ref = physics.get("robots", {}).get(str(r.id), {})
-        seen = wire_robots.get(str(r.id), {})
-        state_msgs = seen.get("state", {}).get("msgs", 0)
-        cmd_msgs = seen.get("cmd", {}).get("msgs", 0)
-        updates = own.get("updates", 0)
-        triggering.update(own.get("obstacles_triggering_avoidance", []))
-        # Reductions over the ticks that ran control only (swarm/ops/verdict.py): a robot
-        # that waited the whole run saved nothing, it never flew.
-        executed = own.get("executed_ticks",
-                           own.get("ticks", 0) - own.get("waiting_ticks", 0))
-        robots[str(r.id)] = {
-            "ticks": ticks,
-            "events": own.get("events", 0),
-            "avoidance_ticks": own.get("avoidance_ticks", 0),
-            "updates": updates,
-            "update_reduction": reduction(updates, executed),
-            "state_msgs": state_msgs,
-            "cmd_msgs": cmd_msgs,
-            "reduction": reduction(state_msgs + cmd_msgs, executed, per_tick=2),
-            "localized_t": own.get("localized_t"),
-            "summary_missing": not own,
-            "started_t": own.get("started_t"),
-            "unjudged_ticks": (int(round((own.get("started_t") or 0.0) * scenario.tick_hz))
-                               if restarts.get(f"robot{r.id}") else 0),
-            "own_state_msgs": own.get("state_msgs", 0),
-            "keepalive_msgs": own.get("keepalive_msgs", 0),
-            "injected_loss": own.get("injected_loss", 0),
-            "own_cmd_msgs": own.get("cmd_msgs", 0),
-            "executed_ticks": executed,
-            "waiting_ticks": own.get("waiting_ticks", 0),
-            "missed_ticks": own.get("missed_ticks", 0),
-            "dropped": own.get("dropped", {}),
-            "safety_interventions": own.get("safety_interventions", 0),
-            "safety_infeasible": own.get("safety_infeasible", 0),
-            "final_error_m": ref.get("final_error_m", float("nan")),
-            "rms_error_last10pct_m": ref.get("rms_error_last10pct_m", float("nan")),
-            # everything the robot published, as the wire monitor saw it (swarm.ops.wire)
-            "telemetry_msgs": seen.get("telemetry", {}).get("msgs", 0),
-            "bytes": {k: seen.get(k, {}).get("bytes", 0) for k in ROBOT_CLASSES},
-            "total_msgs": seen.get("total", {}).get("msgs", 0),
-            "total_bytes": seen.get("total", {}).get("bytes", 0),
-            "link_bytes_est": seen.get("link_bytes_est", 0),
-        }
+    owns = {r.id: sums.get(f"robot{r.id}", {}) for r in scenario.robots}
+    robots = {str(rid): _robot_summary(own, physics.get("robots", {}).get(str(rid), {}),
+                                       wire.get("robots", {}).get(str(rid), {}), ticks,
+                                       scenario.tick_hz, bool(restarts.get(f"robot{rid}")))
+              for rid, own in owns.items()}
     out = {
         "scenario": scenario.name,
         "trigger": trigger.split(":")[0],
@@ -592,7 +624,8 @@ def build_summary(scenario: Scenario, trigger: str, duration: float, speed: floa
         "violations": physics.get("violations", {}),
         "min_clearance_m": physics.get("min_clearance_m", float("nan")),
         "watchdog_stops": physics.get("watchdog_stops", 0),
-        "obstacles_triggering_avoidance": sorted(triggering),
+        "obstacles_triggering_avoidance": sorted(
+            {o for own in owns.values() for o in own.get("obstacles_triggering_avoidance", [])}),
         "wire": wire.get("wire", {}),
         "tolerance_m": scenario.tolerance_m,
         "robots": robots,
@@ -608,6 +641,51 @@ def build_summary(scenario: Scenario, trigger: str, duration: float, speed: floa
     }
     out["failures"] = failures(out, tolerance_m=scenario.tolerance_m)
     return out
+
+
+def _robot_summary(own: dict[str, Any], ref: dict[str, Any], seen: dict[str, Any],
+                   ticks: int, tick_hz: float, restarted: bool) -> dict[str, Any]:
+    """One robot's row of the run summary: its own ``SUMMARY`` line (``own``), the
+    referee's errors (``ref``, from physics) and what the wire monitor saw (``seen``)."""
+    state_msgs = seen.get("state", {}).get("msgs", 0)
+    cmd_msgs = seen.get("cmd", {}).get("msgs", 0)
+    updates = own.get("updates", 0)
+    # Reductions over the ticks that ran control only (swarm/ops/verdict.py): a robot
+    # that waited the whole run saved nothing, it never flew.
+    executed = own.get("executed_ticks", own.get("ticks", 0) - own.get("waiting_ticks", 0))
+    return {
+        "ticks": ticks,
+        "events": own.get("events", 0),
+        "avoidance_ticks": own.get("avoidance_ticks", 0),
+        "updates": updates,
+        "update_reduction": reduction(updates, executed),
+        "state_msgs": state_msgs,
+        "cmd_msgs": cmd_msgs,
+        "reduction": reduction(state_msgs + cmd_msgs, executed, per_tick=2),
+        "localized_t": own.get("localized_t"),
+        "summary_missing": not own,
+        "started_t": own.get("started_t"),
+        "unjudged_ticks": (int(round((own.get("started_t") or 0.0) * tick_hz))
+                           if restarted else 0),
+        "own_state_msgs": own.get("state_msgs", 0),
+        "keepalive_msgs": own.get("keepalive_msgs", 0),
+        "injected_loss": own.get("injected_loss", 0),
+        "own_cmd_msgs": own.get("cmd_msgs", 0),
+        "executed_ticks": executed,
+        "waiting_ticks": own.get("waiting_ticks", 0),
+        "missed_ticks": own.get("missed_ticks", 0),
+        "dropped": own.get("dropped", {}),
+        "safety_interventions": own.get("safety_interventions", 0),
+        "safety_infeasible": own.get("safety_infeasible", 0),
+        "final_error_m": ref.get("final_error_m", float("nan")),
+        "rms_error_last10pct_m": ref.get("rms_error_last10pct_m", float("nan")),
+        # everything the robot published, as the wire monitor saw it (swarm.ops.wire)
+        "telemetry_msgs": seen.get("telemetry", {}).get("msgs", 0),
+        "bytes": {k: seen.get(k, {}).get("bytes", 0) for k in ROBOT_CLASSES},
+        "total_msgs": seen.get("total", {}).get("msgs", 0),
+        "total_bytes": seen.get("total", {}).get("bytes", 0),
+        "link_bytes_est": seen.get("link_bytes_est", 0),
+    }
 
 
 def _pct(x: float | None) -> str:

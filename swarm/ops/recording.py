@@ -61,6 +61,7 @@ import sys
 import threading
 import time
 from collections.abc import Iterator, Mapping
+from contextlib import ExitStack
 from importlib import metadata
 from pathlib import Path
 from types import TracebackType
@@ -70,6 +71,7 @@ from swarm.config.scenario import Scenario
 from swarm.errors import MessageError, SwarmError
 from swarm.net import keys
 from swarm.net.messages import decode
+from swarm.net.tally import Tally
 
 __all__ = [
     "CHUNK_SIZE",
@@ -531,60 +533,21 @@ class RecordingReader:
         """Every message of the file in order: ``(topic, message_encoding, log_time ns,
         publish_time ns, data)``, the derived Foxglove channels included."""
         from mcap.exceptions import EndOfFile, McapError
-        from mcap.records import Channel, Chunk, Footer, Message, Schema
-        from mcap.stream_reader import breakup_chunk
 
         if self._started:
             raise SwarmError(f"{self.path}: a RecordingReader iterates once; open another one")
         self._started = True
-        schemas: dict[int, str] = {}
-        chans: dict[int, tuple[str, str]] = {}
-        last_log = self._start_ns
-        index = 0
+        self._schemas: dict[int, str] = {}
+        self._chans: dict[int, tuple[str, str]] = {}
+        self._last_log = self._start_ns
+        self._index = 0
         footer = False
-
-        def handle(rec: Any) -> Iterator[tuple[str, str, int, int, bytes]]:
-            nonlocal last_log, index
-            if isinstance(rec, Schema):
-                schemas[rec.id] = rec.name
-            elif isinstance(rec, Channel):
-                chans[rec.id] = (rec.topic, rec.message_encoding)
-                self.channels[rec.topic] = (rec.message_encoding, schemas.get(rec.schema_id, ""))
-            elif isinstance(rec, Message):
-                ch = chans.get(rec.channel_id)
-                if ch is None:
-                    raise self._fail(index, f"message on unknown channel {rec.channel_id}")
-                topic, encoding = ch
-                if encoding == MESSAGE_ENCODING:
-                    if not topic.startswith(self._prefix):
-                        raise self._fail(index, f"key: expected a key under {self._prefix}, "
-                                                f"got {topic!r}")
-                    if rec.log_time < last_log:
-                        raise self._fail(index, f"log_time {rec.log_time} before the previous "
-                                                f"{last_log} (times never decrease)")
-                    last_log = rec.log_time
-                index += 1
-                yield topic, encoding, rec.log_time, rec.publish_time, rec.data
-
         try:
-            for rec in self._records:
-                if isinstance(rec, Chunk):
-                    try:
-                        inner = breakup_chunk(rec, validate_crc=True)
-                    except Exception as exc:  # zstd/lz4 errors, CRC (ValueError), records
-                        raise SwarmError(
-                            f"{self.path}: corrupt chunk ending at offset {self._file.tell()} "
-                            f"(file is {self._size} bytes): {type(exc).__name__}: "
-                            f"{exc}") from None
-                    self._offset = self._file.tell()
-                    for r in inner:
-                        yield from handle(r)
-                    continue
-                self._offset = self._file.tell()
-                if isinstance(rec, Footer):
+            for rec in self._flat_records():
+                if rec is None:
                     footer = True
                     break
-                yield from handle(rec)
+                yield from self._handle(rec)
         except EndOfFile:
             pass
         except (McapError, ValueError) as exc:   # CRC (a ValueError), compression, record
@@ -597,6 +560,57 @@ class RecordingReader:
                     f"{self._size} bytes and has no MCAP footer; the records after the last "
                     "complete chunk are lost (a recorder that was killed?)")
             self.truncated_at = self._offset
+
+    def _flat_records(self) -> Iterator[Any]:
+        """The file's records, each chunk's opened in its place (CRC checked); None at the
+        footer."""
+        from mcap.records import Chunk, Footer
+        from mcap.stream_reader import breakup_chunk
+
+        for rec in self._records:
+            if isinstance(rec, Chunk):
+                try:
+                    inner = breakup_chunk(rec, validate_crc=True)
+                except Exception as exc:  # zstd/lz4 errors, CRC (ValueError), records
+                    raise SwarmError(
+                        f"{self.path}: corrupt chunk ending at offset {self._file.tell()} "
+                        f"(file is {self._size} bytes): {type(exc).__name__}: "
+                        f"{exc}") from None
+                self._offset = self._file.tell()
+                yield from inner
+                continue
+            self._offset = self._file.tell()
+            if isinstance(rec, Footer):
+                yield None
+                return
+            yield rec
+
+    def _handle(self, rec: Any) -> Iterator[tuple[str, str, int, int, bytes]]:
+        """Note a schema or a channel; check and yield a message."""
+        from mcap.records import Channel, Message, Schema
+
+        if isinstance(rec, Schema):
+            self._schemas[rec.id] = rec.name
+        elif isinstance(rec, Channel):
+            self._chans[rec.id] = (rec.topic, rec.message_encoding)
+            self.channels[rec.topic] = (rec.message_encoding,
+                                        self._schemas.get(rec.schema_id, ""))
+        elif isinstance(rec, Message):
+            ch = self._chans.get(rec.channel_id)
+            if ch is None:
+                raise self._fail(self._index, f"message on unknown channel {rec.channel_id}")
+            topic, encoding = ch
+            if encoding == MESSAGE_ENCODING:
+                if not topic.startswith(self._prefix):
+                    raise self._fail(self._index, f"key: expected a key under {self._prefix}, "
+                                                  f"got {topic!r}")
+                if rec.log_time < self._last_log:
+                    raise self._fail(self._index, f"log_time {rec.log_time} before the "
+                                                  f"previous {self._last_log} (times never "
+                                                  "decrease)")
+                self._last_log = rec.log_time
+            self._index += 1
+            yield topic, encoding, rec.log_time, rec.publish_time, rec.data
 
     def _fail(self, index: int, problem: str) -> SwarmError:
         return SwarmError(f"{self.path}: bad message #{index} in the record ending at offset "
@@ -624,17 +638,10 @@ def read_recording(path: str | Path, *, allow_truncated: bool = False
 def class_counts(records: Any) -> dict[str, dict[str, int]]:
     """``{class: {"msgs", "bytes"}}`` of ``(t_rel, key, payload)`` records (key classes of
     :func:`swarm.net.keys.parse`), classes in display order."""
-    counts: dict[str, list[int]] = {}
-    cache: dict[str, str] = {}
+    tally = Tally()
     for _t, key, payload in records:
-        klass = cache.get(key)
-        if klass is None:
-            klass = cache[key] = keys.parse(key).klass
-        c = counts.setdefault(klass, [0, 0])
-        c[0] += 1
-        c[1] += len(payload)
-    return {k: {"msgs": counts[k][0], "bytes": counts[k][1]}
-            for k in keys.CLASSES if k in counts}
+        tally.add(keys.classify(key).klass, len(payload))
+    return tally.as_dict()
 
 
 def rewrite_ns(key: str, old_ns: str, new_ns: str) -> str:
@@ -712,93 +719,113 @@ def record(config: Any, ns: str, path: str | Path, *, duration: float | None = N
         ``{"file", "ns", "duration_s", "samples", "bytes", "derived",
         "deletes_ignored", "classes": {class: {"msgs", "bytes"}}}``.
     """
-    import zenoh
-
     from swarm.net.transport import open_session
 
     if duration is None and stop_event is None:
         raise ValueError("record: give a duration or a stop_event")
     key_expr = keys.all_keys(ns)
     stop = stop_event if stop_event is not None else threading.Event()
-    pending: collections.deque[tuple[float, str, bytes]] = collections.deque()
-    append = pending.append
-    deletes = [0]
-    put_kind = zenoh.SampleKind.PUT
-    monotonic = time.monotonic
-
-    def on_sample(sample: zenoh.Sample) -> None:
-        # Zenoh's callback thread: only queue.
-        if sample.kind != put_kind:
-            deletes[0] += 1
-            return
-        append((monotonic(), str(sample.key_expr), sample.payload.to_bytes()))
-
-    counts: dict[str, list[int]] = {}
-    writer_done = threading.Event()
-    error: list[BaseException] = []
-
     with open_session(config) as session:
-        mono0 = monotonic()
+        mono0 = time.monotonic()
         with RecordingWriter(path, ns=ns, scenario=scenario, scenario_source=scenario_source,
                              source="zenoh", start_time=time.time(), trigger=trigger,
                              seed=seed, scene=scenario_obj if scene else False) as writer:
-
-            def drain() -> None:
-                popleft = pending.popleft
-                while pending:
-                    t, key, payload = popleft()
-                    writer.write(max(t - mono0, writer.last_t), key, payload)
-                    klass = keys.parse(key).klass
-                    c = counts.get(klass)
-                    if c is None:
-                        c = counts[klass] = [0, 0]
-                    c[0] += 1
-                    c[1] += len(payload)
-
-            def write_loop() -> None:
-                next_flush = monotonic() + FLUSH_S
-                try:
-                    while not writer_done.is_set():
-                        if pending:
-                            drain()
-                        else:
-                            writer_done.wait(_POLL_S)
-                        if monotonic() >= next_flush:
-                            writer.flush()
-                            next_flush = monotonic() + FLUSH_S
-                except BaseException as exc:  # reported by the main thread
-                    error.append(exc)
-
-            thread = threading.Thread(target=write_loop, name="recording-writer", daemon=True)
-            thread.start()
-            subscriber = session.declare_subscriber(key_expr, on_sample)
+            rec = _Recorder(writer, mono0)
             try:
-                start = monotonic()
-                if on_ready is not None:
-                    on_ready(key_expr)
-                deadline = None if duration is None else start + duration
-                while not stop.is_set() and not error:
-                    now = monotonic()
-                    if deadline is not None and now >= deadline:
-                        break
-                    stop.wait(0.1 if deadline is None else max(0.0, min(0.1, deadline - now)))
+                with session.declare_subscriber(key_expr, rec.on_sample):
+                    start = time.monotonic()
+                    if on_ready is not None:
+                        on_ready(key_expr)
+                    _wait(stop, None if duration is None else start + duration, rec.failed)
             finally:
-                subscriber.undeclare()
-                writer_done.set()
-                thread.join(timeout=30.0)
-            if error:
-                raise SwarmError(f"{path}: writing the recording failed: {error[0]}")
-            drain()
-            elapsed = monotonic() - start
+                rec.stop()
+            rec.finish(path)
+            elapsed = time.monotonic() - start
             derived = writer.derived
-    classes = {k: {"msgs": counts[k][0], "bytes": counts[k][1]}
-               for k in keys.CLASSES if k in counts}
+    samples, nbytes = rec.counts.total()
     return {
         "file": str(path), "ns": ns, "duration_s": elapsed,
-        "samples": sum(c["msgs"] for c in classes.values()),
-        "bytes": sum(c["bytes"] for c in classes.values()),
-        "derived": derived, "deletes_ignored": deletes[0], "classes": classes,
+        "samples": samples, "bytes": nbytes,
+        "derived": derived, "deletes_ignored": rec.deletes, "classes": rec.counts.as_dict(),
     }
+
+
+class _Recorder:
+    """The moving parts of :func:`record`: Zenoh's callback queues, a thread writes.
+
+    The callback only appends ``(monotonic time, key, payload)`` to a deque (callbacks
+    of a session share one thread: a slow one delays every other); the writer thread
+    writes the queue to ``writer``, closing a chunk every :data:`FLUSH_S`, and counts
+    what it wrote per key class.
+    """
+
+    def __init__(self, writer: RecordingWriter, mono0: float) -> None:
+        import zenoh
+
+        self.writer = writer
+        self.mono0 = mono0              # monotonic time of t_rel = 0
+        self.pending: collections.deque[tuple[float, str, bytes]] = collections.deque()
+        self.counts = Tally()
+        self.deletes = 0                # DELETE samples: not recorded, counted
+        self.error: BaseException | None = None
+        self._put = zenoh.SampleKind.PUT
+        self._done = threading.Event()
+        self._thread = threading.Thread(target=self._write_loop, name="recording-writer",
+                                        daemon=True)
+        self._thread.start()
+
+    def on_sample(self, sample: Any) -> None:
+        """Zenoh's callback thread: only queue."""
+        if sample.kind != self._put:
+            self.deletes += 1
+            return
+        self.pending.append((time.monotonic(), str(sample.key_expr), sample.payload.to_bytes()))
+
+    def drain(self) -> None:
+        """Write and count everything queued."""
+        writer, popleft = self.writer, self.pending.popleft
+        while self.pending:
+            t, key, payload = popleft()
+            writer.write(max(t - self.mono0, writer.last_t), key, payload)
+            self.counts.add(keys.classify(key).klass, len(payload))
+
+    def _write_loop(self) -> None:
+        next_flush = time.monotonic() + FLUSH_S
+        try:
+            while not self._done.is_set():
+                if self.pending:
+                    self.drain()
+                else:
+                    self._done.wait(_POLL_S)
+                if time.monotonic() >= next_flush:
+                    self.writer.flush()
+                    next_flush = time.monotonic() + FLUSH_S
+        except BaseException as exc:  # reported by the main thread (finish)
+            self.error = exc
+
+    def failed(self) -> bool:
+        """Whether the writer thread stopped on an error."""
+        return self.error is not None
+
+    def stop(self) -> None:
+        """Stop the writer thread (it finishes the write it is doing)."""
+        self._done.set()
+        self._thread.join(timeout=30.0)
+
+    def finish(self, path: str | Path) -> None:
+        """After :meth:`stop`: raise the writer thread's error, else write what is left."""
+        if self.error is not None:
+            raise SwarmError(f"{path}: writing the recording failed: {self.error}")
+        self.drain()
+
+
+def _wait(stop: threading.Event, deadline: float | None, failed: Any) -> None:
+    """Wait until ``deadline`` (monotonic s; None: none), ``stop`` or ``failed()``."""
+    while not stop.is_set() and not failed():
+        now = time.monotonic()
+        if deadline is not None and now >= deadline:
+            break
+        stop.wait(0.1 if deadline is None else max(0.0, min(0.1, deadline - now)))
 
 
 def run_record(args: argparse.Namespace) -> int:
@@ -866,71 +893,74 @@ def replay(config: Any, path: str | Path, *, ns: str | None = None, speed: float
         ``{"file", "ns", "samples", "bytes", "late", "max_late_s", "duration_s",
         "classes", "complete"}``.
     """
-    import zenoh
-
     from swarm.net.transport import open_session
 
     if not (speed > 0 and math.isfinite(speed)):
         raise ValueError(f"speed: expected a finite number > 0, got {speed!r}")
     stop = stop_event if stop_event is not None else threading.Event()
-    counts: dict[str, list[int]] = {}
-    late = 0
-    max_late = 0.0
-    complete = True
     with RecordingReader(path, allow_truncated=True) as rec, open_session(config) as session:
         old_ns = rec.ns
         new_ns = keys.validate_ns(ns) if ns is not None else old_ns
         if on_ready is not None:
             on_ready(new_ns)
-        pubs: dict[str, Any] = {}
-        block = zenoh.CongestionControl.BLOCK
-        t_first: float | None = None
-        start = time.monotonic()
-        try:
-            for t_rel, key, payload in rec:
-                if t_first is None:
-                    t_first = t_rel
-                    start = time.monotonic()
-                due = start + (t_rel - t_first) / speed
-                wait = due - time.monotonic()
-                if wait > 0 and stop.wait(wait):
-                    complete = False
-                    break
-                if stop.is_set():
-                    complete = False
-                    break
-                lag = -wait
-                if lag > 0.05:
-                    late += 1
-                max_late = max(max_late, lag)
-                pub = pubs.get(key)
-                if pub is None:
-                    pub = pubs[key] = session.declare_publisher(
-                        rewrite_ns(key, old_ns, new_ns), congestion_control=block)
-                pub.put(payload)
-                klass = keys.parse(key).klass
-                c = counts.get(klass)
-                if c is None:
-                    c = counts[klass] = [0, 0]
-                c[0] += 1
-                c[1] += len(payload)
+        with ExitStack() as pubs:
+            player = _Player(session, pubs, lambda key: rewrite_ns(key, old_ns, new_ns),
+                             speed, stop)
+            complete = all(player.play(t_rel, key, payload) for t_rel, key, payload in rec)
             if rec.truncated_at is not None:
                 print(f"replay: warning: {path}: no footer (a recorder that was killed?): "
                       f"played up to offset {rec.truncated_at}", file=sys.stderr, flush=True)
             stop.wait(linger)   # let the last puts leave before the session closes
-        finally:
-            for pub in pubs.values():
-                pub.undeclare()
-        elapsed = time.monotonic() - start
-    classes = {k: {"msgs": counts[k][0], "bytes": counts[k][1]}
-               for k in keys.CLASSES if k in counts}
+        elapsed = time.monotonic() - player.start
+    samples, nbytes = player.counts.total()
     return {
         "file": str(path), "ns": new_ns, "source_ns": old_ns, "speed": speed,
-        "samples": sum(c["msgs"] for c in classes.values()),
-        "bytes": sum(c["bytes"] for c in classes.values()),
-        "late": late, "max_late_s": max_late, "duration_s": elapsed,
-        "complete": complete, "classes": classes,
+        "samples": samples, "bytes": nbytes,
+        "late": player.late, "max_late_s": player.max_late, "duration_s": elapsed,
+        "complete": complete, "classes": player.counts.as_dict(),
     }
+
+
+class _Player:
+    """Puts the samples of :func:`replay` at their relative times, on one declared
+    publisher per key (congestion control BLOCK), entered into ``pubs``."""
+
+    def __init__(self, session: Any, pubs: ExitStack, target: Any, speed: float,
+                 stop: threading.Event) -> None:
+        import zenoh
+
+        self.session = session
+        self.pubs = pubs
+        self.target = target            # recorded key -> key to publish on
+        self.speed = speed
+        self.stop = stop
+        self.block = zenoh.CongestionControl.BLOCK
+        self.publishers: dict[str, Any] = {}
+        self.counts = Tally()
+        self.late = 0                   # samples put more than 0.05 s after their time
+        self.max_late = 0.0
+        self.start = time.monotonic()   # monotonic time of the first sample
+        self.t_first: float | None = None
+
+    def play(self, t_rel: float, key: str, payload: bytes) -> bool:
+        """Wait for the sample's time, then put it; False if ``stop`` came first."""
+        if self.t_first is None:
+            self.t_first = t_rel
+            self.start = time.monotonic()
+        due = self.start + (t_rel - self.t_first) / self.speed
+        wait = due - time.monotonic()
+        if (wait > 0 and self.stop.wait(wait)) or self.stop.is_set():
+            return False
+        if -wait > 0.05:
+            self.late += 1
+        self.max_late = max(self.max_late, -wait)
+        pub = self.publishers.get(key)
+        if pub is None:
+            pub = self.publishers[key] = self.pubs.enter_context(
+                self.session.declare_publisher(self.target(key), congestion_control=self.block))
+        pub.put(payload)
+        self.counts.add(keys.classify(key).klass, len(payload))
+        return True
 
 
 def run_replay(args: argparse.Namespace) -> int:

@@ -52,6 +52,7 @@ from typing import Any
 import zenoh
 
 from swarm.net import keys
+from swarm.net.tally import RATE_BUCKET_S, RATE_WINDOW_S, RateWindow, Tally
 from swarm.net.transport import handle_stop_signals, load_config, open_session
 
 __all__ = [
@@ -67,7 +68,7 @@ __all__ = [
     "write_json",
 ]
 
-DATA_CLASSES: tuple[str, ...] = ("state", "cmd", "telemetry", "camera", "truth")
+DATA_CLASSES = keys.DATA_CLASSES
 """Classes always present in :meth:`WireCounter.summary` ``["wire"]``."""
 
 ROBOT_CLASSES: tuple[str, ...] = ("state", "cmd", "telemetry", "alive")
@@ -83,8 +84,6 @@ late-join queries), bytes (measured likewise)."""
 
 READY_PREFIX = "wire listening on "
 """Start of the stderr line :func:`run` prints once subscribed."""
-
-_CACHE_MAX = 8192  # distinct keys remembered by WireCounter's classification cache
 
 
 class WireCounter:
@@ -107,66 +106,39 @@ class WireCounter:
     def __init__(
         self,
         *,
-        window: float = 2.0,
-        bucket: float = 0.1,
+        window: float = RATE_WINDOW_S,
+        bucket: float = RATE_BUCKET_S,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
-        if not (window > 0 and bucket > 0 and bucket <= window):
-            raise ValueError(f"expected 0 < bucket <= window, got bucket={bucket}, window={window}")
-        self.window = window
-        self.bucket = bucket
         self._clock = clock
         self.start = clock()
-        self._totals: dict[str, list[int]] = {}
-        self._robots: dict[int, dict[str, list[int]]] = {}
-        self._buckets: collections.deque[tuple[int, dict[str, list[int]]]] = collections.deque()
-        self._cache: dict[str, tuple[str, int | None]] = {}
+        self._window = RateWindow(window, bucket, start=self.start)
+        self.window = window
+        self.bucket = bucket
+        self._totals = Tally()
+        self._robots: collections.defaultdict[int, Tally] = collections.defaultdict(Tally)
 
     def restart(self) -> None:
         """Zero every count and restart the clock of :meth:`summary`."""
         self.start = self._clock()
         self._totals.clear()
         self._robots.clear()
-        self._buckets.clear()
+        self._window.restart(self.start)
 
     def _classify(self, key: str) -> tuple[str, int | None]:
-        hit = self._cache.get(key)
-        if hit is None:
-            info = keys.parse(key)
-            robot = info.robot_id
-            if info.klass == "alive" and info.role != "robot":
-                robot = None                    # the leader's or a process's token
-            hit = (info.klass, robot)
-            if len(self._cache) >= _CACHE_MAX:
-                self._cache.clear()
-            self._cache[key] = hit
-        return hit
+        info = keys.classify(key)
+        robot = info.robot_id
+        if info.klass == "alive" and info.role != "robot":
+            robot = None                    # the leader's or a process's token
+        return info.klass, robot
 
     def observe(self, key: str, nbytes: int, now: float | None = None) -> None:
         """Count one message of ``nbytes`` payload bytes on ``key``."""
         klass, robot = self._classify(key)
-        tot = self._totals.get(klass)
-        if tot is None:
-            tot = self._totals[klass] = [0, 0]
-        tot[0] += 1
-        tot[1] += nbytes
+        self._totals.add(klass, nbytes)
         if robot is not None:
-            per = self._robots.setdefault(robot, {})
-            cnt = per.get(klass)
-            if cnt is None:
-                cnt = per[klass] = [0, 0]
-            cnt[0] += 1
-            cnt[1] += nbytes
-        idx = int((self._clock() if now is None else now) // self.bucket)
-        if not self._buckets or self._buckets[-1][0] != idx:
-            self._buckets.append((idx, {}))
-            self._prune(idx)
-        slot = self._buckets[-1][1]
-        cnt = slot.get(klass)
-        if cnt is None:
-            cnt = slot[klass] = [0, 0]
-        cnt[0] += 1
-        cnt[1] += nbytes
+            self._robots[robot].add(klass, nbytes)
+        self._window.add(klass, nbytes, self._clock() if now is None else now)
 
     def observe_many(self, items: Iterable[tuple[str, int]], now: float | None = None) -> None:
         """:meth:`observe` each ``(key, nbytes)``, all at time ``now``."""
@@ -174,23 +146,17 @@ class WireCounter:
         for key, nbytes in items:
             self.observe(key, nbytes, t)
 
-    def _prune(self, idx: int) -> None:
-        oldest = idx - int(round(self.window / self.bucket)) + 1
-        while self._buckets and self._buckets[0][0] < oldest:
-            self._buckets.popleft()
-
     def totals(self) -> dict[str, dict[str, int]]:
         """``{class: {"msgs": n, "bytes": n}}`` since the start, for the classes seen."""
-        return {k: {"msgs": v[0], "bytes": v[1]} for k, v in self._totals.items()}
+        return self._totals.as_dict()
 
     def robots(self) -> dict[int, dict[str, Any]]:
         """``{robot_id: {class: {"msgs": n, "bytes": n}, "total": ..., "link_bytes_est": n}}``
         since the start (``total`` over :data:`ROBOT_CLASSES`)."""
         out: dict[int, dict[str, Any]] = {}
         for rid, per in sorted(self._robots.items()):
-            row: dict[str, Any] = {k: {"msgs": v[0], "bytes": v[1]} for k, v in per.items()}
-            msgs = sum(per[k][0] for k in ROBOT_CLASSES if k in per)
-            nbytes = sum(per[k][1] for k in ROBOT_CLASSES if k in per)
+            row: dict[str, Any] = per.as_dict()
+            msgs, nbytes = per.total(ROBOT_CLASSES)
             row["total"] = {"msgs": msgs, "bytes": nbytes}
             row["link_bytes_est"] = nbytes + FRAME_BYTES * msgs + SESSION_BYTES
             out[rid] = row
@@ -200,30 +166,18 @@ class WireCounter:
         """``{class: {"msgs_per_s": r, "bytes_per_s": r}}`` over the last ``window`` s.
 
         At the start, the rates are over the time elapsed (at least one bucket), not
-        the whole window, so that they are not underestimated.
+        the whole window, so that they are not underestimated (:meth:`RateWindow.rates`).
         """
         t = self._clock() if now is None else now
-        idx = int(t // self.bucket)
-        self._prune(idx)
-        span = max(self.bucket, min(self.window, t - self.start))
-        sums: dict[str, list[int]] = {}
-        for _i, slot in self._buckets:
-            for klass, (m, b) in slot.items():
-                acc = sums.setdefault(klass, [0, 0])
-                acc[0] += m
-                acc[1] += b
-        return {k: {"msgs_per_s": m / span, "bytes_per_s": b / span}
-                for k, (m, b) in sums.items()}
+        return {k: {"msgs_per_s": m, "bytes_per_s": b}
+                for k, (m, b) in self._window.rates(t).items()}
 
     def summary(self, now: float | None = None) -> dict[str, Any]:
         """The JSON summary: ``{"duration_s", "wire", "robots"}`` (module docstring)."""
         t = self._clock() if now is None else now
-        wire = {k: {"msgs": 0, "bytes": 0} for k in DATA_CLASSES}
-        wire.update(self.totals())
-        ordered = {k: wire[k] for k in keys.CLASSES if k in wire}
         return {
             "duration_s": max(0.0, t - self.start),
-            "wire": ordered,
+            "wire": self._totals.as_dict(zeros=DATA_CLASSES),
             "robots": {str(rid): per for rid, per in self.robots().items()},
         }
 
@@ -273,55 +227,66 @@ def listen(
         raise ValueError("listen: give a duration or a stop_event")
     key_expr = keys.all_keys(ns)
     stop = stop_event if stop_event is not None else threading.Event()
-    counter = WireCounter()
-    pending: collections.deque[tuple[str, int]] = collections.deque()
-    append = pending.append
+    pending = _Pending(WireCounter())
+    with open_session(config) as session, \
+            session.declare_subscriber(key_expr, pending.on_sample), \
+            session.liveliness().declare_subscriber(keys.alive_key(ns, keys.ANY, keys.ANY),
+                                                    pending.on_token, history=True):
+        pending.counter.restart()
+        if on_ready is not None:
+            on_ready(key_expr)
+        deadline = None if duration is None else pending.counter.start + duration
+        _count_until(pending, stop, deadline, update_interval, on_update)
+    pending.drain()
+    return pending.counter.summary()
 
-    def on_sample(sample: zenoh.Sample) -> None:
-        # Runs on Zenoh's callback thread, which every subscriber of the session
-        # shares: only queue (ZENOH-NOTES, slow callbacks).
-        append((str(sample.key_expr), len(sample.payload)))
 
-    def drain() -> None:
-        now = time.monotonic()
-        popleft = pending.popleft
-        while pending:
-            key, nbytes = popleft()
-            counter.observe(key, nbytes, now)
+class _Pending:
+    """Samples queued by Zenoh's callback thread and counted in :func:`listen`'s own loop.
 
-    def on_token(sample: zenoh.Sample) -> None:
+    Every subscriber of a session shares that one thread: its callback only queues.
+    """
+
+    def __init__(self, counter: WireCounter) -> None:
+        self.counter = counter
+        self.queue: collections.deque[tuple[str, int]] = collections.deque()
+
+    def on_sample(self, sample: zenoh.Sample) -> None:
+        self.queue.append((str(sample.key_expr), len(sample.payload)))
+
+    def on_token(self, sample: zenoh.Sample) -> None:
         # a token appearing (PUT) or going away (DELETE): no payload, its key's length
         key = str(sample.key_expr)
-        append((key, len(key)))
+        self.queue.append((key, len(key)))
 
-    with open_session(config) as session:
-        subscriber = session.declare_subscriber(key_expr, on_sample)
-        tokens = session.liveliness().declare_subscriber(keys.alive_key(ns, keys.ANY, keys.ANY),
-                                                         on_token, history=True)
-        try:
-            counter.restart()
-            if on_ready is not None:
-                on_ready(key_expr)
-            deadline = None if duration is None else counter.start + duration
-            next_update = counter.start + update_interval
-            while not stop.is_set():
-                now = time.monotonic()
-                if deadline is not None and now >= deadline:
-                    break
-                wake = next_update if deadline is None else min(next_update, deadline)
-                stop.wait(max(0.0, min(0.05, wake - now)))
-                drain()
-                if time.monotonic() >= next_update:
-                    # Advance even without a display: a deadline in the past would make
-                    # the wait above return at once and the loop spin.
-                    if on_update is not None:
-                        on_update(counter)
-                    next_update += update_interval
-        finally:
-            subscriber.undeclare()
-            tokens.undeclare()
-    drain()
-    return counter.summary()
+    def drain(self) -> None:
+        """Count everything queued, at the time of the call."""
+        now = time.monotonic()
+        popleft, observe = self.queue.popleft, self.counter.observe
+        while self.queue:
+            key, nbytes = popleft()
+            observe(key, nbytes, now)
+
+
+def _count_until(pending: _Pending, stop: threading.Event, deadline: float | None,
+                 update_interval: float,
+                 on_update: Callable[[WireCounter], None] | None) -> None:
+    """Drain ``pending`` until ``deadline`` (monotonic s; None: no deadline) or ``stop``,
+    calling ``on_update`` every ``update_interval`` s."""
+    next_update = pending.counter.start + update_interval
+    while not stop.is_set():
+        now = time.monotonic()
+        if deadline is not None and now >= deadline:
+            break
+        wake = next_update if deadline is None else min(next_update, deadline)
+        stop.wait(max(0.0, min(0.05, wake - now)))
+        pending.drain()
+        if time.monotonic() >= next_update:
+            # Advance even without a display: a deadline in the past would make
+            # the wait above return at once and the loop spin.
+            if on_update is not None:
+                on_update(pending.counter)
+            next_update += update_interval
 
 
 def _fmt_bytes(n: float) -> str:
