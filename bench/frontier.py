@@ -13,7 +13,7 @@ runs the whole mission for
 - **periodic** sampling over a sweep of periods;
 - **continuous** control (an update every tick).
 
-Messages = updates per robot (cruise events + avoidance ticks, SPEC §9), the mean over
+Messages = updates per robot (cruise events + avoidance ticks, docs/MATH.md §9), the mean over
 the robots; on the wire each update is one state message plus (at most) one command, so
 the ratios are the wire's too. Error = the mean over robots of the RMS formation error
 over the last 10 % of the run (``rms_error_last10pct_m``) and, from the engine's per-tick

@@ -1,6 +1,6 @@
 """The paper's driving-frequency reductions beside this project's, in-process and on the wire.
 
-Paper (SPEC §9): 98.1 %, 98.0 %, 97.8 % (simulation, robots 1-3); 87.2 %, 84.1 % (pool
+Paper (docs/MATH.md §9): 98.1 %, 98.0 %, 97.8 % (simulation, robots 1-3); 87.2 %, 84.1 % (pool
 experiment, robots 1-2). This project, for ``paper_sim`` and ``paper_pool``:
 
 - in-process engine, noise off and ``--noise`` on: ``1 − updates / ticks``;

@@ -19,7 +19,7 @@ Keeping out of the swarm's way
   :class:`~swarm.net.receive.DropCounter`, never raised) whose ``on_message`` is the
   model's ``on_*`` method.
 * The liveliness callback is tiny (appends ``(key, alive)`` to a deque), as Zenoh runs
-  every callback of a session on one FIFO (ZENOH-NOTES, slow callbacks).
+  every callback of a session on one FIFO (docs/ZENOH.md, slow callbacks).
 * A frame is a few ms of work (:mod:`dashboards.render`, Notes).
 
 Stops on ``--duration`` (wall seconds), SIGINT (Ctrl-C) or SIGTERM; the terminal is
@@ -186,7 +186,7 @@ def main(conf: zenoh.Config, ns: str, scenario: Scenario | None = None,
     tokens: deque[tuple[str, bool]] = deque()
 
     def on_token(sample: zenoh.Sample) -> None:
-        # Zenoh's callback thread: only queue (ZENOH-NOTES, slow callbacks).
+        # Zenoh's callback thread: only queue (docs/ZENOH.md, slow callbacks).
         tokens.append((str(sample.key_expr), sample.kind == zenoh.SampleKind.PUT))
 
     period = 1.0 / refresh_hz

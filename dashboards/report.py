@@ -19,7 +19,7 @@ fig11_formation_error.png Fig. 11: each robot's formation error ``‖Δe_l‖`` 
 fig12_trigger_intervals.png Fig. 12: each robot's trigger intervals, the time between two
                          consecutive state messages; 0 for the ticks in avoidance mode, as
                          in the paper; with the driving-frequency reduction
-                         ``1 − updates / ticks`` from the last telemetry (SPEC §9)
+                         ``1 − updates / ticks`` from the last telemetry (docs/MATH.md §9)
 fig13_link_angles.png    Fig. 13: angles α, β of each robot's incoming virtual link vs
                          time (actual and adapted desired), and the adapted angles'
                          deflection from the nominal link

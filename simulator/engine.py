@@ -139,7 +139,7 @@ class Engine:
                    seen_array: np.ndarray) -> list[list[tuple[str, list[float], float]]]:
         """Per row, the other robots ``(name, position, radius)`` a robot may perceive.
 
-        The controller keeps those within ``d_sen`` (SPEC §4). A small swarm hands every
+        The controller keeps those within ``d_sen`` (docs/MATH.md §4). A small swarm hands every
         robot all the others; a large one only those the cell grid finds within ``d_sen``.
         Either way a robot's list is in row order, so its forces add up in the same order.
         """
@@ -212,7 +212,7 @@ class Engine:
 
     def _record(self, t: float, p_leader: np.ndarray, truth: list[list[float]],
                 modes: np.ndarray | None = None, events: np.ndarray | None = None) -> None:
-        """True formation error of every robot, ‖Δe_l‖ of its incoming link (SPEC §3).
+        """True formation error of every robot, ‖Δe_l‖ of its incoming link (docs/MATH.md §3).
 
         ``truth`` holds the robots' true positions (rows); the trace needs modes and events.
         """
@@ -291,7 +291,7 @@ class Engine:
             safety[str(rid)] = {"interventions": c.interventions, "infeasible": c.infeasible,
                                 "min_barrier_m": _finite(c.min_barrier),
                                 "current_estimate": list(self.ctrl[rid].current_estimate)}
-            updates = self.ctrl[rid].updates     # events + avoidance ticks (SPEC §9)
+            updates = self.ctrl[rid].updates     # events + avoidance ticks (docs/MATH.md §9)
             executed = c.ticks - self.waiting[rid]
             robots[str(rid)] = {
                 "ticks": max(n_ticks, c.ticks),

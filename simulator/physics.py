@@ -1,7 +1,7 @@
 """Pool physics as a pure step function: what actually moves the robots.
 
 The controller's model is the single integrator (1), ``ṗ_i = u_i``. The physics adds what
-a real amphibious robot in a tank does on top (SPEC §1): the speed limit, a first-order
+a real amphibious robot in a tank does on top (docs/MATH.md §1): the speed limit, a first-order
 actuator lag, an optional seeded water current, the tank's walls, and contacts.
 
     v ← v + (sat(u) − v)(1 − e^{−dt/τ})          (thrusters, first-order lag τ)

@@ -25,7 +25,7 @@ What the trace does not hold is derived, and documented here:
   is its actual velocity, which lags the command by the actuator's time constant;
   for the leader it is its reference velocity;
 - cumulative desired angles ``A, B``: the adapted ``α_d, β_d`` summed along the path
-  from the leader (SPEC §2, §8);
+  from the leader (docs/MATH.md §2, §8);
 - ``Truth.min_clearance`` and ``contacts``: recomputed from the positions, the radii and
   the scenario's obstacles as the physics does (running minimum, new touching pairs);
 - telemetry: the engine's true formation error (not an estimate), ``p_hat = p``,
@@ -190,7 +190,7 @@ def write_engine_recording(path: str | Path, scenario: Scenario, trace: Any, *,
                          trigger=trigger, seed=seed, scene=scenario) as rec:
         for k in range(len(t)):
             tk = float(t[k])
-            # cumulative desired angles (A, B) along the path from the leader (SPEC §2)
+            # cumulative desired angles (A, B) along the path from the leader (docs/MATH.md §2)
             AB = {leader: (0.0, 0.0)}
             for rid in order:
                 pa, pb = AB[parent[rid]]

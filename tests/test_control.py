@@ -1,4 +1,6 @@
-"""Control laws (12)–(14), projection P_l and saturation (SPEC §7), alone and in the controller."""
+"""Control laws (12)–(14), projection P_l and saturation (docs/MATH.md §7).
+
+Alone and in the controller."""
 
 from __future__ import annotations
 
@@ -189,7 +191,7 @@ def test_controller_avoidance_full_incidence_and_projection() -> None:
     d = c.step(0.0, p1, leader, kids)
     assert d.avoidance and d.publish and not d.event
 
-    # desired edges written out by hand (SPEC §2)
+    # desired edges written out by hand (docs/MATH.md §2)
     h = math.sqrt(0.5)
     e_d = {0: np.array([-h, -h, 0.0]), 1: np.array([-h, h, 1.0]), 2: np.array([-2 * h, 2 * h, 0.0])}
     pos = {1: p1, 2: p2, 3: p3, 4: np.zeros(3)}

@@ -1,4 +1,5 @@
-"""The in-process engine: closed-loop check of SPEC §7, determinism, the paper's simulation."""
+"""The in-process engine: closed-loop check of docs/MATH.md §7, determinism, the paper's
+simulation."""
 
 from __future__ import annotations
 
@@ -13,11 +14,11 @@ from simulator.engine import Engine, RunResult
 from swarm.config.scenario import load_scenario, parse_scenario
 
 H = math.sqrt(0.5)
-# Desired edges of the section IV links, by hand (SPEC §2): 4→1, 1→2, 1→3.
+# Desired edges of the section IV links, by hand (docs/MATH.md §2): 4→1, 1→2, 1→3.
 E_D = np.array([[-H, -H, 0.0], [-H, H, 1.0], [-2 * H, 2 * H, 0.0]])
 P_D = {1: np.array([-H, -H, 0.0]), 2: np.array([-2 * H, 0.0, 1.0]),
        3: np.array([-3 * H, H, 0.0])}
-# Edge Laplacian of (17), typed in from SPEC §7.
+# Edge Laplacian of (17), typed in from docs/MATH.md §7.
 L_E = np.array([[1.0, 0.0, 0.0], [-1.0, 1.0, 0.0], [-1.0, 0.0, 1.0]])
 DT = 0.01
 

@@ -1,4 +1,6 @@
-"""Formation graph: incidence, in-incidence, Laplacians and tree validation (SPEC §1, §6, §7).
+"""Formation graph: incidence, in-incidence, Laplacians and tree validation.
+
+docs/MATH.md §1, §6, §7.
 
 The expected matrices are typed in from the paper (eqs. (17) and (18)), not computed.
 """
@@ -117,7 +119,7 @@ def test_gamma_bound_paper_graphs(g17: FormationGraph, g18: FormationGraph) -> N
 
 
 def test_gamma_bound_is_min_not_max() -> None:
-    # A Laplacian with non-zero eigenvalues 1 and 3: the bound is min/2 = 0.5 (SPEC §6).
+    # A Laplacian with non-zero eigenvalues 1 and 3: the bound is min/2 = 0.5 (docs/MATH.md §6).
     lap = np.diag([1.0, 3.0, 0.0])
     assert gamma_bound(lap) == pytest.approx(0.5)
 

@@ -1,4 +1,4 @@
-"""Virtual-linkage kinematics, SPEC §2 (the role of eqs. (3)–(6))."""
+"""Virtual-linkage kinematics, docs/MATH.md §2 (the role of eqs. (3)–(6))."""
 
 from __future__ import annotations
 
@@ -34,7 +34,7 @@ def test_paper_simulation_desired_positions() -> None:
     np.testing.assert_allclose(pos[1], [-h, -h, 0.0], atol=1e-12)
     np.testing.assert_allclose(pos[2], [-2 * h, 0.0, 1.0], atol=1e-12)
     np.testing.assert_allclose(pos[3], [-3 * h, h, 0.0], atol=1e-12)
-    # The SPEC's rounded values.
+    # The rounded values of docs/MATH.md §2.
     np.testing.assert_allclose(pos[1], [-0.707, -0.707, 0.0], atol=1e-3)
     np.testing.assert_allclose(pos[2], [-1.414, 0.0, 1.0], atol=1e-3)
     np.testing.assert_allclose(pos[3], [-2.121, 0.707, 0.0], atol=1e-3)

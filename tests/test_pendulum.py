@@ -1,4 +1,4 @@
-"""Pendulum adaptation of the desired link angles, eqs. (15)–(16) as read by SPEC §8."""
+"""Pendulum adaptation of the desired link angles, eqs. (15)–(16) as read in docs/MATH.md §8."""
 
 from __future__ import annotations
 

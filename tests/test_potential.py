@@ -1,4 +1,4 @@
-"""Artificial potential field, eq. (7) in the Khatib form of SPEC §4."""
+"""Artificial potential field, eq. (7) in the Khatib form of docs/MATH.md §4."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ P = APFParams(eta=0.002, d0=0.05, d_r=0.5, d_sen=2.0, f_max=1.0, delta=0.1)
 
 
 def khatib(s: float, eta: float, d0: float, d_r: float) -> float:
-    """Independent transcription of SPEC §4 (uncapped)."""
+    """Independent transcription of docs/MATH.md §4 (uncapped)."""
     return eta * (1.0 / (s - d0) - 1.0 / (d_r - d0)) / (s - d0) ** 2
 
 
@@ -26,7 +26,7 @@ def test_magnitude_hand_value() -> None:
 
 
 def test_magnitude_vanishes_continuously_at_protection_distance() -> None:
-    # The printed (7) would jump to η/(d_r − d0)² ≈ 0.0099 here; SPEC §4 goes to 0.
+    # The printed (7) would jump to η/(d_r − d0)² ≈ 0.0099 here; docs/MATH.md §4 goes to 0.
     assert repulsion_magnitude(P.d_r, P) == 0.0
     prev = math.inf
     for h in (1e-2, 1e-3, 1e-4, 1e-6, 1e-9):

@@ -5,7 +5,7 @@ and, for the TLS variant, ``scripts/make-certs.sh``) in a temporary directory; t
 router is ``swarm router --config DIR/router-secure.json5`` on a free loopback port;
 every process connects with its own generated client config.
 
-A denied put is dropped silently (ZENOH-NOTES): the checks are on what arrives at
+A denied put is dropped silently (docs/ZENOH.md): the checks are on what arrives at
 subscribers of other users, never on an error at the publisher.
 """
 

@@ -1,4 +1,6 @@
-"""Dual event trigger: mode trigger (8)–(9) and communication trigger (10)–(11), SPEC §5–6."""
+"""Dual event trigger: mode trigger (8)–(9), communication trigger (10)–(11).
+
+docs/MATH.md §5–6."""
 
 from __future__ import annotations
 

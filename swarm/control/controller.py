@@ -283,7 +283,7 @@ class RobotController:
 
         ``via`` are the nominal links from the ancestor down to the lost parent, root
         side first. The desired edge becomes the sum of their desired edges and the
-        robot's own (the linkage's kinematics, SPEC §2: angles keep accumulating along
+        robot's own (the linkage's kinematics, docs/MATH.md §2: angles keep accumulating along
         the path), so the robot keeps its place in the formation and the angles it
         broadcasts to its own children do not change.
         """
@@ -308,7 +308,7 @@ class RobotController:
 
     @property
     def updates(self) -> int:
-        """Control updates: cruise events + ticks in avoidance mode (SPEC §9).
+        """Control updates: cruise events + ticks in avoidance mode (docs/MATH.md §9).
 
         Under the predictive policy, which does not publish every avoidance tick, the
         broadcasts (docs/PREDICTIVE.md §7).
@@ -318,7 +318,7 @@ class RobotController:
         return self.counters.events + self.counters.avoidance_ticks
 
     def link_display(self, p: np.ndarray, parent: NeighbourState, t: float) -> tuple[float, ...]:
-        """Actual ``L_l = (α, β, d)`` relative to the parent's angles (display, SPEC §3)."""
+        """Actual ``L_l = (α, β, d)`` relative to the parent's angles (display, docs/MATH.md §3)."""
         A, B, d = link_state(p - parent.position_at(t))
         return wrap(A - parent.A), B - parent.B, d
 
@@ -392,7 +392,7 @@ class RobotController:
             else:
                 v_ff = (v_ff[0] - cx, v_ff[1] - cy, v_ff[2] - cz)
         e = (px - ppx, py - ppy, pz - ppz)
-        delta_e = (e[0] - edx, e[1] - edy, e[2] - edz)  # Δe_l = e_l − e_l^d   (SPEC §3)
+        delta_e = (e[0] - edx, e[1] - edy, e[2] - edz)  # Δe_l = e_l − e_l^d   (docs/MATH.md §3)
         if self.pred is not None and self.pred.params.drift_gain > 0.0:
             # docs/PREDICTIVE.md §7: states carry velocities over ground; cancel our drift
             (fx_, fy_, fz_), (dx_, dy_, dz_) = v_ff, self.pred.drift

@@ -1,4 +1,4 @@
-"""The formation graph: a rooted spanning tree of virtual links (SPEC §1, §6).
+"""The formation graph: a rooted spanning tree of virtual links (docs/MATH.md §1, §6).
 
 Robots are vertices, virtual links are directed edges parent → child. The matrices
 follow section III-A of the paper:
@@ -8,7 +8,7 @@ follow section III-A of the paper:
 * in-incidence ``D̄ = (D > 0)``;
 * Laplacian ``L = D̄ Dᵀ`` (N×N), which reproduces the paper's eqs. (17) and (18);
 * edge Laplacian ``L_e = Dᵀ D̄`` (M×M), the closed-loop matrix of the link errors
-  under continuous control, ``Δė = −k L_e Δe`` (SPEC §7).
+  under continuous control, ``Δė = −k L_e Δe`` (docs/MATH.md §7).
 
 Robots are addressed by their scenario ids; rows follow the order of ``robot_ids``,
 columns the order of ``links``.
@@ -175,15 +175,15 @@ class FormationGraph:
         return self.in_incidence() @ self.incidence().T
 
     def edge_laplacian(self) -> np.ndarray:
-        """Edge Laplacian ``L_e = Dᵀ D̄`` (M×M): ``Δė = −k L_e Δe`` (SPEC §7)."""
+        """Edge Laplacian ``L_e = Dᵀ D̄`` (M×M): ``Δė = −k L_e Δe`` (docs/MATH.md §7)."""
         return self.incidence().T @ self.in_incidence()
 
 
 def gamma_bound(laplacian: np.ndarray, tol: float = 1e-9) -> float:
-    """Upper bound of the trigger's decay rate γ (eq. (10), SPEC §6).
+    """Upper bound of the trigger's decay rate γ (eq. (10), docs/MATH.md §6).
 
     ``γ ≤ min_{λ_i ≠ 0} Re(λ_i) / 2`` over the eigenvalues of L. The paper prints
-    "max"; SPEC §6 reads it as "min", the bound that keeps every mode's decay faster
+    "max"; docs/MATH.md §6 reads it as "min", the bound that keeps every mode's decay faster
     than the threshold's.
 
     Parameters

@@ -1,4 +1,4 @@
-"""Formation control laws, eqs. (12)–(14) as fixed by SPEC §7.
+"""Formation control laws, eqs. (12)–(14) as fixed by docs/MATH.md §7.
 
 Cruise mode (12), zero-order hold between events, only the incoming link counts:
 
@@ -15,7 +15,7 @@ obstacle force (the paper's "projection on the xz plane" of the link frame).
 Deviations from the paper: the feedforward ``v_ff`` (the parent's last broadcast
 velocity; without it a moving leader leaves a steady lag ``v/k`` on every link;
 configurable), and the link error is the metric ``Δe_l = e_l − e_l^d`` rather than the
-paper's ``ΔL_l`` which mixes metres and radians (SPEC §3). Speeds are saturated to the
+paper's ``ΔL_l`` which mixes metres and radians (docs/MATH.md §3). Speeds are saturated to the
 robot's limit before they are sent.
 """
 
@@ -50,7 +50,7 @@ class ControlParams:
     omega : float
         Weight ω ∈ [0, 1] of the formation term in (13).
     feedforward : bool
-        Add the parent's broadcast velocity ``v_ff`` (SPEC §7; not in the paper).
+        Add the parent's broadcast velocity ``v_ff`` (docs/MATH.md §7; not in the paper).
     max_speed : float
         Saturation of the commanded speed, m/s.
     """

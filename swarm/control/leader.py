@@ -1,9 +1,9 @@
 """The virtual leader (the paper's virtual ASR): the root of the formation tree.
 
 It follows a prescribed reference trajectory and is never controlled by the formation
-law (SPEC §1). The reference is piecewise linear through waypoints at a constant speed,
+law (docs/MATH.md §1). The reference is piecewise linear through waypoints at a constant speed,
 so its velocity is piecewise constant and the leader publishes its state only when the
-velocity changes (SPEC §7): between two such events its children extrapolate it exactly.
+velocity changes (docs/MATH.md §7): between two such events its children extrapolate it exactly.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Virtual-linkage kinematics, eqs. (3)–(6) as fixed by SPEC §2–3.
+"""Virtual-linkage kinematics, eqs. (3)–(6) as fixed by docs/MATH.md §2–3.
 
 A desired link ``l`` is ``(α_l, β_l, d_l)``: azimuth increment, elevation increment and
 length. Angles accumulate along the path from the root, ``A_l = Σ α_k``,
@@ -7,7 +7,7 @@ length. Angles accumulate along the path from the root, ``A_l = Σ α_k``,
     e_l^d = d_l · [cos B_l cos A_l, cos B_l sin A_l, sin B_l]ᵀ,      p_child^d = p_parent + e_l^d.
 
 Deviation from the paper: eq. (6)'s rotation matrix, read either way, does not give a
-sensible formation; the spherical form above plays the role of (4)–(6) (SPEC §2). The
+sensible formation; the spherical form above plays the role of (4)–(6) (docs/MATH.md §2). The
 paper's virtual-joint position ``ᵛp_l = [d cos β, 0]`` is implied and not stored.
 """
 
@@ -44,7 +44,7 @@ class LinkSpec:
 
 
 def wrap(angle: float) -> float:
-    """Wrap an angle (rad) to (−π, π] (SPEC §2)."""
+    """Wrap an angle (rad) to (−π, π] (docs/MATH.md §2)."""
     a = math.fmod(angle + math.pi, 2.0 * math.pi)
     if a <= 0.0:
         a += 2.0 * math.pi
@@ -52,7 +52,7 @@ def wrap(angle: float) -> float:
 
 
 def desired_edge(A: float, B: float, d: float) -> np.ndarray:
-    """Desired edge vector ``e_l^d`` from cumulative angles (SPEC §2, role of eq. (4)).
+    """Desired edge vector ``e_l^d`` from cumulative angles (docs/MATH.md §2, role of eq. (4)).
 
     Parameters
     ----------
@@ -72,14 +72,14 @@ def desired_edge(A: float, B: float, d: float) -> np.ndarray:
 def desired_edge_xyz(A: float, B: float, d: float) -> tuple[float, float, float]:
     """:func:`desired_edge` as three plain floats (the controller's hot path).
 
-    ``e_l^d = d · [cos B cos A, cos B sin A, sin B]`` (SPEC §2), m.
+    ``e_l^d = d · [cos B cos A, cos B sin A, sin B]`` (docs/MATH.md §2), m.
     """
     cb = math.cos(B)
     return d * cb * math.cos(A), d * cb * math.sin(A), d * math.sin(B)
 
 
 def edge_tangents(A: float, B: float) -> tuple[np.ndarray, np.ndarray]:
-    """Unit directions in which ``e^d`` moves when A and B grow (SPEC §8).
+    """Unit directions in which ``e^d`` moves when A and B grow (docs/MATH.md §8).
 
     Returns ``(t̂, ẑ)``: ``t̂ = ∂ê/∂A / |∂ê/∂A| = [−sin A, cos A, 0]`` (in-plane,
     perpendicular to the link) and ``ẑ = ∂ê/∂B = [−sin B cos A, −sin B sin A, cos B]``
@@ -101,7 +101,7 @@ def link_state(e: np.ndarray) -> tuple[float, float, float]:
     """Absolute azimuth, elevation and length ``(A, B, d)`` of an edge vector (eq. (3)).
 
     The paper's relative ``α_l`` of an actual link is ``wrap(A_l − A_parent)``; the
-    state ``L_l = [α, β, d]`` is for display only (SPEC §3), never a velocity.
+    state ``L_l = [α, β, d]`` is for display only (docs/MATH.md §3), never a velocity.
     """
     x, y, z = float(e[0]), float(e[1]), float(e[2])
     h = math.hypot(x, y)
@@ -111,7 +111,7 @@ def link_state(e: np.ndarray) -> tuple[float, float, float]:
 def cumulative_angles(
     graph: FormationGraph, links: Sequence[LinkSpec]
 ) -> dict[int, tuple[float, float]]:
-    """Cumulative angles ``(A_l, B_l)`` of every robot's incoming link (SPEC §2).
+    """Cumulative angles ``(A_l, B_l)`` of every robot's incoming link (docs/MATH.md §2).
 
     Summed along the path from the root, not by link index (which is wrong for a tree).
     The root maps to ``(0, 0)``.
@@ -130,9 +130,9 @@ def desired_positions(
     links: Sequence[LinkSpec],
     root_position: Sequence[float] | np.ndarray = (0.0, 0.0, 0.0),
 ) -> Mapping[int, np.ndarray]:
-    """Desired position of every robot, ``p_child^d = p_parent^d + e_l^d`` (SPEC §2).
+    """Desired position of every robot, ``p_child^d = p_parent^d + e_l^d`` (docs/MATH.md §2).
 
-    Check (SPEC §2): for the simulation links of section IV with the root at the origin,
+    Check (docs/MATH.md §2): for the simulation links of section IV with the root at the origin,
     p1 = (−0.707, −0.707, 0), p2 = (−1.414, 0, 1), p3 = (−2.121, 0.707, 0).
     """
     angles = cumulative_angles(graph, links)

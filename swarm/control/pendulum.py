@@ -1,4 +1,4 @@
-"""Pendulum adaptation of the desired link angles, eqs. (15)–(16) as fixed by SPEC §8.
+"""Pendulum adaptation of the desired link angles, eqs. (15)–(16) as fixed by docs/MATH.md §8.
 
 The desired angles of the link whose child feels the obstacle swing like an overdamped
 pendulum: the obstacle force is the pulling force, a restoring "gravity" ``k_g`` brings
@@ -67,7 +67,7 @@ def pendulum_rates(
     omega: float,
     params: PendulumParams,
 ) -> tuple[float, float]:
-    """Rates ``(α̇^d, β̇^d)`` of SPEC §8, rad/s.
+    """Rates ``(α̇^d, β̇^d)`` of docs/MATH.md §8, rad/s.
 
     Parameters
     ----------
@@ -85,7 +85,7 @@ def pendulum_rates(
     fx, fy, fz = force
     t_hat, z_hat = edge_tangents_xyz(A, B)
     gain = (1.0 - omega) / (params.m * d)
-    # α̇ = (1−ω)(F·t̂)/(m d) − k_g wrap(α − α0);  β̇ likewise with ẑ    (15)-(16), SPEC §8
+    # α̇ = (1−ω)(F·t̂)/(m d) − k_g wrap(α − α0);  β̇ likewise with ẑ    (15)-(16), docs/MATH.md §8
     ra = gain * (fx * t_hat[0] + fy * t_hat[1] + fz * t_hat[2]) - params.k_g * wrap(dalpha)
     rb = gain * (fx * z_hat[0] + fy * z_hat[1] + fz * z_hat[2]) - params.k_g * wrap(dbeta)
     return ra, rb

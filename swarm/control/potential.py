@@ -1,4 +1,6 @@
-"""Artificial potential field, eq. (7) as fixed by SPEC §4 — the mode trigger's monitored state.
+"""Artificial potential field, eq. (7) as fixed by docs/MATH.md §4.
+
+The mode trigger's monitored state.
 
 For each obstacle c (a sphere, a plane of the tank, a box) and each other robot within
 the sensing radius, with ``s`` the surface-to-surface distance and ``n̂`` the unit
@@ -176,7 +178,7 @@ class Box(Obstacle):
 
 
 def repulsion_magnitude(s: float, params: APFParams) -> float:
-    """``|F_ic|`` of eq. (7), Khatib form (SPEC §4), capped at ``f_max``; m/s."""
+    """``|F_ic|`` of eq. (7), Khatib form (docs/MATH.md §4), capped at ``f_max``; m/s."""
     if s > params.d_r:
         return 0.0
     if s <= params.d0:
@@ -224,7 +226,7 @@ def repulsion(
     neighbours: Sequence[tuple[str, Vec3Like, float]],
     params: APFParams,
 ) -> Repulsion:
-    """Total repulsion ``F_i^o`` on a robot, eq. (7) (SPEC §4).
+    """Total repulsion ``F_i^o`` on a robot, eq. (7) (docs/MATH.md §4).
 
     Parameters
     ----------

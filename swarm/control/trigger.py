@@ -1,9 +1,9 @@
 """The dual event trigger: mode trigger (8)–(9) and communication trigger (10)–(11).
 
-Mode trigger (SPEC §5): avoidance mode iff ``‖F_i^o‖ > δ``, evaluated every control
+Mode trigger (docs/MATH.md §5): avoidance mode iff ``‖F_i^o‖ > δ``, evaluated every control
 tick. Strict inequality: with the experiment's δ = 0, "≥" would mean permanent avoidance.
 
-Communication trigger (SPEC §6), cruise mode only: with ``Δê_l`` the link error held
+Communication trigger (docs/MATH.md §6), cruise mode only: with ``Δê_l`` the link error held
 since the last event and ``ε_l = Δê_l − Δe_l``, an event occurs when
 
     ‖ε_l‖ ≥ c0 + σ e^{−γ (t − t_s)}.
@@ -144,7 +144,7 @@ class ModeTrigger:
         -------
         (avoidance, switched_to_cruise) : (bool, bool)
         """
-        # eq. (8)-(9): avoidance iff ‖F_i^o‖ − δ > 0 (strict, SPEC §5)
+        # eq. (8)-(9): avoidance iff ‖F_i^o‖ − δ > 0 (strict, docs/MATH.md §5)
         now = force_norm > self.delta
         to_cruise = self.avoidance and not now
         if now and not self.avoidance:

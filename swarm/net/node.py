@@ -4,7 +4,7 @@ Each process is a small ``main(...)`` doing its Zenoh work in a ``with`` session
 style of the zenoh-python examples. What they share lives here:
 
 * :class:`Inbox` — subscriber callbacks that only decode, validate and store (Zenoh
-  runs every callback of a session on one FIFO: keep them tiny, ZENOH-NOTES); a bad
+  runs every callback of a session on one FIFO: keep them tiny, docs/ZENOH.md); a bad
   message is counted and dropped, never raised;
 * :class:`SeqCounter` — per-publisher sequence numbers that keep increasing across a
   restart of the process (they start from the wall clock in µs), so receivers' stale

@@ -175,7 +175,7 @@ def open_session(config: zenoh.Config) -> Iterator[zenoh.Session]:
     """Open a Zenoh session, close it on exit (even on an exception or Ctrl-C).
 
     A session left open keeps the interpreter alive at exit when it has callback
-    subscribers (ZENOH-NOTES), hence the context manager.
+    subscribers (docs/ZENOH.md), hence the context manager.
 
     Raises
     ------

@@ -10,7 +10,7 @@ run stops every process it started, by PID, leaving none behind.
 
 Its summary extends the ``swarm simulate`` JSON with what the wire monitor saw:
 ``"wire": {"<class>": {"msgs", "bytes"}}`` and, per robot, ``state_msgs``, ``cmd_msgs``
-(on the wire), ``reduction = 1 − (state + cmd) / (2 × control ticks)`` (SPEC §9), the
+(on the wire), ``reduction = 1 − (state + cmd) / (2 × control ticks)`` (docs/MATH.md §9), the
 bytes of everything the robot published (``bytes`` per class, ``total_bytes``) and
 ``link_bytes_est``, what its TCP link to the router carries for them. With
 ``--compare`` each robot also gets ``byte_saving`` and ``msg_saving``: 1 − its bytes

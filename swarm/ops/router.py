@@ -1,7 +1,7 @@
 """``swarm router``: an embedded Zenoh router in this process.
 
 A Python session opened in ``router`` mode is a full Zenoh router for other processes'
-client sessions (routing, liveliness, access control, admin space; ZENOH-NOTES), so the
+client sessions (routing, liveliness, access control, admin space; docs/ZENOH.md), so the
 swarm needs no ``zenohd`` binary.
 
 Output contract (for launchers and tests): once the router listens, one line on

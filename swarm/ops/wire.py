@@ -279,7 +279,7 @@ def listen(
 
     def on_sample(sample: zenoh.Sample) -> None:
         # Runs on Zenoh's callback thread, which every subscriber of the session
-        # shares: only queue (ZENOH-NOTES, slow callbacks).
+        # shares: only queue (docs/ZENOH.md, slow callbacks).
         append((str(sample.key_expr), len(sample.payload)))
 
     def drain() -> None:

@@ -7,7 +7,7 @@ description: >
   chain 3 -> 1 -> 2 swimming at mid-depth in the 4 x 3.2 x 1 m tank. The leader's
   path takes robot 1 past the virtual obstacle at (0, -1.3, 0) (avoidance mode)
   while robot 2 follows it in cruise mode, as in Fig. 16.
-tick_hz: 20           # control tick, Hz: what reductions are measured against (SPEC §9)
+tick_hz: 20           # control tick, Hz: what reductions are measured against (docs/MATH.md §9)
 settle_s: 10
 planar: true          # the robots hold their depth; elevation adaptation is off
 robot_defaults:
@@ -46,7 +46,7 @@ apf:
 trigger:
   sigma: 1.0          # [paper]
   gamma: 0.5          # [paper]; the bound for (18) is 0.5
-  c0: 0.03            # m floor above the camera's noise (SPEC §6 deviation)
+  c0: 0.03            # m floor above the camera's noise (docs/MATH.md §6 deviation)
   reset_on_cruise: true
   min_interval: 0.0
 pendulum:

@@ -7,7 +7,7 @@ description: >
   tree 4 -> 1 -> {2, 3}, two sphere obstacles. The leader's path is chosen so that
   each obstacle puts one robot into avoidance mode (robot 3 at the first, robot 1
   at the second), then leaves 15 s of open water before the run ends.
-tick_hz: 100          # control tick, Hz: what reductions are measured against (SPEC §9)
+tick_hz: 100          # control tick, Hz: what reductions are measured against (docs/MATH.md §9)
 settle_s: 10          # seconds after the leader stops
 planar: false
 robot_defaults:
@@ -37,7 +37,7 @@ obstacles:
 control:
   k: 0.5              # 1/s formation gain
   omega: 0.5          # weight of the formation term in avoidance mode (13)
-  feedforward: true   # SPEC §7 deviation: parent's broadcast velocity
+  feedforward: true   # docs/MATH.md §7 deviation: parent's broadcast velocity
 apf:
   eta: 0.002          # m^3/s: |F| = delta at s ~ 0.26 m, |F| = 0.39 m/s at 0.2 m
   d0: 0.05            # m safety distance
@@ -48,7 +48,7 @@ apf:
 trigger:
   sigma: 1.0          # [paper]
   gamma: 0.2          # [paper]; bound 0.5 for (17)
-  c0: 0.02            # m floor (SPEC §6 deviation)
+  c0: 0.02            # m floor (docs/MATH.md §6 deviation)
   reset_on_cruise: true
   min_interval: 0.0
 pendulum:
