@@ -522,8 +522,11 @@ class DashboardModel:
         if v.fixes == 0 and v.telemetry_t is None:
             return f"never localized: no camera fix in {self.t:.0f} s"
         hz = self.tick_hz
-        if hz and v.ticks is not None and v.ticks < 0.9 * self.t * hz:
-            return f"ran control on {100 * v.ticks / (self.t * hz):.0f} % of its ticks"
+        # Telemetry comes on a mode change and every 5 s: its tick count is as of its
+        # own time, so compare it with the ticks due by then, not by the run's end.
+        upto = v.telemetry_t if v.telemetry_t is not None else self.t
+        if hz and upto > 1.0 and v.ticks is not None and v.ticks < 0.9 * upto * hz:
+            return f"ran control on {100 * v.ticks / (upto * hz):.0f} % of its ticks"
         tol = self.scenario.tolerance_m if self.scenario is not None else None
         if tol is not None and v.err is not None and v.err > tol:
             return f"did not converge: link error {v.err:.3f} m > tolerance {tol:g} m"
