@@ -238,3 +238,32 @@ def test_bad_input_is_named_with_its_unit(call, message: str) -> None:
     with pytest.raises(ValueError) as info:
         call()
     assert str(info.value).startswith(message), str(info.value)
+
+
+def test_kalman_filter_is_filterpys_own_class() -> None:
+    """The estimator's light import (swarm/control/estimator.py) runs filterpy's own
+    ``kalman/kalman_filter.py`` without scipy. Kills: a hand-written stand-in for the class,
+    the loader picking another file, or stand-in helpers that change the maths (the result
+    is compared with the class imported the ordinary way)."""
+    from pathlib import Path
+
+    import filterpy
+    from filterpy.kalman import KalmanFilter as Ordinary
+
+    from swarm.control import estimator
+
+    light = estimator.KalmanFilter
+    expected = Path(filterpy.__file__).parent / "kalman" / "kalman_filter.py"
+    assert Path(light.predict.__code__.co_filename).resolve() == expected.resolve()
+    a, b = light(dim_x=2, dim_z=1), Ordinary(dim_x=2, dim_z=1)
+    for f in (a, b):
+        f.F = np.array([[1.0, 0.1], [0.0, 1.0]])
+        f.H = np.array([[1.0, 0.0]])
+        f.Q = np.eye(2) * 1e-3
+        f.R = np.array([[0.01]])
+    for z in (0.1, 0.25, 0.31, 0.48):
+        a.predict()
+        b.predict()
+        a.update(np.array([z]))
+        b.update(np.array([z]))
+    assert np.allclose(a.x, b.x, atol=1e-15) and np.allclose(a.P, b.P, atol=1e-15)
