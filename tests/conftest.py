@@ -36,6 +36,7 @@ import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, TypeVar
 
 import pytest
@@ -250,6 +251,22 @@ def start_router(procs: ProcessGroup, port: int | None = None) -> RouterProcess:
     assert endpoint in line, line
     wait_for_router(endpoint, timeout=PROCESS_TIMEOUT)
     return RouterProcess(endpoint, proc)
+
+
+def start_joined_routers(procs: ProcessGroup) -> tuple[RouterProcess, RouterProcess]:
+    """The multi-host pair: ``router-hostA`` and ``router-hostB`` (broker_configs/), each on
+    a free loopback port and connected to the other; returned once both answer."""
+    configs = Path(__file__).resolve().parents[1] / "broker_configs"
+    ep_a, ep_b = (f"tcp/127.0.0.1:{free_tcp_port()}" for _ in range(2))
+    routers = []
+    for host, listen, other in (("A", ep_a, ep_b), ("B", ep_b, ep_a)):
+        proc = procs.swarm("router", "--config", str(configs / f"router-host{host}.json5"),
+                           "--listen", listen, "--connect", other)
+        proc.wait_line("router listening on ")
+        routers.append(RouterProcess(listen, proc))
+    for r in routers:
+        wait_for_router(r.endpoint, timeout=PROCESS_TIMEOUT)
+    return routers[0], routers[1]
 
 
 @pytest.fixture

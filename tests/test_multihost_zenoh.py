@@ -19,9 +19,9 @@ from pathlib import Path
 
 import pytest
 import zenoh
-from conftest import wait_until
+from conftest import start_joined_routers, wait_until
 
-from swarm.net.transport import free_tcp_port, load_config, wait_for_router
+from swarm.net.transport import load_config
 from swarm.ops import compose
 
 pytestmark = pytest.mark.zenoh
@@ -32,20 +32,6 @@ SCENARIO = "paper_pool"
 DURATION = 20.0  # simulated s: past robot 1's pass by the obstacle
 HOST_A = ("physics", "camera", "leader", "robot1")
 HOST_B = ("robot2", "wire")
-
-
-def start_routers(procs) -> tuple[str, str]:
-    port_a, port_b = free_tcp_port(), free_tcp_port()
-    ep_a, ep_b = f"tcp/127.0.0.1:{port_a}", f"tcp/127.0.0.1:{port_b}"
-    router_a = procs.swarm("router", "--config", str(CONFIGS / "router-hostA.json5"),
-                           "--listen", ep_a, "--connect", ep_b)
-    router_a.wait_line("router listening on ")
-    router_b = procs.swarm("router", "--config", str(CONFIGS / "router-hostB.json5"),
-                           "--listen", ep_b, "--connect", ep_a)
-    router_b.wait_line("router listening on ")
-    wait_for_router(ep_a, timeout=20.0)
-    wait_for_router(ep_b, timeout=20.0)
-    return ep_a, ep_b
 
 
 def wait_for_link(ep_a: str, ep_b: str, timeout: float = 20.0) -> None:
@@ -74,7 +60,7 @@ def test_router_configs_join_each_other() -> None:
 
 
 def test_routers_join_and_route(procs) -> None:
-    ep_a, ep_b = start_routers(procs)
+    ep_a, ep_b = (r.endpoint for r in start_joined_routers(procs))
     wait_for_link(ep_a, ep_b)
     wait_for_link(ep_b, ep_a)
 
@@ -82,7 +68,7 @@ def test_routers_join_and_route(procs) -> None:
 
 @pytest.mark.slow
 def test_swarm_split_over_two_routers_converges(procs, tmp_path: Path) -> None:
-    ep_a, ep_b = start_routers(procs)
+    ep_a, ep_b = (r.endpoint for r in start_joined_routers(procs))
     wait_for_link(ep_a, ep_b)
     ns = f"multi{uuid.uuid4().hex[:8]}"
     wire_json = tmp_path / "wire.json"

@@ -20,10 +20,10 @@ from pathlib import Path
 
 import pytest
 import zenoh
-from conftest import PROCESS_TIMEOUT
-from netfaults import CONFIGS, finish_swarm, start_swarm
+from conftest import start_joined_routers
+from netfaults import finish_swarm, start_swarm
 
-from swarm.net.transport import free_tcp_port, load_config, wait_for_router
+from swarm.net.transport import load_config
 
 pytestmark = [pytest.mark.zenoh, pytest.mark.slow]
 
@@ -48,15 +48,8 @@ def _clients_of(endpoint: str) -> int:
 def test_primary_router_killed_every_robot_keeps_running(procs, tmp_path: Path) -> None:
     """Kills: a client config with one endpoint only (no failover: the robots stop
     until the router is back, i.e. never here), a failover slower than the lease."""
-    ep_a, ep_b = (f"tcp/127.0.0.1:{free_tcp_port()}" for _ in range(2))
-    router_a = procs.swarm("router", "--config", str(CONFIGS / "router-hostA.json5"),
-                           "--listen", ep_a, "--connect", ep_b)
-    router_a.wait_line("router listening on ")
-    router_b = procs.swarm("router", "--config", str(CONFIGS / "router-hostB.json5"),
-                           "--listen", ep_b, "--connect", ep_a)
-    router_b.wait_line("router listening on ")
-    wait_for_router(ep_a, timeout=PROCESS_TIMEOUT)
-    wait_for_router(ep_b, timeout=PROCESS_TIMEOUT)
+    router_a, router_b = start_joined_routers(procs)
+    ep_a, ep_b = router_a.endpoint, router_b.endpoint
     started = start_swarm(procs, scenario=SCENARIO, tmp=tmp_path, duration=DURATION,
                           endpoint=lambda name: [ep_a, ep_b])
     observed_json = tmp_path / "observed.json"
@@ -69,14 +62,14 @@ def test_primary_router_killed_every_robot_keeps_running(procs, tmp_path: Path) 
     # physics, camera, leader, 2 robots, wire (+ our probe) are on A, the primary
     assert clients_on_a >= 6, clients_on_a
     time.sleep(max(0.0, epoch + KILL_AT - time.time()))
-    router_a.signal(signal.SIGKILL)
+    router_a.proc.signal(signal.SIGKILL)
     killed = time.time()
     result = finish_swarm(started, timeout=DURATION + 60.0)
     observer.signal(signal.SIGTERM)
     assert observer.wait() == 0
     observed = json.loads(observed_json.read_text())
-    assert router_a.popen.wait(5) == -signal.SIGKILL
-    assert router_b.popen.poll() is None
+    assert router_a.proc.popen.wait(5) == -signal.SIGKILL
+    assert router_b.proc.popen.poll() is None
 
     physics = result["physics"]
     assert physics["collisions"] == 0, physics["contacts"]
