@@ -22,7 +22,7 @@ from conftest import wait_until
 from launched import LaunchedSwarm
 
 from swarm.net import keys
-from swarm.net.transport import load_config
+from swarm.net.transport import free_tcp_port, load_config
 
 pytestmark = pytest.mark.zenoh
 
@@ -41,9 +41,6 @@ def _alive(pid: int) -> bool:
         return False
     return state != "Z"
 
-
-def _cmdline(pid: int) -> list[str]:
-    return Path(f"/proc/{pid}/cmdline").read_text().split("\0")
 
 
 def _launch(tmp_path: Path, *args: str, timeout: float = LAUNCH_TIMEOUT) -> dict:
@@ -136,8 +133,12 @@ def test_launcher_reports_a_killed_robot_within_a_second(tmp_path: Path) -> None
 
 
 def test_sigterm_to_launcher_stops_every_child(tmp_path: Path) -> None:
+    # The test names the namespace and the router's endpoint itself: reading them from a
+    # child's /proc/PID/cmdline failed in CI when that child had already exited.
+    ns = f"sigterm{os.getpid()}"
+    endpoint = f"tcp/127.0.0.1:{free_tcp_port()}"
     argv = [sys.executable, "-m", "swarm", "launch", "paper_pool", "--headless",
-            "--duration", "60"]
+            "--duration", "60", "--ns", ns, "--listen", endpoint]
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     pids: dict[str, int] = {}
     try:
@@ -149,8 +150,6 @@ def test_sigterm_to_launcher_stops_every_child(tmp_path: Path) -> None:
             if m:
                 pids[m.group(1)] = int(m.group(2))
         # the robots run: their liveliness tokens are up (each declares its own)
-        ns = re.search(r"--ns (\S+)", " ".join(_cmdline(pids["robot2"]))).group(1)
-        endpoint = re.search(r"--connect (\S+)", " ".join(_cmdline(pids["robot2"]))).group(1)
         with zenoh.open(load_config(None, role="client", connect=[endpoint])) as session:
             wait_until(lambda: len(list(session.liveliness().get(
                 keys.alive_key(ns, "robot", "*"), timeout=1.0))) == 2, 60.0,
