@@ -331,7 +331,8 @@ class Engine:
                        "robots": safety},
             "violations": ph.violations(),
         }
-        out["failures"] = failures(out, tolerance_m=self.sc.tolerance_m)
+        out["failures"] = failures(out, tolerance_m=self.sc.tolerance_m,
+                                   boundaries=self.sc.boundary_names)
         return out
 
 

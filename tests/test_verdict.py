@@ -13,7 +13,7 @@ import yaml
 
 from simulator.engine import Engine
 from swarm.config.scenario import load_scenario, parse_scenario
-from swarm.ops.verdict import failures, fmt_reduction, reduction, robot_failures
+from swarm.ops.verdict import contact_failures, failures, fmt_reduction, reduction, robot_failures
 
 GOOD = {"ticks": 840, "executed_ticks": 835, "waiting_ticks": 5, "missed_ticks": 0,
         "localized_t": 0.1, "final_error_m": 0.01}
@@ -61,10 +61,58 @@ def test_reduction_counts_only_ticks_that_ran_control() -> None:
     assert fmt_reduction(0.986) == "98.6 %"
 
 
+NO_CONTACTS = {"contacts_total": 0, "contacts": [], "boundary_breaches": 0}
+
+
 def test_failures_of_a_summary_in_robot_order() -> None:
-    summary = {"duration_s": 10.0, "robots": {
+    summary = {"duration_s": 10.0, "violations": NO_CONTACTS, "robots": {
         "1": GOOD, "2": {**GOOD, "localized_t": None}, "3": {**GOOD, "final_error_m": 1.0}}}
     assert [f["robot"] for f in failures(summary)] == [2, 3]
+
+
+def test_a_contact_fails_the_robots_that_touched_even_when_they_converged() -> None:
+    """Robotarium's rule: a contact is a failure whatever the final errors. One line per
+    robot at its first onset, both robots of a robot–robot pair, walls called breaches.
+    Kills: contacts ignored by the verdict (the crossing run with safety off exited 0
+    for robots that touched and converged), only side ``a`` of a pair blamed, the
+    earliest onset not the one named, boundaries not told apart from obstacles."""
+    viol = {"contacts_total": 3, "boundary_breaches": 1, "contacts": [
+        {"t": 4.0, "a": "robot3", "b": "pier"},
+        {"t": 2.5, "a": "robot1", "b": "robot3"},
+        {"t": 7.25, "a": "robot2", "b": "wall_x+"}]}
+    summary = {"duration_s": 10.0, "violations": viol,
+               "robots": {"1": GOOD, "2": GOOD, "3": GOOD}}
+    got = [(f["robot"], f["reason"]) for f in failures(summary, boundaries={"wall_x+"})]
+    assert got == [
+        (3, "robot 3 touched robot 1 at t=2.50 s (2 contacts in all: robot 1, pier)"),
+        (1, "robot 1 touched robot 3 at t=2.50 s (1 contact in all: robot 3)"),
+        (2, "robot 2 breached the boundary wall_x+ at t=7.25 s (1 contact in all: wall_x+)"),
+    ]
+
+
+def test_contacts_beyond_the_log_and_an_uncounted_run_are_failures() -> None:
+    """Kills: a full contact log hiding later contacts, and a summary without the
+    referee's accounting (physics died) read as "no contacts"."""
+    viol = {"contacts_total": 5, "contacts": [{"t": 1.0, "a": "robot1", "b": "s"}]}
+    lines = contact_failures(viol)
+    assert lines[-1] == (None, "4 more contacts after the 1 logged (the referee's contact "
+                               "log is full)")
+    for missing in ({}, {"violations": {}}):
+        (f,) = failures({"duration_s": 1.0, "robots": {"1": GOOD}, **missing})
+        assert f["robot"] is None and "contacts not counted" in f["reason"]
+
+
+def test_crossing_without_safety_fails_on_its_contacts(tmp_path: Path) -> None:
+    """The engine's summary: with the filter off, the two crossing formations touch
+    (robots 1–2 at t≈2.55 s) and robots 1 and 2 still converge — their only failure is
+    the contact. Kills: the engine not passing violations to the verdict."""
+    sc = load_scenario("crossing").without_safety()
+    s = Engine(sc).run(10.0).summary
+    reasons = {f["robot"]: f["reason"] for f in s["failures"]}
+    assert reasons[1].startswith("robot 1 touched robot 2 at t=2.5")
+    assert reasons[2].startswith("robot 2 touched robot 1 at t=2.5")
+    safe = Engine(load_scenario("crossing")).run(10.0).summary
+    assert [f for f in safe["failures"] if "touched" in f["reason"]] == []
 
 
 def test_engine_summary_and_simulate_exit_code_follow_the_tolerance(tmp_path: Path) -> None:

@@ -639,7 +639,8 @@ def build_summary(scenario: Scenario, trigger: str, duration: float, speed: floa
         "interrupted": interrupted,
         "logdir": str(logdir),
     }
-    out["failures"] = failures(out, tolerance_m=scenario.tolerance_m)
+    out["failures"] = failures(out, tolerance_m=scenario.tolerance_m,
+                              boundaries=scenario.boundary_names)
     return out
 
 

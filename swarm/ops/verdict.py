@@ -12,8 +12,14 @@ hold
 * ``localized_t``: simulated time of its first camera fix (None: never);
 * ``final_error_m``: its true formation error at the end.
 
-:func:`robot_failures` turns one robot's numbers into failure lines, :func:`failures`
-does every robot of a summary, and :func:`reduction` is the communication reduction
+and the run's ``violations`` (the referee's accounting, docs/SAFETY.md §3): every contact
+onset ``{"t", "a", "b"}`` and the boundary breaches. A contact is a failure whatever the
+final errors are, as in Robotarium's simulator: a robot that touched a sphere, a wall or
+another robot and still ended in its place did not fly safely.
+
+:func:`robot_failures` turns one robot's numbers into failure lines,
+:func:`contact_failures` turns the contacts into one line per robot that touched,
+:func:`failures` does both for a whole summary, and :func:`reduction` is the communication reduction
 computed over the ticks that ran control only (None for a robot that never ran, shown
 as "—"). Pure: no I/O, no clock.
 """
@@ -29,6 +35,7 @@ from swarm.config.scenario import DEFAULT_TOLERANCE_M as _DEFAULT_TOLERANCE_M
 __all__ = [
     "DEFAULT_TOLERANCE_M",
     "MIN_EXECUTED_FRAC",
+    "contact_failures",
     "failures",
     "fmt_reduction",
     "reduction",
@@ -121,11 +128,61 @@ def robot_failures(robot_id: int | str, r: Mapping[str, Any], *, duration_s: flo
     return out
 
 
-def failures(summary: Mapping[str, Any], *, tolerance_m: float = DEFAULT_TOLERANCE_M,
-             min_executed: float = MIN_EXECUTED_FRAC) -> list[dict[str, Any]]:
-    """Every failing robot of a run summary: ``[{"robot": id, "reason": line}, ...]``.
+def _robot_id(name: str) -> int | None:
+    """``"robot12"`` → 12; None for an obstacle or boundary name."""
+    return int(name[5:]) if name.startswith("robot") and name[5:].isdigit() else None
 
-    Robots in the summary's order; one entry per failure line (:func:`robot_failures`).
+
+def contact_failures(violations: Mapping[str, Any],
+                     boundaries: frozenset[str] | set[str] = frozenset()
+                     ) -> list[tuple[int | None, str]]:
+    """The contact failure lines of a run: ``[(robot id, line), ...]``.
+
+    One line per robot that touched anything, at its first contact, with how many onsets
+    it had and what it touched, e.g. ``"robot 1 touched robot 2 at t=2.55 s (1
+    contact)"``; a boundary (a name in ``boundaries``) is called a breach. When the
+    referee's log was full (``contacts_total`` above the logged onsets) a last line with
+    robot None says how many contacts are not itemised. A robot–robot contact gives a line
+    to each of the two robots.
+
+    >>> contact_failures({"contacts_total": 1,
+    ...                   "contacts": [{"t": 2.55, "a": "robot1", "b": "sphere"}]})
+    [(1, 'robot 1 touched sphere at t=2.55 s (1 contact in all: sphere)')]
+    """
+    log = list(violations.get("contacts", []))
+    per_robot: dict[int, list[tuple[float, str]]] = {}
+    for c in log:
+        a, b, t = str(c["a"]), str(c["b"]), float(c["t"])
+        for me, other in ((a, b), (b, a)):
+            rid = _robot_id(me)
+            if rid is not None:
+                shown = f"robot {_robot_id(other)}" if _robot_id(other) is not None else other
+                per_robot.setdefault(rid, []).append((t, shown))
+    out: list[tuple[int | None, str]] = []
+    for rid, hits in per_robot.items():
+        t0, first = min(hits)
+        what = "breached the boundary" if first in boundaries else "touched"
+        others = ", ".join(dict.fromkeys(o for _, o in sorted(hits)))
+        n = len(hits)
+        out.append((rid, f"robot {rid} {what} {first} at t={t0:.2f} s "
+                         f"({n} contact{'s' if n != 1 else ''} in all: {others})"))
+    total = int(violations.get("contacts_total", len(log)))
+    if total > len(log):
+        out.append((None, f"{total - len(log)} more contacts after the {len(log)} logged "
+                          "(the referee's contact log is full)"))
+    return out
+
+
+def failures(summary: Mapping[str, Any], *, tolerance_m: float = DEFAULT_TOLERANCE_M,
+             min_executed: float = MIN_EXECUTED_FRAC,
+             boundaries: frozenset[str] | set[str] = frozenset()) -> list[dict[str, Any]]:
+    """Every failure of a run summary: ``[{"robot": id, "reason": line}, ...]``.
+
+    Robots in the summary's order (:func:`robot_failures`), then the contacts
+    (:func:`contact_failures` on ``summary["violations"]``; ``boundaries`` names the
+    tank's planes). A summary whose referee counted no contacts (``violations`` absent or
+    without ``contacts_total``: physics left no summary) gets a line with robot None,
+    since nobody can say the robots never touched.
     """
     out = []
     duration = float(summary.get("duration_s", 0.0))
@@ -133,4 +190,11 @@ def failures(summary: Mapping[str, Any], *, tolerance_m: float = DEFAULT_TOLERAN
         for line in robot_failures(rid, r, duration_s=duration, tolerance_m=tolerance_m,
                                    min_executed=min_executed):
             out.append({"robot": int(rid) if str(rid).isdigit() else rid, "reason": line})
+    violations = summary.get("violations")
+    if not violations or "contacts_total" not in violations:
+        out.append({"robot": None, "reason": "contacts not counted: the referee (physics) "
+                                             "left no violation accounting"})
+    else:
+        for rid_, line in contact_failures(violations, boundaries):
+            out.append({"robot": rid_, "reason": line})
     return out
