@@ -31,4 +31,6 @@ def register_agent(sub: Subparsers) -> None:
 def register_leader(sub: Subparsers) -> None:
     p = sub.add_parser("leader", help="the virtual leader's process")
     add_process_args(p)
+    p.add_argument("--keepalive", type=non_negative_float, default=0.0, metavar="S",
+                   help="re-publish the last state after S simulated s of silence (0 = off)")
     p.set_defaults(func=lazy("agents.leader"))

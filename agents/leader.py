@@ -2,7 +2,10 @@
 
 It follows the scenario's reference trajectory (:mod:`swarm.control.leader`) and publishes its
 state only when its velocity changes; between two such events its children extrapolate
-it exactly. A queryable answers late joiners with the latest state.
+it exactly. A queryable answers late joiners with the latest state. With ``--keepalive S``
+it re-publishes its last state after S simulated s of silence, as the robots do: on a
+lossy link the state of its last velocity change (the stop) may be lost, and without a
+repeat its children would extrapolate the old velocity for the rest of the run.
 """
 
 from __future__ import annotations
@@ -34,8 +37,10 @@ __all__ = ["LeaderProcess", "main", "run"]
 class LeaderProcess(ProcessShell):
     """The virtual leader's process: :meth:`declare`, :meth:`tick`, :meth:`summary`."""
 
-    def __init__(self, scenario: Scenario, *, ns: str = "default") -> None:
+    def __init__(self, scenario: Scenario, *, ns: str = "default",
+                 keepalive_s: float = 0.0) -> None:
         self.scenario = scenario
+        self.keepalive_s = keepalive_s
         self.ns = ns
         self.lid = scenario.leader.id
         self.leader = LeaderController(scenario.leader.trajectory())
@@ -43,6 +48,9 @@ class LeaderProcess(ProcessShell):
         self.seq = SeqCounter()
         self.latest = LatestState(keys.state_key(ns, self.lid))
         self.sent = 0
+        self.keepalive_msgs = 0   # of sent, the keep-alives
+        self.last_fields: tuple[Any, ...] | None = None
+        self.last_sent_t = 0.0
         self.pub: zenoh.Publisher | None = None
         self.sched: TickSchedule | None = None
 
@@ -55,29 +63,37 @@ class LeaderProcess(ProcessShell):
             keys.alive_key(self.ns, "leader", self.lid)))
 
     def tick(self, t: float) -> None:
-        """Step the trajectory; publish the state at a velocity change."""
+        """Step the trajectory; publish the state at a velocity change, or a keep-alive."""
         d = self.leader.step(t)
-        if not d.publish:
-            return
         assert self.pub is not None
-        payload = RobotState(self.lid, self.seq(), t, tuple(d.p), tuple(d.u), 0.0, 0.0, 0,
-                             self.leader.events).encode()
+        if d.publish:
+            self.last_fields = (t, tuple(d.p), tuple(d.u), 0.0, 0.0, 0, self.leader.events)
+        elif not (self.keepalive_s > 0 and self.last_fields is not None
+                  and t - self.last_sent_t >= self.keepalive_s):
+            return
+        else:
+            self.keepalive_msgs += 1   # the same state (same t, p, u), a new sequence number
+        payload = RobotState(self.lid, self.seq(), *self.last_fields).encode()
         self.pub.put(payload)
         self.latest.set(payload)
         self.sent += 1
+        self.last_sent_t = t
 
     def summary(self, end_t: float) -> dict[str, Any]:
         """The leader's summary (the ``SUMMARY`` line's fields)."""
         return {"ticks": self.leader.ticks, "events": self.leader.events,
-                "state_msgs": self.sent, "missed_ticks": self.missed_ticks}
+                "state_msgs": self.sent, "keepalive_msgs": self.keepalive_msgs,
+                "missed_ticks": self.missed_ticks}
 
 
 def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
          epoch: float | None = None, speed: float | None = None,
-         duration: float | None = None, stop: threading.Event | None = None) -> dict[str, Any]:
+         duration: float | None = None, stop: threading.Event | None = None,
+         keepalive_s: float = 0.0) -> dict[str, Any]:
     """Run the leader until ``duration`` (simulated s) or ``stop``; return its summary."""
     end_t = scenario.duration_s if duration is None else duration
-    return LeaderProcess(scenario, ns=ns).run(conf, end_t, epoch=epoch, speed=speed, stop=stop)
+    leader = LeaderProcess(scenario, ns=ns, keepalive_s=keepalive_s)
+    return leader.run(conf, end_t, epoch=epoch, speed=speed, stop=stop)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -86,6 +102,7 @@ def run(args: argparse.Namespace) -> int:
     stop = threading.Event()
     with handle_stop_signals(stop):
         summary = main(session_config(args), scenario, ns=args.ns, epoch=args.epoch,
-                       speed=args.speed, duration=args.duration, stop=stop)
+                       speed=args.speed, duration=args.duration, stop=stop,
+                       keepalive_s=args.keepalive)
     print(summary_line("leader", scenario.leader.id, summary), flush=True)
     return 0

@@ -40,6 +40,11 @@ class ScenarioError(ConfigError):
         self.problem = problem
         super().__init__(f"{where}: {problem}")
 
+    def __reduce__(self) -> tuple[type[ScenarioError], tuple[str, str]]:
+        """Pickle with both arguments, so an error raised in a worker process (e.g. a
+        benchmark's ProcessPoolExecutor) reaches the parent as itself."""
+        return (type(self), (self.where, self.problem))
+
 
 class GraphError(ConfigError):
     """The formation graph is not a rooted spanning tree, or a gain violates its bound."""

@@ -37,3 +37,16 @@ def test_bad_argument_is_a_one_line_error(argv: list[str], names: str, problem: 
     assert "error" in last, proc.stderr
     assert names in last, last
     assert problem.lower() in last.lower(), last
+
+
+def test_scenario_error_survives_pickling() -> None:
+    """A ScenarioError raised in a process-pool worker reaches the parent with its field
+    and problem. Kills: dropping ``ScenarioError.__reduce__`` (unpickling then calls
+    ``ScenarioError(message)`` and fails, so the pool reports BrokenProcessPool)."""
+    import pickle
+
+    from swarm.errors import ScenarioError
+
+    err = pickle.loads(pickle.dumps(ScenarioError("x.yaml.links[2]", "expected a parent")))
+    assert (err.where, err.problem, str(err)) == (
+        "x.yaml.links[2]", "expected a parent", "x.yaml.links[2]: expected a parent")

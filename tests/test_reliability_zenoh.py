@@ -58,6 +58,9 @@ def test_lossy_state_messages_still_converge(tmp_path: Path, loss: float) -> Non
     assert s["deaths"] == []
     injected = sum(r["injected_loss"] for r in s["robots"].values())
     assert injected > 0
+    # The leader repeats its last state too: at 30 % loss its stop was lost in some runs,
+    # and robot 1 extrapolated the old velocity to 0.95 m off (kills: no leader keep-alive).
+    assert s["leader"]["keepalive_msgs"] > 0
     for rid, r in s["robots"].items():
         assert r["final_error_m"] < 0.1, (rid, r)
         assert r["keepalive_msgs"] > 0

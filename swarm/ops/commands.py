@@ -193,7 +193,8 @@ def register_launch(sub: Subparsers) -> None:
     p.add_argument("--restart-backoff", type=float, default=0.5,
                    help="s before the first restart, doubling after (default 0.5)")
     p.add_argument("--keepalive", type=non_negative_float, default=0.0, metavar="S",
-                   help="robots re-publish their last state after S s of silence (0 = off)")
+                   help="the leader and the robots re-publish their last state after S s of "
+                        "silence (0 = off)")
     p.add_argument("--drop-state", type=probability, default=0.0, metavar="P",
                    help="fault injection: robots drop incoming states with probability P")
     p.add_argument("--secure", nargs="?", const="usrpwd", choices=("usrpwd", "tls"),

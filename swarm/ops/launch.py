@@ -391,7 +391,8 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
         deferred = _start_workers(sup, scenario_arg, scenario, common, run_args,
                                   trigger=trigger, seed=seed, camera_noise=camera_noise,
                                   faults=faults, late_start=late_start or {},
-                                  robot_connect=robot_connect)
+                                  robot_connect=robot_connect,
+                                  leader_args=["--keepalive", repr(keepalive)])
         _start_observers(sup, scenario_arg, common, trigger=trigger, seed=seed,
                          record=record, foxglove=foxglove, dashboard=dashboard,
                          duration=duration)
@@ -481,7 +482,8 @@ _Deferred = list[tuple[float, str, list[str]]]   # (wall time, name, argv), in s
 def _start_workers(sup: Supervisor, scenario_arg: str, scenario: Scenario,
                    common: list[str], run_args: list[str], *, trigger: str, seed: int,
                    camera_noise: bool, faults: list[str], late_start: dict[int, float],
-                   robot_connect: Callable[[int], str] | None = None) -> _Deferred:
+                   robot_connect: Callable[[int], str] | None = None,
+                   leader_args: Sequence[str] = ()) -> _Deferred:
     """Start physics, one camera process per tile, the leader and every robot (each with
     ``common``, the connection, or a robot's own endpoint ``robot_connect(id)``, then
     ``run_args``: speed, duration); return the robots of ``late_start``, not started yet."""
@@ -491,7 +493,7 @@ def _start_workers(sup: Supervisor, scenario_arg: str, scenario: Scenario,
         sup.start(cam.name, ["camera", scenario_arg, *common, *run_args, "--tile",
                              str(cam.index), "--seed", str(seed + 101 * cam.index),
                              *([] if camera_noise else ["--no-noise"])])
-    sup.start("leader", ["leader", scenario_arg, *common, *run_args])
+    sup.start("leader", ["leader", scenario_arg, *common, *run_args, *leader_args])
     deferred: _Deferred = []
     t_started = time.time()
     for r in scenario.robots:
