@@ -11,8 +11,8 @@ engine. Around it, this shell does the I/O of a real robot:
 * neighbours: the last state its parent broadcast (and its children's, which law (14)
   needs in avoidance mode); a late joiner asks the publishers' queryables for them;
 * output: its state **only at an event** (every tick in avoidance mode), an actuation
-  command **only when its control changes**, telemetry on a mode change or every 5 s
-  (swarm/net/telemetry.py), and a liveliness token while it lives.
+  command **only when its control changes**, telemetry on a mode change, on an infeasible
+  safety solve or every 5 s (swarm/net/telemetry.py), and a liveliness token while it lives.
 """
 
 from __future__ import annotations
@@ -358,7 +358,7 @@ class RobotProcess(ProcessShell):
         self.publish_command(t, d, loc.frame_t)
         self.u_prev = np.array(d.u)
         if (p_hat is not None and parent is not None
-                and self.tel_gate.due(t, int(d.avoidance))):
+                and self.tel_gate.due(t, int(d.avoidance), self.ctrl.counters.infeasible)):
             self.publish_telemetry(t, d, p_hat, parent)
 
     # -- output -------------------------------------------------------------------------
@@ -415,7 +415,8 @@ class RobotProcess(ProcessShell):
             p_hat=tuple(p_hat), p_des=tuple(d.p_des),
             kf_std=self.kf.uncertainty if self.kf is not None else 0.0,
             dropped=self.inbox.drops.as_dict(), missed_ticks=self.sched.missed,
-            last_event_t=self.last_event_t).encode())
+            last_event_t=self.last_event_t, safety_interventions=c.interventions,
+            safety_infeasible=c.infeasible).encode())
         self.counts.telemetry_msgs += 1
 
     # -- the process --------------------------------------------------------------------

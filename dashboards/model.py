@@ -18,9 +18,11 @@ keeps what :mod:`dashboards.render` draws:
   falling behind its tick rate (``Telemetry.missed_ticks`` increasing), and the
   violation accounting of docs/SAFETY.md §3: a robot leaving the tank (boundary
   breach), a robot at its actuator limit (its thrusters' speed at ``max_speed``), the
-  clearance falling below the safety margin. (The safety filter's interventions and
-  infeasible solves are in the robots' summaries, not on the wire: telemetry's bytes
-  are frozen, docs/SAFETY.md §3.)
+  clearance falling below the safety margin, and the safety filter's own counts from
+  telemetry version 2 (``Telemetry.safety_interventions`` / ``safety_infeasible``): an
+  infeasible solve (the robot found no safe command and stopped), and the onset of an
+  episode of interventions (the filter changing the command). A robot of an earlier
+  build (telemetry version 1) reports neither: its counts stay unknown, never 0.
 
 Times: ``now`` is the caller's monotonic clock (rates, alert ages); ``t`` is the
 swarm's simulation time, taken from the messages themselves (``Truth.t`` every physics
@@ -93,6 +95,9 @@ class RobotView:
     ticks: int | None = None
     avoidance_ticks: int | None = None
     missed_ticks: int | None = None
+    safety_interventions: int | None = None  # ticks the safety filter changed the command
+    safety_infeasible: int | None = None  # ticks without a safe command (None: v1 robot)
+    filtering: bool = False               # interventions grew at the last telemetry
     state_msgs: int | None = None         # as the robot counts them (telemetry)
     cmd_msgs: int | None = None
     err: float | None = None              # m
@@ -278,7 +283,8 @@ class DashboardModel:
             self._see(msg.p)
 
     def on_telemetry(self, msg: Telemetry, now: float | None = None) -> None:
-        """A robot's diagnostics; alerts when its missed ticks increase."""
+        """A robot's diagnostics; alerts when its missed ticks increase, and on its
+        safety filter's counts (:meth:`_safety`)."""
         self._at(now)
         self._sim(msg.t)
         v = self._view(msg.id)
@@ -286,6 +292,7 @@ class DashboardModel:
             self._alert("warn", f"robot {msg.id} behind its tick rate: "
                                 f"+{msg.missed_ticks - v.missed_ticks} missed ticks "
                                 f"({msg.missed_ticks} in all)")
+        self._safety(v, msg)
         v.telemetry_t = msg.t
         if v.state is None or v.state.t <= msg.t:
             v.mode = msg.mode
@@ -310,6 +317,30 @@ class DashboardModel:
             # ticks executed + skipped since t = 0 (the schedule starts at tick 0)
             self._tick_hz_seen = (msg.ticks + msg.missed_ticks) / msg.t
         self._see(msg.p_des)
+
+    def _safety(self, v: RobotView, msg: Telemetry) -> None:
+        """The safety filter's counts (telemetry version 2; a version-1 one has none).
+
+        An infeasible solve is an error alert each time the count grows (the robot had
+        no safe command and actuated the safest stop; robots send their telemetry at
+        once when it happens, at most 5 Hz); interventions are an info alert at the
+        onset of an episode (the count grew, and had not at the previous telemetry).
+        The first telemetry seen is the baseline, as for missed ticks.
+        """
+        new_i, new_f = msg.safety_interventions, msg.safety_infeasible
+        if new_i is None or new_f is None:
+            return
+        old_i, old_f = v.safety_interventions, v.safety_infeasible
+        if old_f is not None and new_f > old_f:
+            self._alert("error", f"robot {msg.id}: no safe command, stopped (+{new_f - old_f} "
+                                 f"infeasible safety solves, {new_f} in all) at "
+                                 f"t={msg.t:.1f} s")
+        grew = old_i is not None and new_i > old_i
+        if grew and not v.filtering:
+            self._alert("info", f"robot {msg.id}: safety filter intervening "
+                                f"(+{new_i - old_i} ticks, {new_i} in all) at t={msg.t:.1f} s")
+        v.filtering = grew
+        v.safety_interventions, v.safety_infeasible = new_i, new_f
 
     def on_truth(self, msg: Truth, now: float | None = None) -> None:
         """Physics' ground truth: positions, trails, contacts (alert when they grow)."""

@@ -473,6 +473,8 @@ _EXTRA: tuple[_Col, ...] = (
     _Col("Δβ°", 5, _defl(1)),
     _Col("ticks", 6, lambda m, v: _i(v.ticks)),
     _Col("miss", 5, lambda m, v: _i(v.missed_ticks)),
+    _Col("cbf/inf", 9, lambda m, v: _NONE if v.safety_interventions is None
+         else f"{v.safety_interventions}/{v.safety_infeasible}"),
     _Col("avoid", 5, lambda m, v: _i(v.avoidance_ticks)),
     _Col("st/cmd", 9, lambda m, v: _NONE if v.state_msgs is None
          else f"{v.state_msgs}/{v.cmd_msgs}"),
@@ -502,8 +504,9 @@ def robot_table(model: DashboardModel, width: int, max_rows: int | None = None) 
     error; α° β° d m the actual link; Δα° (Δβ°) deflection of the desired link from
     the nominal one; last simulation seconds since the last event; σ mm Kalman
     uncertainty; drop messages the robot dropped; and, wider: ticks, miss (missed
-    ticks), avoid (ticks in avoidance), st/cmd (messages sent), fixes (camera fixes
-    seen here), x m, y m.
+    ticks), cbf/inf (ticks the safety filter changed the command / found no safe one;
+    – for a robot whose telemetry is version 1), avoid (ticks in avoidance), st/cmd
+    (messages sent), fixes (camera fixes seen here), x m, y m.
     """
     cols = _columns(width)
     head = Text(" ".join(_cell(c.header, c.width, c.justify) for c in cols),

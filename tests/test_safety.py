@@ -366,3 +366,66 @@ def test_dashboard_alerts_on_each_violation() -> None:
     assert any("1 new contact" in x and "robot1–robot2" in x for x in texts)
     assert sum("breached the tank's boundary" in x for x in texts) == 1
     assert sum("robot 1 at its actuator limit" in x for x in texts) == 1
+
+
+def test_dashboard_alerts_on_the_filters_counts_from_telemetry_v2() -> None:
+    """Telemetry version 2 carries the filter's counts; the dashboard alerts on every new
+    infeasible solve (error) and at the onset of an episode of interventions (info, not
+    again while the count keeps growing, again after a quiet telemetry); a version-1
+    robot's counts stay unknown (None, no alert, "–" in the table), never 0.
+
+    Kills: the v2 fields not read, infeasible not alerted, interventions alerted at
+    every telemetry (a flood) or never, a v1 telemetry read as zeros.
+    """
+    from dashboards.model import DashboardModel
+    from dashboards.render import robot_table
+    from swarm.net.messages import Telemetry
+
+    m = DashboardModel(load_scenario("paper_pool"))
+    z = (0.0, 0.0, 0.0)
+
+    def tel(rid: int, k: int, counts: tuple[int, int] | None) -> None:
+        extra = {} if counts is None else dict(safety_interventions=counts[0],
+                                               safety_infeasible=counts[1])
+        m.on_telemetry(Telemetry(rid, k, float(k), 0, 20 * k, 1, 0, 1, 1, 1, 0.0,
+                                 (0.0, 0.0, 0.8), (0.0, 0.0, 0.8), z, z, 0.0, **extra),
+                       now=float(k))
+
+    for k, counts in enumerate([(0, 0), (5, 0), (9, 0), (9, 0), (12, 0), (12, 1),
+                                (12, 3)], start=1):
+        tel(1, k, counts)
+        tel(2, k, None)
+    texts = [a.text for a in m.alert_log]
+    onsets = [x for x in texts if "safety filter intervening" in x]
+    assert onsets == ["robot 1: safety filter intervening (+5 ticks, 5 in all) at t=2.0 s",
+                      "robot 1: safety filter intervening (+3 ticks, 12 in all) at t=5.0 s"]
+    infeasible = [a for a in m.alert_log if "no safe command" in a.text]
+    assert [a.level for a in infeasible] == ["error", "error"]
+    assert "+1 infeasible safety solves, 1 in all" in infeasible[0].text
+    assert "+2 infeasible safety solves, 3 in all" in infeasible[1].text
+    assert not any("robot 2" in x for x in texts)
+    assert m.robots[2].safety_interventions is None and m.robots[2].safety_infeasible is None
+    rows = robot_table(m, 140)
+    col = rows[0].plain.index("cbf/inf")
+    cells = {r.plain.split()[0]: r.plain[col - 2: col + 7].strip() for r in rows[1:]}
+    assert cells["1"] == "12/3" and cells["2"] == "–"
+
+
+def test_telemetry_goes_out_at_once_on_an_infeasible_solve() -> None:
+    """A new infeasible solve makes the telemetry due (so the dashboard's alert is not a
+    heartbeat late), bounded by the minimum gap like a mode change.
+
+    Kills: infeasible ignored by the gate (alert up to 5 s late), sent every tick while
+    the count grows (no rate bound), sent without a new one.
+    """
+    from swarm.net.telemetry import TelemetryGate
+
+    g = TelemetryGate(heartbeat_s=5.0, min_gap_s=0.2)
+    assert g.due(0.0, 0, 0) is True
+    assert not any(g.due(k * 0.05, 0, 0) for k in range(1, 40))   # 2 s quiet
+    assert g.due(2.0, 0, 1) is True                               # at once
+    sent = [2.0] + [k * 0.05 for k in range(41, 60) if g.due(k * 0.05, 0, k)]  # grows
+    gaps = np.diff(sent)                                                   # every tick
+    assert len(gaps) == 4 and gaps.min() >= 0.2 - 1e-9 and gaps.max() <= 0.25 + 1e-9
+    later = [k for k in range(60, 100) if g.due(k * 0.05, 0, 59)]
+    assert len(later) == 1                  # the last solve's telemetry, then quiet

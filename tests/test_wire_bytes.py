@@ -15,9 +15,11 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import msgspec
 import numpy as np
 import pytest
 
+from swarm.errors import MessageError
 from swarm.net import messages as m
 
 FIXTURES = Path(__file__).parent / "data" / "wire_v1.json"
@@ -88,11 +90,85 @@ def test_encode_is_byte_identical_to_the_old_encoder(name):
     assert m.decode(old, type(msg).KIND) == msg
 
 
-if __name__ == "__main__":  # pragma: no cover
-    write_fixtures()
-
-
 OLD_BAG = Path(__file__).parent / "data" / "paper_sim_v1.bag"
+
+FIXTURES_V2 = Path(__file__).parent / "data" / "wire_v2.json"
+
+
+def v2_messages() -> dict[str, m.Message]:
+    """Telemetry of schema version 2 (the safety filter's counters added, issue 12)."""
+    base = fixed_messages()
+    return {
+        "telemetry_v2": msgspec.structs.replace(base["telemetry"], safety_interventions=41,
+                                                safety_infeasible=2),
+        "telemetry_v2_zero": msgspec.structs.replace(base["telemetry_defaults"],
+                                                     safety_interventions=0,
+                                                     safety_infeasible=0),
+        "telemetry_v2_big": msgspec.structs.replace(base["telemetry"],
+                                                    safety_interventions=2**40,
+                                                    safety_infeasible=70000),
+    }
+
+
+def write_fixtures_v2() -> None:  # pragma: no cover - run once, when version 2 was made
+    FIXTURES_V2.write_text(json.dumps({name: msg.encode().hex()
+                                       for name, msg in v2_messages().items()}, indent=1)
+                           + "\n")
+
+
+@pytest.mark.parametrize("name", sorted(v2_messages()))
+def test_telemetry_v2_bytes_are_frozen(name):
+    """Version 2's bytes are frozen too (``tests/data/wire_v2.json``), and are the plain
+    msgpack map ``{"v": 2, "k", <v1 fields>, safety_interventions, safety_infeasible}``
+    that msgpack-python writes for the same ordered map.
+
+    Kills: the new fields put anywhere but last, written as floats or in a wider int,
+    the version byte left at 1, the v1 prefix used for a v2 message.
+    """
+    import msgpack
+
+    msg = v2_messages()[name]
+    data = msg.encode()
+    assert data == bytes.fromhex(json.loads(FIXTURES_V2.read_text())[name])
+    plain = {"v": 2, "k": "telemetry",
+             **{f: getattr(msg, f) for f in msg.__struct_fields__}}
+    plain["dropped"] = dict(plain["dropped"])
+    assert data == msgpack.packb(plain)
+    back = m.decode(data, "telemetry")
+    assert back == msg and back.safety_interventions == msg.safety_interventions
+
+
+def test_telemetry_v1_is_still_read_with_the_counters_absent():
+    """A version-1 telemetry (frozen bytes of the previous build) decodes with both
+    counters None, not 0 (not reported), and re-encodes to its version-1 bytes; a
+    version-1 map that carries the new fields, or a version-2 one without them, is
+    refused; so are a nil counter in version 2 and one counter without the other.
+
+    Kills: v1 rejected after the bump, v1 decoded as zeros (a dashboard would show "no
+    interventions" for a robot that does not report them), v2 accepted without its
+    fields, v2 for a kind still at version 1.
+    """
+    import msgpack
+
+    old = bytes.fromhex(_fixtures()["telemetry"])
+    msg = m.decode(old, "telemetry")
+    assert msg.safety_interventions is None and msg.safety_infeasible is None
+    assert msg.encode() == old and msgpack.unpackb(old)["v"] == 1
+    raw = msgpack.unpackb(old)
+    with pytest.raises(MessageError, match="missing fields"):
+        m.decode(msgpack.packb({**raw, "v": 2}))
+    v2 = msgpack.unpackb(v2_messages()["telemetry_v2"].encode())
+    with pytest.raises(MessageError, match="unexpected fields"):
+        m.decode(msgpack.packb({**v2, "v": 1}))
+    with pytest.raises(MessageError, match="safety_infeasible: expected an int"):
+        m.decode(msgpack.packb({**v2, "safety_infeasible": None}))
+    with pytest.raises(MessageError, match="safety_interventions"):
+        m.decode(msgpack.packb({**v2, "safety_interventions": -1}))
+    state = msgpack.unpackb(bytes.fromhex(_fixtures()["state"]))
+    with pytest.raises(MessageError, match="state: unsupported schema version 2"):
+        m.decode(msgpack.packb({**state, "v": 2}))
+    with pytest.raises(MessageError, match="both safety counters or neither"):
+        msgspec.structs.replace(msg, safety_interventions=1)
 
 
 def test_an_old_recording_decodes_and_re_encodes_to_its_bytes():
@@ -114,3 +190,7 @@ def test_an_old_recording_decodes_and_re_encodes_to_its_bytes():
         assert msg.encode() == payload
         kinds[msg.KIND] = kinds.get(msg.KIND, 0) + 1
     assert kinds["truth"] == 100 and kinds["state"] >= 3 and kinds["telemetry"] >= 3
+
+
+if __name__ == "__main__":  # pragma: no cover
+    write_fixtures_v2()  # write_fixtures() only with the old (pre-msgspec) encoder

@@ -1,7 +1,8 @@
 """The versioned msgpack wire schemas of the swarm, defined once.
 
 Every message is a msgpack map carrying the schema version ``"v"``
-(:data:`SCHEMA_VERSION`) and its kind ``"k"``, then the fields of one of the frozen
+(:data:`SCHEMA_VERSION`, 1, for every kind but ``telemetry``, which is at 2) and its
+kind ``"k"``, then the fields of one of the frozen
 ``msgspec.Struct`` classes below, under their attribute names:
 
 =========== ========= ================================================================
@@ -14,7 +15,9 @@ Truth       truth     seq, t, ids[int], p[(3)], v[(3)] (wire name ``"vel"``: ``"
                       the version), contacts, min_clearance
 Telemetry   telemetry id, seq, t, mode, ticks, events, avoidance_ticks, updates,
                       state_msgs, cmd_msgs, err, link(3), link_d(3), p_hat(3), p_des(3),
-                      kf_std, dropped{str: int}, missed_ticks, last_event_t
+                      kf_std, dropped{str: int}, missed_ticks, last_event_t,
+                      safety_interventions, safety_infeasible (version 2; version 1
+                      without the last two is read too: :class:`Telemetry`)
 ClockInfo   clock     epoch, speed
 =========== ========= ================================================================
 
@@ -77,9 +80,9 @@ Encoding is 3–6× faster, decoding 1.4–3.5×, constructing a large message 1
 constructing a small one is 2.5× slower (about 3 µs more), because msgspec's
 ``__init__`` does not validate and ``__post_init__`` converts the values once more
 through the schema, where the old code had a one-expression check for already-valid
-floats. At the rates messages are built
-(a state per event, telemetry at 5 Hz, a truth per physics step) this is noise; the
-physics process, which builds and sends the largest messages, got faster.
+floats. At the rates messages are built (a state per event, telemetry on a mode change
+and every 5 s, a truth per physics step) this is noise; the physics process, which
+builds and sends the largest messages, got faster.
 """
 
 from __future__ import annotations
@@ -108,6 +111,7 @@ __all__ = [
     "SCHEMA_VERSION",
     "T_MAX",
     "VEL_MAX",
+    "VERSIONS",
     "CameraFix",
     "ClockInfo",
     "Command",
@@ -119,7 +123,10 @@ __all__ = [
 ]
 
 SCHEMA_VERSION = 1
-"""Value of the ``"v"`` field this build writes and the only one it reads."""
+"""Value of the ``"v"`` field this build writes for every kind but ``telemetry``."""
+
+VERSIONS = (1, 2)
+"""Schema versions this build reads (``telemetry``: 1 and 2, every other kind: 1)."""
 
 MAX_PAYLOAD = 16 * 1024  # bytes
 """Largest payload :func:`decode` accepts and :meth:`encode` produces (16 KiB)."""
@@ -218,9 +225,14 @@ class _Message(msgspec.Struct, frozen=True, tag_field="k", forbid_unknown_fields
     """Common behaviour: validation on construction, :meth:`encode`."""
 
     KIND: ClassVar[str]
+    VERSION: ClassVar[int] = SCHEMA_VERSION  # the schema version this build writes
+    ADDED: ClassVar[tuple[str, ...]] = ()  # fields VERSION added to version 1 (last ones)
     _PREFIX: ClassVar[bytes]  # map header (fields + 2) and the "v" entry
+    _PREFIX_V1: ClassVar[bytes]  # the same for version 1 (without ADDED)
     _SKIP: ClassVar[int]  # bytes of msgspec's own map header (fields + 1)
+    _NIL_TAIL: ClassVar[bytes]  # msgspec's encoding of the ADDED fields, all None
     _WIRESET: ClassVar[frozenset[str]]  # keys of the wire map but "v"
+    _WIRESETS: ClassVar[Mapping[int, frozenset[str]]]  # the same per version read
 
     def __post_init__(self) -> None:
         if getattr(_local, "trusted", False):
@@ -258,7 +270,13 @@ class _Message(msgspec.Struct, frozen=True, tag_field="k", forbid_unknown_fields
             a list).
         """
         # msgspec writes {"k", <fields>}; the map gets one more entry, "v", in front.
-        data = self._PREFIX + _ENCODER.encode(self)[self._SKIP:]
+        body = _ENCODER.encode(self)[self._SKIP:]
+        if self.ADDED and body.endswith(self._NIL_TAIL):
+            # the fields of VERSION absent (a message decoded from a version-1 peer):
+            # the version-1 bytes, so that it re-encodes to what was received
+            data = self._PREFIX_V1 + body[: len(body) - len(self._NIL_TAIL)]
+        else:
+            data = self._PREFIX + body
         if len(data) > MAX_PAYLOAD:
             raise MessageError(
                 f"{self.KIND}: encoded size {len(data)} bytes exceeds MAX_PAYLOAD={MAX_PAYLOAD}"
@@ -272,10 +290,18 @@ def _finish(cls: type[_Message]) -> None:
     names = cls.__struct_encode_fields__
     if not isinstance(tag, str) or {"v", "k"} & set(names):  # pragma: no cover
         raise RuntimeError(f"{cls.__name__}: needs a tag, and no wire name v / k: {names}")
+    added = cls.ADDED
+    if (cls.VERSION not in VERSIONS or (cls.VERSION > 1) != bool(added)
+            or names[len(names) - len(added):] != added):  # pragma: no cover
+        raise RuntimeError(f"{cls.__name__}: version {cls.VERSION} must add its last "
+                           f"fields: {added}")
     cls.KIND = tag
-    cls._PREFIX = _map_header(len(names) + 2) + b"\xa1v" + bytes([SCHEMA_VERSION])
+    cls._PREFIX = _map_header(len(names) + 2) + b"\xa1v" + bytes([cls.VERSION])
+    cls._PREFIX_V1 = _map_header(len(names) - len(added) + 2) + b"\xa1v" + bytes([1])
     cls._SKIP = len(_map_header(len(names) + 1))
+    cls._NIL_TAIL = b"".join(_ENCODER.encode(f) + b"\xc0" for f in added)
     cls._WIRESET = frozenset(names) | {"k"}
+    cls._WIRESETS = MappingProxyType({1: cls._WIRESET - set(added), cls.VERSION: cls._WIRESET})
 
 
 def _map_header(n: int) -> bytes:
@@ -489,7 +515,17 @@ class Truth(_Message, frozen=True, tag="truth"):
 
 
 class Telemetry(_Message, frozen=True, tag="telemetry"):
-    """A robot's low-rate diagnostics (5 Hz).
+    """A robot's low-rate diagnostics: on a mode change, on a new infeasible solve and
+    every 5 s (:mod:`swarm.net.telemetry`). Schema version 2.
+
+    Version 2 adds the safety filter's counters (``safety_interventions``,
+    ``safety_infeasible``, docs/SAFETY.md §3) as the last two fields. A version-1
+    telemetry (a robot of an earlier build, a recording made before) is still accepted:
+    it decodes with both fields ``None`` (not reported, which is not 0) and re-encodes
+    to its version-1 bytes; a message built without them is written as version 1. A
+    version-2 one carries both, as integers (``nil`` there is rejected). Builds before
+    version 2 drop a version-2 telemetry as ``telemetry.invalid`` (unsupported
+    version); every other kind is unchanged, at version 1.
 
     Attributes
     ----------
@@ -522,7 +558,14 @@ class Telemetry(_Message, frozen=True, tag="telemetry"):
         Control ticks that started late.
     last_event_t : float
         Simulation time (s) of the last communication event.
+    safety_interventions, safety_infeasible : int or None
+        Ticks since start at which the safety filter changed the command, and those at
+        which no safe command existed (the safest stop was actuated); both None in a
+        version-1 message, both integers in a version-2 one.
     """
+
+    VERSION: ClassVar[int] = 2
+    ADDED: ClassVar[tuple[str, ...]] = ("safety_interventions", "safety_infeasible")
 
     id: Id
     seq: Count
@@ -544,8 +587,13 @@ class Telemetry(_Message, frozen=True, tag="telemetry"):
         msgspec.field(default_factory=dict))
     missed_ticks: Count = 0
     last_event_t: Time = 0.0
+    safety_interventions: Count | None = None
+    safety_infeasible: Count | None = None
 
     def _check_more(self) -> None:
+        if (self.safety_interventions is None) != (self.safety_infeasible is None):
+            raise MessageError("telemetry.safety_infeasible: expected both safety counters "
+                               "or neither (version 1), got one")
         for attr in ("link", "link_d"):
             d = getattr(self, attr)[2]
             if d < 0.0:
@@ -609,10 +657,10 @@ def decode(payload: Any, expected_kind: str | None = None) -> Message:
     --------
     >>> decode(ClockInfo(epoch=1.7e9, speed=2.0).encode())
     ClockInfo(epoch=1700000000.0, speed=2.0)
-    >>> decode(b"\\x81\\xa1v\\x02")
+    >>> decode(b"\\x81\\xa1v\\x03")
     Traceback (most recent call last):
     ...
-    swarm.errors.MessageError: unsupported schema version 2 (expected 1)
+    swarm.errors.MessageError: unsupported schema version 3 (expected 1 or 2)
     """
     if expected_kind is not None and expected_kind not in KINDS:
         raise MessageError(f"expected_kind: expected one of {sorted(KINDS)}, got {expected_kind!r}")
@@ -638,18 +686,28 @@ def decode(payload: Any, expected_kind: str | None = None) -> Message:
     if type(obj) is not dict:
         raise MessageError(f"expected a msgpack map, got {_tname(obj)}")
     version = obj.pop("v", None)
-    if type(version) is not int or version != SCHEMA_VERSION:
-        raise MessageError(f"unsupported schema version {version!r} (expected {SCHEMA_VERSION})")
+    if type(version) is not int or version not in VERSIONS:
+        raise MessageError(f"unsupported schema version {version!r} (expected "
+                           f"{' or '.join(map(str, VERSIONS))})")
     kind = obj.get("k")
     cls = KINDS.get(kind) if type(kind) is str else None
     if cls is None:
         raise MessageError(f"unknown kind {kind!r} (expected one of {sorted(KINDS)})")
     if expected_kind is not None and kind != expected_kind:
         raise MessageError(f"expected kind {expected_kind!r}, got {kind!r}")
-    if obj.keys() != cls._WIRESET:  # every field present (defaults are not used on the wire)
-        missing = sorted(cls._WIRESET - obj.keys())
-        extra = sorted(map(repr, obj.keys() - cls._WIRESET))
+    wireset = cls._WIRESETS.get(version)
+    if wireset is None:
+        raise MessageError(f"{kind}: unsupported schema version {version} (expected "
+                           f"{' or '.join(map(str, sorted(cls._WIRESETS)))})")
+    if obj.keys() != wireset:  # every field present (defaults are not used on the wire)
+        missing = sorted(wireset - obj.keys())
+        extra = sorted(map(repr, obj.keys() - wireset))
         raise MessageError(f"{kind}: missing fields {missing}, unexpected fields {extra}")
+    if version > 1:
+        for name in cls.ADDED:  # present in this version: a value, not "not reported"
+            if obj[name] is None:
+                raise MessageError(f"{kind}.{name}: expected an int (version {version}), "
+                                   f"got NoneType")
     try:
         return _convert(cls, obj)
     except MessageError:

@@ -9,6 +9,9 @@ an event trigger (about 70–80 %); at 1 Hz it still was under the predictive tr
 * when the robot's mode changes (cruise ↔ avoidance), but never twice within
   ``min_gap_s`` (a robot flickering at an obstacle's edge does not flood the link: the
   change is sent when the gap has passed);
+* when the robot's safety filter found no safe command (its infeasible count grew,
+  docs/SAFETY.md §3), with the same ``min_gap_s`` bound (at most 5 Hz), so the
+  dashboard's alert is not up to a heartbeat late;
 * otherwise every ``heartbeat_s`` (5 s, 0.2 Hz, by default), so every column of the
   dashboard is at most that old (its mode column follows the states, which are sent at
   every event, and the pool view the ground truth).
@@ -56,15 +59,19 @@ class TelemetryGate:
         self.min_gap_s = min_gap_s
         self.t_last = -math.inf
         self.mode: int | None = None
+        self.infeasible: int | None = None
         self.pending = False
         self.sent = 0
 
-    def due(self, t: float, mode: int) -> bool:
-        """True when the telemetry of time ``t`` (robot in ``mode``) must go out; if so,
-        it counts as sent."""
+    def due(self, t: float, mode: int, infeasible: int = 0) -> bool:
+        """True when the telemetry of time ``t`` (robot in ``mode``, ``infeasible``
+        safety-filter solves so far) must go out; if so, it counts as sent."""
         if self.mode is not None and mode != self.mode:
             self.pending = True
+        if self.infeasible is not None and infeasible > self.infeasible:
+            self.pending = True
         self.mode = mode
+        self.infeasible = infeasible
         since = t - self.t_last
         if since >= self.heartbeat_s or (self.pending and since >= self.min_gap_s):
             self.t_last = t
