@@ -473,7 +473,7 @@ _EXTRA: tuple[_Col, ...] = (
     _Col("Δβ°", 5, _defl(1)),
     _Col("ticks", 6, lambda m, v: _i(v.ticks)),
     _Col("miss", 5, lambda m, v: _i(v.missed_ticks)),
-    _Col("cbf/inf", 9, lambda m, v: _NONE if v.safety_interventions is None
+    _Col("cbf/inf", 7, lambda m, v: _NONE if v.safety_interventions is None
          else f"{v.safety_interventions}/{v.safety_infeasible}"),
     _Col("avoid", 5, lambda m, v: _i(v.avoidance_ticks)),
     _Col("st/cmd", 9, lambda m, v: _NONE if v.state_msgs is None

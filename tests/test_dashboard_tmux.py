@@ -137,7 +137,7 @@ def _parts(screen: list[str]) -> dict[str, list[str]]:
 
 
 TABLE_HEADER = ["id", "mode", "ev", "upd", "red", "err", "m", "α°", "β°", "d", "m", "Δα°",
-                "last", "σ", "mm", "drop", "Δβ°", "ticks", "miss", "avoid"]
+                "last", "σ", "mm", "drop", "Δβ°", "ticks", "miss", "cbf/inf"]
 """The robot table's header at 100 columns, split on spaces (docs/DASHBOARD.md)."""
 
 

@@ -407,7 +407,7 @@ def test_dashboard_alerts_on_the_filters_counts_from_telemetry_v2() -> None:
     assert m.robots[2].safety_interventions is None and m.robots[2].safety_infeasible is None
     rows = robot_table(m, 140)
     col = rows[0].plain.index("cbf/inf")
-    cells = {r.plain.split()[0]: r.plain[col - 2: col + 7].strip() for r in rows[1:]}
+    cells = {r.plain.split()[0]: r.plain[col: col + 7].strip() for r in rows[1:]}
     assert cells["1"] == "12/3" and cells["2"] == "–"
 
 

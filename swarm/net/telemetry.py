@@ -3,7 +3,8 @@
 Telemetry (mode, counters, link error and angles, Kalman σ, drops) feeds the dashboard
 and recordings; no robot reads it. At a fixed 5 Hz it was most of a robot's bytes under
 an event trigger (about 70–80 %); at 1 Hz it still was under the predictive trigger
-(a telemetry message is ~330 B, 2.4 times a state), so it now goes out
+(a telemetry message is ~330 B, 2.4 times a state; ~375 B since version 2 added the
+safety filter's two counters), so it now goes out
 
 * at the first opportunity (the dashboard learns of the robot at once);
 * when the robot's mode changes (cruise ↔ avoidance), but never twice within
