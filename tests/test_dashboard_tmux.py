@@ -246,6 +246,11 @@ def test_dashboard_in_tmux_follows_a_launched_swarm(procs, tmp_path):
                 sent = recent[ticks]
                 assert int(row[2]) == sent.events and row[5] == f"{sent.err:.3f}", (
                     rid, row, sent)
+                # telemetry version 2: the robot fills its safety filter's counts, and
+                # the table's cbf/inf column shows them (kills: a robot still sending v1)
+                assert isinstance(sent.safety_interventions, int), sent
+                assert row[16] == f"{sent.safety_interventions}/{sent.safety_infeasible}", (
+                    rid, row, sent)
     finally:
         tmux("kill-session", "-t", session)
         tmux("kill-server")
