@@ -34,9 +34,15 @@ recording):
 
 - the ``"v"`` entry. msgspec writes the tag first (``{"k", <fields>}``); the old maps
   start with ``"v"``, so :meth:`encode` swaps msgspec's map header for one with one more
-  entry followed by ``"v": 1``. :func:`decode` reads the map untyped, checks and removes
-  ``"v"``, checks the kind and that every field is present (no defaults on the wire),
-  then converts it with ``msgspec.convert``.
+  entry followed by ``"v": <the class's VERSION>``. :func:`decode` reads the map
+  untyped, checks and removes ``"v"``, checks the kind, that it reads that version of
+  it, and that every field of that version is present (no defaults on the wire), then
+  converts it with ``msgspec.convert``.
+- versions. A kind whose schema grew (only :class:`Telemetry`, at version 2) declares
+  ``VERSION`` and the fields it ``ADDED`` (the last ones, defaulting to None). A
+  message whose added fields are all None is written as version 1 (the bytes an
+  earlier build wrote), and version 1 is still read (the added fields None); a
+  version-2 map must carry them with values.
 - validation on construction. A Struct's ``__init__`` does not check types; the
   ``__post_init__`` hook converts the arguments through the same schema (numpy arrays
   and scalars become tuples and Python numbers first), so a sender cannot build (or
