@@ -137,7 +137,7 @@ def _parts(screen: list[str]) -> dict[str, list[str]]:
 
 
 TABLE_HEADER = ["id", "mode", "ev", "upd", "red", "err", "m", "α°", "β°", "d", "m", "Δα°",
-                "last", "σ", "mm", "drop", "Δβ°", "ticks", "miss", "avoid"]
+                "last", "σ", "mm", "drop", "Δβ°", "ticks", "miss", "cbf/inf"]
 """The robot table's header at 100 columns, split on spaces (docs/DASHBOARD.md)."""
 
 
@@ -245,6 +245,11 @@ def test_dashboard_in_tmux_follows_a_launched_swarm(procs, tmp_path):
                 assert ticks in recent, (rid, row, sorted(recent))
                 sent = recent[ticks]
                 assert int(row[2]) == sent.events and row[5] == f"{sent.err:.3f}", (
+                    rid, row, sent)
+                # telemetry version 2: the robot fills its safety filter's counts, and
+                # the table's cbf/inf column shows them (kills: a robot still sending v1)
+                assert isinstance(sent.safety_interventions, int), sent
+                assert row[16] == f"{sent.safety_interventions}/{sent.safety_infeasible}", (
                     rid, row, sent)
     finally:
         tmux("kill-session", "-t", session)
