@@ -53,7 +53,7 @@ __all__ = ["ENGINE_NS", "TELEMETRY_HZ", "write_engine_recording"]
 ENGINE_NS = "sim"
 """Namespace of every key of an engine recording."""
 
-TELEMETRY_HZ = 5.0  # Hz, as the robot processes publish it
+TELEMETRY_HZ = 5.0  # Hz: denser than the processes' telemetry (docs/RECORDING.md), for plots
 
 
 def _scenario_text(scenario: Scenario) -> str | None:
