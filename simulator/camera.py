@@ -17,6 +17,14 @@ carries an ArUco marker whose id is the robot id; one frame is
    plus the view centre;
 5. **depth**: the robot's pressure sensor, ``z = z_true + N(0, depth_std_m)``.
 
+A tracking camera (:meth:`CameraModel.observe_tracked`, what the camera process runs)
+does the same render, degrade and detect steps on small *windows* only: one square of
+:attr:`CameraModel.window_px` pixels around each robot's position predicted from its
+own last two fixes (constant velocity), as a real tracker does. A robot not found in its
+window (or without a track yet: first frame, just handed over from another tile) is
+searched for in the whole tile image, which is rendered and detected as by
+:meth:`CameraModel.observe`; those searches and the fixes they give are counted.
+
 Frames
 ------
 *World*: metres, x right, y up (as seen from above), z up. *View-local*: world xy minus
@@ -44,6 +52,10 @@ from swarm.config.camera import CameraSpec
 
 __all__ = [
     "DICTIONARIES",
+    "RESEARCH_AFTER_S",
+    "RESEARCH_MUST_S",
+    "TRACK_MAX_AGE_S",
+    "WINDOW_MARGIN_M",
     "CalibrationError",
     "CameraModel",
     "Fix",
@@ -64,6 +76,17 @@ DICTIONARIES: tuple[tuple[str, int], ...] = (
 _CELLS = 6  # cells across a 4x4 marker: 4 data + 2 border (black)
 _QUIET_CELLS = 1  # white quiet border around the marker, in cells
 _MIN_BOARD_MARKERS = 4  # fewer detected reference markers than this: no calibration
+#: Slack around a robot's predicted marker in its window, m (prediction error, plus what
+#: a robot at its top speed moves between two frames: the camera process widens it so).
+WINDOW_MARGIN_M = 0.06
+#: A track older than this (s since the robot's last fix) predicts nothing: full search.
+TRACK_MAX_AGE_S = 0.5
+#: Robots without a track (never found, or missed by the last full-tile search too: a
+#: marker clipped at the view's edge, an occluded one) are searched for by a full-tile
+#: scan at most this often, s, so that they do not cost a full frame each time ...
+RESEARCH_AFTER_S = 1.0
+#: ... and this often if the camera must report one of them.
+RESEARCH_MUST_S = 0.5
 
 
 class CalibrationError(RuntimeError):
@@ -210,6 +233,12 @@ class CameraModel:
     rng : numpy.random.Generator
     frames, dropped : int
         Frames observed, and detections dropped on purpose (``miss_prob``).
+    window_fixes, window_misses, full_searches, fallback_fixes : int
+        Of :meth:`observe_tracked`: robots found in their predicted window, tracked
+        robots not found there, frames that needed a full-tile search, and robots that
+        search found.
+    window_px : int or None
+        Side of a tracking window, px (set by the first :meth:`observe_tracked`).
     last_image : numpy.ndarray or None
         The last degraded frame :meth:`observe` detected on (uint8, (height, width)).
     """
@@ -232,6 +261,18 @@ class CameraModel:
         self._centred = not spec.follow  # a following view centres on its first frame
         self.frames = 0
         self.dropped = 0
+        self.window_fixes = 0
+        self.window_misses = 0
+        self.full_searches = 0
+        self.fallback_fixes = 0
+        self.window_px: int | None = None
+        self._window_margin: float | None = None
+        self._window_detector: cv2.aruco.ArucoDetector | None = None
+        self._window_longest = math.nan
+        # track of a robot: (time of its last fix, its world xy, its xy velocity)
+        self._tracks: dict[int, tuple[float, np.ndarray, np.ndarray]] = {}
+        self._must: set[int] = set()   # the last frame's robots to report
+        self._scan_at = self._scan_must_at = -math.inf   # next full-tile scans, s
         self.last_image: np.ndarray | None = None
         # Marker texture: one texel per cell fraction so that bilinear sampling of it
         # at the frame's scale neither blurs nor aliases much.
@@ -240,8 +281,12 @@ class CameraModel:
         self._background_key: tuple[float, float] | None = None
         self._background = np.empty((self.height, self.width), dtype=np.uint8)
 
-    def _detector_parameters(self) -> cv2.aruco.DetectorParameters:
+    def _detector_parameters(self, longest_px: float | None = None
+                             ) -> cv2.aruco.DetectorParameters:
         """ArUco detector tuned to the markers' known apparent size (as on a real rig).
+
+        ``longest_px``: the longest side of the images it will see (default: the frame's;
+        a tracking window's is smaller), since OpenCV gives perimeters relative to it.
 
         One adaptive-threshold window of about two marker cells instead of OpenCV's
         three (3, 13, 23 px), and marker perimeters limited to 0.5 .. 2 times the
@@ -251,7 +296,7 @@ class CameraModel:
         cell_px = self.spec.marker_m * self.spec.px_per_m / _CELLS
         window = max(3, 2 * round(1.1 * cell_px) + 1)  # odd, ~2.2 cells, px
         perimeter = 4.0 * self.spec.marker_m * self.spec.px_per_m  # px
-        longest = float(max(self.spec.image_size))
+        longest = float(max(self.spec.image_size) if longest_px is None else longest_px)
         params = cv2.aruco.DetectorParameters()
         params.adaptiveThreshWinSizeMin = window
         params.adaptiveThreshWinSizeMax = window
@@ -376,17 +421,22 @@ class CameraModel:
             self._draw(image, marker_id, local)
         return image
 
-    def _draw(self, image: np.ndarray, marker_id: int, local: np.ndarray) -> None:
-        """Warp one marker (view-local centre `local`, m) into `image`, in place."""
+    def _draw(self, image: np.ndarray, marker_id: int, local: np.ndarray,
+              origin: tuple[int, int] = (0, 0)) -> None:
+        """Warp one marker (view-local centre `local`, m) into `image`, in place.
+
+        `image` is the frame's part whose top-left pixel is ``origin`` ``(u, v)`` (the
+        whole frame by default, a tracking window otherwise).
+        """
         tex = self._texture(marker_id)
-        M = self.H_true @ self._marker_quad(local)  # texel -> pixel
+        M = _translation(-origin[0], -origin[1]) @ self.H_true @ self._marker_quad(local)
         n = tex.shape[0]
         corners = _apply(M, np.array([[-0.5, -0.5], [n - 0.5, -0.5],
                                       [n - 0.5, n - 0.5], [-0.5, n - 0.5]]))
         u0 = max(int(math.floor(corners[:, 0].min())), 0)
         v0 = max(int(math.floor(corners[:, 1].min())), 0)
-        u1 = min(int(math.ceil(corners[:, 0].max())) + 1, self.width)
-        v1 = min(int(math.ceil(corners[:, 1].max())) + 1, self.height)
+        u1 = min(int(math.ceil(corners[:, 0].max())) + 1, image.shape[1])
+        v1 = min(int(math.ceil(corners[:, 1].max())) + 1, image.shape[0])
         if u1 <= u0 or v1 <= v0:
             return  # outside the view
         roi = np.ascontiguousarray(image[v0:v1, u0:u1])
@@ -578,11 +628,25 @@ class CameraModel:
         A following view first centres on the swarm's xy centroid, then re-centres
         on it whenever it drifts more than ``recenter_m`` from the view centre.
         """
+        truth = self._truth(positions)
+        center = self._view_for(truth)
+        image = self.render({i: p[:2] for i, p in truth.items()}, center)
+        image = self.degrade(image, self.rng)
+        self.last_image = image
+        self.frames += 1
+        return self._fixes(self.detect(image), truth, center)
+
+    def _truth(self, positions: Mapping[int, np.ndarray]) -> dict[int, np.ndarray]:
+        """Validated true positions by id; calibrates on the first frame."""
         truth = {int(i): _xyz(p, f"positions[{i}]") for i, p in positions.items()}
         for marker_id in truth:
             self._check_id(marker_id)
         if self.H is None:
             self.calibrate()
+        return truth
+
+    def _view_for(self, truth: Mapping[int, np.ndarray]) -> np.ndarray:
+        """The frame's view centre (a following view re-centres first); a copy."""
         if self.spec.follow and truth:
             centroid = np.mean([p[:2] for p in truth.values()], axis=0)
             if not self._centred or np.linalg.norm(centroid - self.view_center) > (
@@ -590,14 +654,14 @@ class CameraModel:
             ):
                 self.view_center = centroid
                 self._centred = True
-        center = self.view_center.copy()
-        image = self.render({i: p[:2] for i, p in truth.items()}, center)
-        image = self.degrade(image, self.rng)
-        self.last_image = image
-        self.frames += 1
+        return self.view_center.copy()
+
+    def _fixes(self, detected: Mapping[int, np.ndarray], truth: Mapping[int, np.ndarray],
+               center: np.ndarray) -> dict[int, Fix]:
+        """Fixes of the detected robots of `truth` (pixels -> world, misses, depth)."""
         fixes: dict[int, Fix] = {}
         std = np.array([self.spec.fix_std_m, self.spec.fix_std_m, self.spec.depth_std_m])
-        for marker_id, uv in sorted(self.detect(image).items()):
+        for marker_id, uv in sorted(detected.items()):
             if marker_id not in truth:
                 continue
             if self.spec.miss_prob > 0.0 and self.rng.random() < self.spec.miss_prob:
@@ -608,6 +672,166 @@ class CameraModel:
             if self.spec.depth_std_m > 0.0:
                 z += self.spec.depth_std_m * self.rng.standard_normal()
             fixes[marker_id] = Fix(p=np.array([x, y, z]), std=std)
+        return fixes
+
+    # ------------------------------------------------------------- tracking
+    def _window_setup(self, margin_m: float) -> None:
+        """Fix the window side (px) for a slack of ``margin_m`` and make its detector.
+
+        The side is the marker with its quiet border plus the slack on each side, at the
+        largest scale the calibrated camera has anywhere in the view (keystone), plus one
+        half adaptive-threshold window of context each side; square, at most the frame.
+        """
+        assert self._H_inv is not None and self.H is not None
+        half = self.spec.marker_m * (_CELLS + 2 * _QUIET_CELLS) / _CELLS / 2.0 + margin_m
+        hx, hy = self.spec.view_m[0] / 2.0, self.spec.view_m[1] / 2.0
+        side_px = 0.0
+        for cx, cy in ((-hx, -hy), (-hx, hy), (hx, -hy), (hx, hy), (0.0, 0.0)):
+            box = np.array([[cx - half, cy - half], [cx + half, cy - half],
+                            [cx + half, cy + half], [cx - half, cy + half]])
+            uv = _apply(self.H, box)
+            side_px = max(side_px, float(np.ptp(uv[:, 0])), float(np.ptp(uv[:, 1])))
+        context = round(1.1 * self.spec.marker_m * self.spec.px_per_m / _CELLS) + 1
+        side = math.ceil(side_px) + 2 * context
+        self.window_px = min(side, self.width, self.height)
+        self._window_margin = margin_m
+        self._window_detector = cv2.aruco.ArucoDetector(
+            self._dictionary, self._detector_parameters(float(self.window_px)))
+
+    def predict(self, marker_id: int, t: float) -> np.ndarray | None:
+        """World xy of a robot at time ``t`` from its track (its last fix and the velocity
+        between its last two), m; None without a track or if it is older than
+        :data:`TRACK_MAX_AGE_S`."""
+        track = self._tracks.get(marker_id)
+        if track is None or not 0.0 <= t - track[0] <= TRACK_MAX_AGE_S:
+            return None
+        t0, xy, v = track
+        return xy + v * (t - t0)
+
+    def window_at(self, xy: np.ndarray, center: np.ndarray) -> tuple[int, int] | None:
+        """Top-left pixel ``(u0, v0)`` of the tracking window around world ``xy``; the
+        window is shifted to lie inside the frame; None if ``xy`` maps outside it."""
+        assert self.H is not None and self.window_px is not None
+        u, v = _apply(self.H, np.asarray(xy, dtype=float) - center)
+        if not (-0.5 <= u <= self.width - 0.5 and -0.5 <= v <= self.height - 0.5):
+            return None
+        s = self.window_px
+        u0 = min(max(int(round(u)) - s // 2, 0), self.width - s)
+        v0 = min(max(int(round(v)) - s // 2, 0), self.height - s)
+        return u0, v0
+
+    def _detect_windows(self, windows: list[tuple[int, tuple[int, int]]],
+                        ideal: np.ndarray) -> dict[int, np.ndarray]:
+        """Cut every window out of the ideal frame into one mosaic, degrade it, detect
+        once; in the window of robot ``i`` only marker ``i`` counts. ``{i: (u, v)}`` in
+        frame pixels."""
+        assert self.window_px is not None and self._window_detector is not None
+        s = self.window_px
+        cols = max(1, min(len(windows), self.width // s))
+        rows = -(-len(windows) // cols)
+        mosaic = np.empty((rows * s, cols * s), dtype=np.uint8)
+        mosaic[(rows - 1) * s:, (len(windows) - (rows - 1) * cols) * s:] = 118  # unused slots
+        for k, (_i, (u0, v0)) in enumerate(windows):
+            r, c = divmod(k, cols)
+            mosaic[r * s:(r + 1) * s, c * s:(c + 1) * s] = ideal[v0:v0 + s, u0:u0 + s]
+        longest = float(max(mosaic.shape))
+        if longest != self._window_longest:
+            self._window_detector.setDetectorParameters(self._detector_parameters(longest))
+            self._window_longest = longest
+        corners, ids, _rejected = self._window_detector.detectMarkers(
+            self.degrade(mosaic, self.rng))
+        found: dict[int, np.ndarray] = {}
+        if ids is None:
+            return found
+        for quad, marker_id in zip(corners, ids.ravel()):
+            uv = _diagonal_intersection(quad.reshape(4, 2))
+            c, r = int(uv[0] // s), int(uv[1] // s)
+            k = r * cols + c
+            if not (0 <= c < cols and 0 <= k < len(windows)):
+                continue
+            i, (u0, v0) = windows[k]
+            if int(marker_id) == i and i not in found:
+                found[i] = uv - np.array([c * s - u0, r * s - v0], dtype=float)
+        return found
+
+    def observe_tracked(self, positions: Mapping[int, np.ndarray], t: float,
+                        margin_m: float = WINDOW_MARGIN_M,
+                        must: set[int] | None = None) -> dict[int, Fix]:
+        """One camera frame at time ``t`` (s) through tracking windows; as :meth:`observe`.
+
+        Each robot with a track (:meth:`predict`) is rendered, degraded and detected in
+        its window only (:meth:`window_at`, side :attr:`window_px`; the windows are
+        tiled into one mosaic image, degraded and detected together), and only its own
+        id counts in its window. The robots not found so are searched for in the whole
+        frame (render, degrade, detect as :meth:`observe`): at once when a tracked
+        robot was missed in its window or a robot of ``must`` has just joined it
+        without a track (a hand-over); otherwise, for robots without a track (a marker
+        clipped at the view's edge, an occluded one), by a scan every
+        :data:`RESEARCH_AFTER_S` (:data:`RESEARCH_MUST_S` if one of them is in
+        ``must``). Each robot gets at most one fix per frame; the counters
+        ``window_fixes``, ``window_misses``, ``full_searches`` and ``fallback_fixes``
+        say which path gave it.
+
+        Parameters
+        ----------
+        positions : Mapping[int, array_like]
+            True world position ``(x, y, z)`` of each robot, m, shape (3,), by id.
+        t : float
+            The frame's time, s (tracks are extrapolated to it).
+        margin_m : float
+            Slack around the predicted marker, m (> 0).
+        must : set of int, optional
+            The robots this camera reports (searched for sooner); default: all.
+        """
+        if not math.isfinite(margin_m) or margin_m <= 0.0:
+            raise ValueError(f"margin_m: expected a finite number > 0 m, got {margin_m!r}")
+        truth = self._truth(positions)
+        if self.window_px is None or margin_m != self._window_margin:
+            self._window_setup(margin_m)
+        center = self._view_for(truth)
+        self.frames += 1
+        xy = {i: p[:2] for i, p in truth.items()}
+        ids = sorted(xy)
+        ideal = self.render(xy, center)     # one warp per marker; degraded only in windows
+        windows: list[tuple[int, tuple[int, int]]] = []
+        missing: list[int] = []
+        for i in ids:
+            pred = self.predict(i, t)
+            origin = None if pred is None else self.window_at(pred, center)
+            if origin is None:
+                missing.append(i)
+            else:
+                windows.append((i, origin))
+        found = self._detect_windows(windows, ideal) if windows else {}
+        self.window_fixes += len(found)
+        lost = {i for i, _origin in windows if i not in found}
+        self.window_misses += len(lost)
+        missing += sorted(lost)
+        must_now = set(ids) if must is None else {int(i) for i in must}
+        # at once: a tracked robot lost from its window, a robot this camera has just
+        # taken over; on the scan schedule: the others without a track
+        urgent = any(i in lost or (i in must_now and i not in self._must) for i in missing)
+        due = (t >= self._scan_must_at and any(i in must_now for i in missing)) or (
+            t >= self._scan_at and bool(missing))
+        self._must = must_now
+        if urgent or due:
+            self.full_searches += 1
+            self._scan_at, self._scan_must_at = t + RESEARCH_AFTER_S, t + RESEARCH_MUST_S
+            image = self.degrade(ideal, self.rng)
+            self.last_image = image
+            detected = self.detect(image)
+            for i in missing:
+                if i in detected:
+                    found[i] = detected[i]
+                    self.fallback_fixes += 1
+        fixes = self._fixes(found, truth, center)
+        for i, fix in fixes.items():
+            old = self._tracks.get(i)
+            p = fix.p[:2].copy()
+            dt = t - old[0] if old is not None else 0.0
+            v = (p - old[1]) / dt if old is not None and 0.0 < dt <= TRACK_MAX_AGE_S \
+                else np.zeros(2)
+            self._tracks[i] = (t, p, v)
         return fixes
 
     within = staticmethod(within)
@@ -622,13 +846,17 @@ class CameraModel:
 def _diagonal_intersection(quad: np.ndarray) -> np.ndarray:
     """Intersection of the diagonals c0-c2 and c1-c3 of a quadrilateral, shape (2,).
 
-    In homogeneous coordinates: ``l1 = c0 × c2``, ``l2 = c1 × c3``, ``p = l1 × l2``.
+    In homogeneous coordinates: ``l1 = c0 × c2``, ``l2 = c1 × c3``, ``p = l1 × l2``
+    (written out on floats: numpy's cross costs more than the rest of a detection).
     """
-    h = np.hstack([quad.astype(float), np.ones((4, 1))])
-    p = np.cross(np.cross(h[0], h[2]), np.cross(h[1], h[3]))
-    if abs(p[2]) < 1e-12:
+    (x0, y0), (x1, y1), (x2, y2), (x3, y3) = quad.astype(float).tolist()
+    # l1 = (x0, y0, 1) × (x2, y2, 1), l2 = (x1, y1, 1) × (x3, y3, 1)
+    a1, b1, c1 = y0 - y2, x2 - x0, x0 * y2 - x2 * y0
+    a2, b2, c2 = y1 - y3, x3 - x1, x1 * y3 - x3 * y1
+    w = a1 * b2 - b1 * a2
+    if abs(w) < 1e-12:
         return quad.astype(float).mean(axis=0)  # degenerate (parallel diagonals)
-    return p[:2] / p[2]
+    return np.array([(b1 * c2 - c1 * b2) / w, (c1 * a2 - a1 * c2) / w])
 
 
 def _world_grid(

@@ -4,9 +4,13 @@ Each frame (at the camera's rate of simulated time) it takes the latest ground t
 from physics, renders the top-down view of the pool with OpenCV, degrades it (noise,
 blur), detects each robot's ArUco marker, maps the pixels to pool coordinates through
 the calibrated homography, adds the pressure sensor's depth, and publishes one
-:class:`~swarm.net.messages.CameraFix` per detected robot. Like the paper (section II-B) it
-also emulates each robot's onboard perception from the global view: the fix carries the
-robots and obstacles within the robot's sensing radius.
+:class:`~swarm.net.messages.CameraFix` per detected robot. Like a tracking camera it
+degrades and detects only a window around each robot's position predicted from its
+last fixes, and searches the whole tile for a robot it lost or has just taken over
+(:meth:`simulator.camera.CameraModel.observe_tracked`; the summary counts both).
+
+Like the paper (section II-B) it also emulates each robot's onboard perception from the
+global view: the fix carries the robots and obstacles within the robot's sensing radius.
 """
 
 from __future__ import annotations
@@ -44,11 +48,16 @@ class CameraProcess(ProcessShell):
     tile : int
         Which camera of the scenario's set-up (swarm/config/coverage.py): it reports only
         the robots its tile owns, and renders nothing while no robot is in its view.
+    tracking : bool
+        Detect in windows around the predicted robots (default), or in the whole frame
+        every time (:meth:`~simulator.camera.CameraModel.observe`).
     """
 
     def __init__(self, scenario: Scenario, *, ns: str = "default", seed: int = 0,
-                 noise: bool = True, rate: float | None = None, tile: int = 0) -> None:
+                 noise: bool = True, rate: float | None = None, tile: int = 0,
+                 tracking: bool = True) -> None:
         self.scenario = scenario
+        self.tracking = tracking
         self.ns = ns
         self.tile = tile
         self.cam = scenario.cameras[tile]
@@ -86,7 +95,9 @@ class CameraProcess(ProcessShell):
         if not in_view:
             self.empty += 1             # nobody in this tile: nothing to render
             return
-        fixes = self.model.observe({i: np.array(p) for i, p in in_view.items()})
+        positions = {i: np.array(p) for i, p in in_view.items()}
+        fixes = (self.model.observe_tracked(positions, truth.t, must=owned) if self.tracking
+                 else self.model.observe(positions))
         self.frames += 1
         d_sen = self.d_sen
         seq = fix_seq(self.clock.wall_of(truth.t) if self.clock is not None else truth.t)
@@ -116,6 +127,10 @@ class CameraProcess(ProcessShell):
         return {"tile": self.tile, "frames": self.frames, "empty_frames": self.empty,
                 "fixes": self.published, "missed_ticks": self.missed_ticks,
                 "dropped_on_purpose": self.model.dropped,
+                "window_fixes": self.model.window_fixes,
+                "window_misses": self.model.window_misses,
+                "full_searches": self.model.full_searches,
+                "fallback_fixes": self.model.fallback_fixes,
                 "calibration_rms_px": self.model.calibration_rms_px,
                 "dropped": self.inbox.drops.as_dict(),
                 "seq_resyncs": self.inbox.resync_counts()}

@@ -284,6 +284,138 @@ def test_a_run_is_reproducible_for_a_seed():
     assert len(a) != len(c) or not all(np.array_equal(p, q) for p, q in zip(a, c))
 
 
+# ------------------------------------------------------------------ tracking
+def _tracked_run(cam: CameraModel, paths: dict[int, list[np.ndarray]], dt: float = 0.1,
+                 must: set[int] | None = None) -> list[dict[int, Fix]]:
+    """observe_tracked over frames k = 0, 1, ... of per-robot xyz paths."""
+    frames = len(next(iter(paths.values())))
+    return [cam.observe_tracked({i: p[k] for i, p in paths.items()}, k * dt, must=must)
+            for k in range(frames)]
+
+
+def _line(start, velocity, frames: int, dt: float = 0.1) -> list[np.ndarray]:
+    return [np.asarray(start, float) + np.asarray(velocity, float) * k * dt
+            for k in range(frames)]
+
+
+def test_tracked_frames_detect_in_windows_as_accurately_as_the_whole_frame():
+    """After the first frame (a full-tile search: no tracks yet) every robot is found in
+    its predicted window, as accurately as the whole-frame pipeline finds it. Kills: a
+    window's detection mapped back without the window's origin or its mosaic slot (fixes
+    off by up to a frame), windows that never find their robot (one full search per
+    frame), a first frame that does not search (no fixes at all)."""
+    spec = CameraSpec(center=(0.5, -0.3)).noiseless()
+    cam = CameraModel(spec, max_marker_id=10, seed=2)
+    starts = spread(np.random.default_rng(7), 5, center=spec.center, half=(1.4, 1.0),
+                    gap=0.7)
+    paths = {i: _line(np.r_[p, -0.2], (0.2, -0.1, 0.0), 12)
+             for i, p in zip((1, 3, 4, 6, 9), starts)}
+    frames = _tracked_run(cam, paths)
+    for k, fixes in enumerate(frames):
+        assert sorted(fixes) == sorted(paths), k
+        truth = {i: p[k] for i, p in paths.items()}
+        assert rms_xy(fixes, truth) < 0.01, k
+    assert cam.full_searches == 1 and cam.fallback_fixes == 5      # the first frame
+    assert cam.window_fixes == 5 * 11 and cam.window_misses == 0
+    assert cam.frames == 12 and cam.window_px is not None
+    assert cam.window_px < min(cam.width, cam.height) / 3        # really a window
+
+
+def test_a_fast_robot_is_kept_in_its_window_by_its_velocity():
+    """A robot at 2 m/s moves 0.2 m a frame, more than the window's slack: the window is
+    placed where its last two fixes extrapolate to. Kills: a prediction from the last
+    fix alone (a window miss, then a full search, every frame)."""
+    cam = CameraModel(CameraSpec().noiseless(), max_marker_id=5, seed=1)
+    frames = _tracked_run(cam, {2: _line((-1.5, 0.0, 0.0), (2.0, 0.5, 0.0), 14)})
+    assert all(2 in f for f in frames)
+    assert cam.window_misses == 1     # the second frame: no velocity yet
+    assert cam.full_searches == 2     # that one and the first (no track)
+    assert cam.window_fixes == 12
+
+
+def test_a_robot_outside_its_predicted_window_is_found_by_a_full_tile_search():
+    """A robot that jumps 1 m (far outside its window) is missed there, found by the
+    full-tile search that frame, and counted as such; the next frame takes the jump for
+    its velocity and misses once more, then its track follows it. Kills: no fallback
+    (the robot loses its fix), a fallback that is not counted, a track not updated from
+    the fallback's fix (a miss every frame after)."""
+    spec = CameraSpec().noiseless()
+    cam = CameraModel(spec, max_marker_id=5, seed=3)
+    path = _line((-1.0, 0.5, 0.0), (0.1, 0.0, 0.0), 5)
+    path += [p + np.array([1.0, -0.8, 0.0]) for p in _line(path[-1], (0.1, 0.0, 0.0), 5)]
+    other = _line((1.2, 1.0, 0.0), (0.0, -0.1, 0.0), 10)
+    frames = _tracked_run(cam, {1: path, 4: other})
+    for k, fixes in enumerate(frames):
+        assert sorted(fixes) == [1, 4], k
+        assert np.linalg.norm(fixes[1].p[:2] - path[k][:2]) < 0.01, k
+    assert cam.window_misses == 2                  # frames 5 (the jump) and 6 (its speed)
+    assert cam.full_searches == 3                  # frame 0 (no tracks), 5 and 6
+    assert cam.fallback_fixes == 2 + 2             # both robots at 0, robot 1 at 5 and 6
+    assert cam.window_fixes == 2 * 10 - 4
+
+
+def test_neighbours_in_each_others_window_give_one_fix_each():
+    """Two robots 0.42 m apart with windows wide enough (0.4 m slack) that each marker
+    lies wholly in the other's window too: each robot gets exactly one fix, its own,
+    every frame. Kills: taking any id a window shows (a robot fixed at its neighbour's
+    marker), slot arithmetic that hands a window's detection to the wrong robot."""
+    cam = CameraModel(CameraSpec().noiseless(), max_marker_id=5, seed=4)
+    paths = {1: _line((0.0, 0.0, 0.0), (0.1, 0.0, 0.0), 8),
+             2: _line((0.42, 0.0, -0.3), (0.1, 0.0, 0.0), 8)}
+    frames = len(paths[1])
+    for k in range(frames):
+        fixes = cam.observe_tracked({i: p[k] for i, p in paths.items()}, 0.1 * k,
+                                    margin_m=0.4)
+        assert sorted(fixes) == [1, 2], k
+        for i in (1, 2):
+            assert np.linalg.norm(fixes[i].p[:2] - paths[i][k][:2]) < 0.01, (k, i)
+    assert cam.window_fixes == 2 * 7 and cam.full_searches == 1
+    # each window really shows both markers
+    assert cam.window_px is not None
+    assert cam.window_px / 2 > (0.42 + cam.spec.marker_m * 8 / 6 / 2) * cam.spec.px_per_m
+
+
+def test_robots_without_a_track_cost_a_full_search_only_on_the_scan_schedule():
+    """A robot the full-tile search cannot find (its marker outside the image, but in
+    the positions handed in) is searched for again only every RESEARCH_AFTER_S, or
+    RESEARCH_MUST_S if the camera must report it, while a tracked robot stays in its
+    window. Kills: a full search every frame for an unfindable robot (the cost the
+    windows save), a must-robot that waits as long as the others."""
+    from simulator.camera import RESEARCH_AFTER_S, RESEARCH_MUST_S
+
+    frames = 30
+    seen = _line((0.0, 0.0, 0.0), (0.1, 0.0, 0.0), frames)
+    hidden = [np.array([9.0, 9.0, 0.0])] * frames
+    for must, period in (({1}, RESEARCH_AFTER_S), ({1, 2}, RESEARCH_MUST_S)):
+        cam = CameraModel(CameraSpec().noiseless(), max_marker_id=5, seed=5)
+        out = _tracked_run(cam, {1: seen, 2: hidden}, must=must)
+        assert all(sorted(f) == [1] for f in out)
+        assert cam.full_searches == pytest.approx(frames * 0.1 / period, abs=1.01)
+        assert cam.window_misses == 0
+
+
+def test_a_robot_handed_over_is_searched_for_at_once():
+    """A robot that this camera must report from one frame to the next (a hand-over
+    from the neighbouring tile: no track here yet) is found by a full-tile search in
+    that very frame, not at the next scan; one that merely came into view waits for
+    the scan. Kills: a new owner that waits for its scan schedule (the robot without
+    a fix for up to RESEARCH_MUST_S after every hand-over)."""
+    cam = CameraModel(CameraSpec().noiseless(), max_marker_id=5, seed=6)
+    a, b = np.array([0.0, 0.0, 0.0]), np.array([1.0, 0.5, 0.0])
+    assert sorted(cam.observe_tracked({1: a}, 0.0, must={1})) == [1]
+    assert sorted(cam.observe_tracked({1: a, 2: b}, 0.1, must={1})) == [1]   # seen only
+    assert cam.full_searches == 1
+    assert sorted(cam.observe_tracked({1: a, 2: b}, 0.2, must={1, 2})) == [1, 2]
+    assert cam.full_searches == 2 and cam.fallback_fixes == 2
+
+
+def test_tracked_frames_reject_a_bad_margin():
+    cam = CameraModel(CameraSpec().noiseless(), max_marker_id=5, seed=0)
+    for bad in (0.0, -0.1, float("nan")):
+        with pytest.raises(ValueError, match="margin_m"):
+            cam.observe_tracked({1: np.zeros(3)}, 0.0, margin_m=bad)
+
+
 # -------------------------------------------------------------------- within
 def test_within_emulates_onboard_perception():
     std = np.full(3, 0.01)

@@ -59,19 +59,25 @@ def test_every_point_has_exactly_one_owner_and_views_overlap() -> None:
                 assert bound - edge == pytest.approx(0.9, abs=1e-3)
 
 
-def test_a_robot_crossing_tiles_keeps_one_fix_per_frame() -> None:
+@pytest.mark.parametrize("tracking", [False, True])
+def test_a_robot_crossing_tiles_keeps_one_fix_per_frame(tracking: bool) -> None:
     """A robot driven across the boundary of two tiles, each its own CameraModel: every
     frame exactly one camera reports it (in the overlap both detect it, only the owner
     reports), the fix is accurate, and the robot's receiver accepts it after the hand-
     over. Kills: reporting every detection (two fixes in the overlap), ownership by view
     instead of core (a gap or a double), a view not grown by the margin (no detection
     near the edge), a fix_seq that is not the frame instant's (the new camera's fixes
-    dropped as stale after the hand-over; camera_node numbers its fixes with it)."""
+    dropped as stale after the hand-over; camera_node numbers its fixes with it). With
+    tracking windows (what camera_node runs): the same, and the owner finds the robot in
+    its window once it has a velocity. Kills, tracking: a fix from a neighbour tile's
+    window counted by a camera that does not own it (two fixes), windows that lose a
+    robot moving at 0.5 m/s (a window miss on the owner)."""
     tiles = _two_tiles()
     models = [CameraModel(t.spec, 5, seed=k) for k, t in enumerate(tiles)]
     guard = SeqGuard()      # the robot's receiver: drops a fix not newer than the last
     both_detected = 0
-    for k, x in enumerate(np.linspace(-2.0, 2.0, 41)):     # the cores meet at x = 0
+    for k, x in enumerate(np.linspace(-2.0, 2.0, 81)):     # the cores meet at x = 0;
+        # 5 cm a frame: 0.5 m/s at 10 Hz
         truth = {3: np.array([x, 0.3, 0.0])}
         frame_wall = 1.8e9 + 0.1 * k
         reported = []
@@ -80,7 +86,13 @@ def test_a_robot_crossing_tiles_keeps_one_fix_per_frame() -> None:
             in_view, owned = split_frame(tile, truth)
             if not in_view:
                 continue
-            fixes = model.observe({i: np.asarray(p) for i, p in in_view.items()})
+            positions = {i: np.asarray(p) for i, p in in_view.items()}
+            misses = model.window_misses
+            fixes = (model.observe_tracked(positions, 0.1 * k, must=owned) if tracking
+                     else model.observe(positions))
+            if owned and k >= 2:    # the owner keeps it in its window (misses happen
+                # to a robot leaving the view)
+                assert model.window_misses == misses, x
             detected += 3 in fixes
             reported += [fixes[i] for i in fixes if i in owned]
             # ... and the robot accepts each reported fix, whichever camera sent it
@@ -89,7 +101,11 @@ def test_a_robot_crossing_tiles_keeps_one_fix_per_frame() -> None:
         assert len(reported) == 1, x
         assert np.linalg.norm(reported[0].p[:2] - truth[3][:2]) < 0.02, x
         both_detected += detected == 2
-    assert both_detected >= 5       # the overlap is really seen twice
+    assert both_detected >= 10      # the overlap is really seen twice
+    if tracking:
+        for model in models:        # tracked in its windows, not searched frame by frame
+            assert model.window_fixes >= 10
+            assert model.full_searches <= model.window_misses + 3
 
 
 def test_empty_tile_is_not_rendered() -> None:
