@@ -398,8 +398,9 @@ class Probe:
     """Listens to a launched swarm's physics truth and camera fixes.
 
     Records ``[arrival wall time, simulation time t]`` of every truth message (one per
-    physics step) and every camera fix (one per robot seen per frame; the frames are
-    the distinct ``t``), decoding only the ``t`` field (msgpack), so that the steps and
+    physics step) and ``[arrival, t, robot id]`` of every camera fix (one per robot seen
+    per frame, from whichever camera tile owns it), decoding only the ``t`` field
+    (msgpack), so that the steps and
     frames the world processes actually produced, and how late they arrive, can be
     counted over any window of the run. One more subscriber on the router, like the
     wire monitor.
@@ -431,14 +432,15 @@ class Probe:
         from swarm.net import keys
         from swarm.net.transport import load_config, open_session
 
-        def recorder(rows: list[list[float]]) -> Any:
+        def recorder(rows: list[list[float]], by_robot: bool = False) -> Any:
             def on_sample(sample: Any) -> None:
                 now = time.time()
                 try:
                     t = msgpack.unpackb(bytes(sample.payload.to_bytes()))["t"]
+                    rid = float(str(sample.key_expr).rsplit("/", 1)[1]) if by_robot else None
                 except Exception:
                     return
-                rows.append([now, float(t)])
+                rows.append([now, float(t)] if rid is None else [now, float(t), rid])
             return on_sample
 
         try:
@@ -447,7 +449,7 @@ class Probe:
                 subs = [session.declare_subscriber(keys.truth_key(self.ns),
                                                    recorder(self.truth)),
                         session.declare_subscriber(keys.camera_key(self.ns, keys.ANY),
-                                                   recorder(self.camera))]
+                                                   recorder(self.camera, by_robot=True))]
                 self._stop.wait()
                 for sub in subs:
                     sub.undeclare()
@@ -459,18 +461,30 @@ def world_rates(rows: list[list[float]], epoch: float, speed: float, t_from: flo
                 t_to: float) -> dict[str, float]:
     """Distinct instants ``t`` per second (physics steps, camera frames) and lateness
     (arrival − the wall instant of their ``t``) of the :class:`Probe` rows whose
-    simulation time is in ``[t_from, t_to]``."""
+    simulation time is in ``[t_from, t_to]``; for camera rows (with a robot id) also the
+    fixes per robot per second (median, min)."""
     win = [r for r in rows if t_from <= r[1] <= t_to]
     if not win or t_to <= t_from:
         return {"n": 0}
     import numpy as np
 
-    lag = np.array([1e3 * (a - (epoch + t / speed)) for a, t in win])
-    instants = len({round(t, 6) for _, t in win})
-    return {"n": len(win), "per_s": instants / (t_to - t_from),
-            "msgs_per_instant": len(win) / instants,
-            "lag_p50_ms": float(np.percentile(lag, 50)),
-            "lag_p99_ms": float(np.percentile(lag, 99)), "lag_max_ms": float(lag.max())}
+    lag = np.array([1e3 * (r[0] - (epoch + r[1] / speed)) for r in win])
+    instants = len({round(r[1], 6) for r in win})
+    out = {"n": len(win), "per_s": instants / (t_to - t_from),
+           "msgs_per_instant": len(win) / instants,
+           "lag_p50_ms": float(np.percentile(lag, 50)),
+           "lag_p99_ms": float(np.percentile(lag, 99)), "lag_max_ms": float(lag.max())}
+    if win and len(win[0]) > 2:
+        # camera fixes: the frame instants of several tiles coincide (one physics truth),
+        # so distinct instants overstate any one camera; per robot they do not (one
+        # owner at a time): the fixes each robot received per s
+        per_robot: dict[float, set[float]] = {}
+        for r in win:
+            per_robot.setdefault(r[2], set()).add(round(r[1], 6))
+        rates = np.array([len(v) for v in per_robot.values()]) / (t_to - t_from)
+        out.update(robot_fixes_per_s_median=float(np.median(rates)),
+                   robot_fixes_per_s_min=float(rates.min()), robots=len(per_robot))
+    return out
 
 
 def launch(scenario: str | Path, *, trigger: str = "event", duration: float | None = None,

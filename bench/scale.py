@@ -8,7 +8,9 @@ physics, camera, leader and N robot processes. Recorded per run:
 - how late the robots started (a robot counts the ticks before its start as missed;
   those are split out here) and the ticks they skipped once running;
 - ticks run without a fix or a parent state yet (``waiting ticks``);
-- physics steps and camera frames skipped;
+- physics steps and camera frames skipped (each camera tile's frames from its own
+  summary; the probe gives the fixes each robot received per second, since the frame
+  instants of several tiles coincide);
 - CPU (% of one core) and RSS per process. CPU is measured by this script's own /proc
   samples (every 0.5 s) from 2 s after the swarm's t = 0 to 1 s before its end, so
   start-up (imports, sessions) is counted apart, as "start-up CPU s";
@@ -295,13 +297,14 @@ def holds_with_startup(r: dict[str, Any]) -> bool:
 
 def world_holds(r: dict[str, Any]) -> bool | None:
     """Physics and camera keep their rate in the steady window: ≥ 99 % of the physics
-    steps and of the camera frames."""
+    steps (probe) and every camera tile ≥ 99 % of its frames (its own count: the probe
+    sees the frame instants of all tiles at once, which would overstate any one)."""
     w = r.get("world") or {}
-    ph, cam = w.get("physics_steady", {}), w.get("camera_steady", {})
-    if not ph.get("n") or not cam.get("n"):
+    ph = w.get("physics_steady", {})
+    kept = (r.get("targets") or {}).get("camera_frames_kept_min")
+    if not ph.get("n") or kept is None or not math.isfinite(kept):
         return None
-    return (ph["per_s"] >= 0.99 * ph["expected_per_s"]
-            and cam["per_s"] >= 0.99 * cam["expected_per_s"])
+    return ph["per_s"] >= 0.99 * ph["expected_per_s"] and kept >= 0.99
 
 
 def analyse(runs: list[dict[str, Any]]) -> dict[str, Any]:
@@ -313,8 +316,9 @@ def analyse(runs: list[dict[str, Any]]) -> dict[str, Any]:
                         default=None)
     ns = [r["n_robots"] for r in runs]
     fits = {}
-    for k in ("robot_mean", "robots_sum", "router", "wire", "physics", "camera", "leader"):
-        fits[f"cpu_pct.{k}"] = fit(ns, [r["cpu_pct"][k] for r in runs])
+    for k in ("robot_mean", "robots_sum", "router", "wire", "physics", "cameras_sum",
+              "leader"):
+        fits[f"cpu_pct.{k}"] = fit(ns, [r["cpu_pct"].get(k, math.nan) for r in runs])
     fits["cores_used_steady"] = fit(ns, [r["cores_used_steady"] for r in runs])
     fits["robot_startup_cpu_s_mean"] = fit(ns, [r["robot_startup_cpu_s_mean"] for r in runs])
     fits["rss_total_mb"] = fit(ns, [r["rss_total_mb"] for r in runs])
@@ -350,13 +354,17 @@ def plot(data: dict[str, Any], path: Path) -> None:
     ax[1].set(xlabel="robots", ylabel="% of the scheduled ticks", title="robots' control ticks")
     ax[1].legend(fontsize=8)
     for key, style, label in (("physics_steady", "v-", "physics steps (100 Hz), steady"),
-                              ("camera_steady", "s-", "camera frames (10 Hz), steady"),
+                              ("camera_steady", "s-", "fixes per robot (median), steady"),
                               ("physics_startup", "v:", "physics steps, start-up"),
-                              ("camera_startup", "s:", "camera frames, start-up")):
-        xs = [r["n_robots"] for r in runs if (r.get("world") or {}).get(key, {}).get("n")]
-        ys = [100 * r["world"][key]["per_s"] / r["world"][key]["expected_per_s"]
-              for r in runs if (r.get("world") or {}).get(key, {}).get("n")]
-        ax[3].plot(xs, ys, style, label=label)
+                              ("camera_startup", "s:", "fixes per robot, start-up")):
+        field = "robot_fixes_per_s_median" if key.startswith("camera") else "per_s"
+        ok = [r for r in runs if (r.get("world") or {}).get(key, {}).get(field) is not None]
+        ax[3].plot([r["n_robots"] for r in ok],
+                   [100 * r["world"][key][field] / r["world"][key]["expected_per_s"]
+                    for r in ok], style, label=label)
+    ax[3].plot([r["n_robots"] for r in runs],
+               [100 * (r.get("targets") or {}).get("camera_frames_kept_min", math.nan)
+                for r in runs], "s--", label="camera frames kept, worst tile")
     ax[3].axhline(100, color="k", ls=":")
     ax[3].set(xlabel="robots", ylabel="% of the nominal rate", ylim=(0, 105),
               title="world processes: rate kept")
@@ -393,7 +401,9 @@ def report(data: dict[str, Any]) -> str:
                      f"{100 * r['waiting_frac']:.2f} %", f"{om.get('physics', '–')}",
                      f"{om.get('camera', '–')}", f"{r['cores_used_steady']:.2f}",
                      f"{r['robot_startup_cpu_s_mean']:.1f}",
-                     f"{c['robot_mean']:.1f}", f"{c['camera']:.1f}", f"{c['router']:.1f}",
+                     f"{c['robot_mean']:.1f}",
+                     fnum(c.get("cameras_sum", c.get("camera")), ".1f"),
+                     f"{c['router']:.1f}",
                      f"{c['physics']:.1f}", f"{c['wire']:.1f}",
                      f"{r['rss_mb']['robot_mean_peak']:.0f}", f"{r['rss_total_mb'] / 1024:.2f}",
                      fnum((r.get("pss_mb") or {}).get("robot_mean"), ".0f"),
@@ -409,7 +419,7 @@ def report(data: dict[str, Any]) -> str:
     t1 = md_table(["robots", "tick Hz", "skipped ticks (running)", "late start s mean / max",
                    "waiting ticks", "physics skipped",
                    "camera skipped", "cores used", "start-up CPU s/robot", "CPU %/robot",
-                   "camera %", "router %", "physics %", "wire %", "RSS MB/robot",
+                   "cameras %", "router %", "physics %", "wire %", "RSS MB/robot",
                    "RSS total GB", "PSS MB/robot", "PSS total GB", "steady window s",
                    "deaths"], rows)
     t2 = md_table(["robots", "state kB/s", "cmd kB/s", "telemetry kB/s", "camera kB/s",
@@ -421,21 +431,24 @@ def report(data: dict[str, Any]) -> str:
         if "physics_steady" not in w:
             continue
         cells = [r["n_robots"]]
-        for key in ("physics_startup", "physics_steady", "camera_startup", "camera_steady"):
+        for key in ("physics_startup", "physics_steady"):
             x = w[key]
             cells.append(f"{x['per_s']:.1f} / {x['expected_per_s']:g}" if x.get("n") else "–")
+        for key in ("camera_startup", "camera_steady"):
+            x = w[key]
+            cells.append(f"{x['robot_fixes_per_s_median']:.1f} / "
+                         f"{x['robot_fixes_per_s_min']:.1f} / {x['expected_per_s']:g}"
+                         if x.get("robot_fixes_per_s_median") is not None else "–")
         for key in ("physics_steady", "camera_steady"):
             x = w[key]
             cells.append(f"{x['lag_p50_ms']:.1f} / {x['lag_p99_ms']:.1f} / {x['lag_max_ms']:.1f}"
                          if x.get("n") else "–")
-        cam = w["camera_steady"]
-        cells.append(f"{100 * cam['msgs_per_instant'] / r['n_robots']:.0f} %"
-                     if cam.get("msgs_per_instant") else "–")
         rows3.append(cells)
     t3 = md_table(["robots", "physics steps/s, start-up", "physics steps/s, steady",
-                   "camera frames/s, start-up", "camera frames/s, steady",
+                   "fixes/s per robot, start-up: median / min / camera rate",
+                   "fixes/s per robot, steady: median / min / camera rate",
                    "physics truth lateness ms p50/p99/max", "camera fix lateness ms "
-                   "p50/p99/max", "robots fixed per frame"], rows3) if rows3 else ""
+                   "p50/p99/max"], rows3) if rows3 else ""
     a = data["analysis"]
     f = a["fits_a_plus_b_n"]
     fits = "\n".join(f"- {k}: {v[0]:.3g} + {v[1]:.3g}·N" for k, v in f.items())

@@ -253,8 +253,10 @@ class PhysicsProcess(ProcessShell):
                 if len(self.contact_log) < 50:
                     self.contact_log.append({"t": t + dt, "a": a, "b": b})
         assert self.pub is not None
-        self.pub.put(Truth(self.seq(), t + dt, self.ids, [tuple(p) for p in state.p],
-                           [tuple(v) for v in state.v], physics.contacts,
+        # rows as lists of Python floats: the message's converter takes them as they are
+        # (numpy scalars would be converted one by one: half of a 64-robot step)
+        self.pub.put(Truth(self.seq(), t + dt, self.ids, state.p.tolist(), state.v.tolist(),
+                           physics.contacts,
                            float(min(physics.min_clearance, POS_MAX))).encode())
         self.truth_msgs += 1
         self.score(t + dt)
