@@ -52,6 +52,7 @@ from swarm.config.camera import CameraSpec
 
 __all__ = [
     "DICTIONARIES",
+    "LOST_AFTER_MISSES",
     "RESEARCH_AFTER_S",
     "RESEARCH_MUST_S",
     "TRACK_MAX_AGE_S",
@@ -81,6 +82,12 @@ _MIN_BOARD_MARKERS = 4  # fewer detected reference markers than this: no calibra
 WINDOW_MARGIN_M = 0.06
 #: A track older than this (s since the robot's last fix) predicts nothing: full search.
 TRACK_MAX_AGE_S = 0.5
+#: A robot tracked in its windows and missed there this many frames in a row is lost:
+#: the full-tile search runs for it at once. One miss alone is mostly the detector's own
+#: (a 27 px marker under the default noise is missed in a few % of frames, in a window
+#: as in the whole frame); the robot is looked for in its window again next frame. A
+#: robot last found by a full-tile search is lost at its first window miss.
+LOST_AFTER_MISSES = 2
 #: Robots without a track (never found, or missed by the last full-tile search too: a
 #: marker clipped at the view's edge, an occluded one) are searched for by a full-tile
 #: scan at most this often, s, so that they do not cost a full frame each time ...
@@ -272,6 +279,10 @@ class CameraModel:
         # track of a robot: (time of its last fix, its world xy, its xy velocity)
         self._tracks: dict[int, tuple[float, np.ndarray, np.ndarray]] = {}
         self._must: set[int] = set()   # the last frame's robots to report
+        self._misses_in_row: dict[int, int] = {}    # tracked robots missed in their window
+        # robots whose last find was a full-tile search (the track's velocity may span a
+        # jump or a gap): their first window miss loses them
+        self._searched: set[int] = set()
         self._scan_at = self._scan_must_at = -math.inf   # next full-tile scans, s
         self.last_image: np.ndarray | None = None
         # Marker texture: one texel per cell fraction so that bilinear sampling of it
@@ -764,8 +775,9 @@ class CameraModel:
         tiled into one mosaic image, degraded and detected together), and only its own
         id counts in its window. The robots not found so are searched for in the whole
         frame (render, degrade, detect as :meth:`observe`): at once when a tracked
-        robot was missed in its window or a robot of ``must`` has just joined it
-        without a track (a hand-over); otherwise, for robots without a track (a marker
+        robot was missed in its window :data:`LOST_AFTER_MISSES` frames in a row (lost)
+        or a robot of ``must`` has just joined it without a track (a hand-over);
+        otherwise, for robots without a track (a marker
         clipped at the view's edge, an occluded one), by a scan every
         :data:`RESEARCH_AFTER_S` (:data:`RESEARCH_MUST_S` if one of them is in
         ``must``). Each robot gets at most one fix per frame; the counters
@@ -803,10 +815,15 @@ class CameraModel:
             else:
                 windows.append((i, origin))
         found = self._detect_windows(windows, ideal) if windows else {}
+        windows_of = set(found)
         self.window_fixes += len(found)
-        lost = {i for i, _origin in windows if i not in found}
-        self.window_misses += len(lost)
-        missing += sorted(lost)
+        missed = sorted(i for i, _origin in windows if i not in found)
+        self.window_misses += len(missed)
+        missing += missed
+        for i in missed:
+            self._misses_in_row[i] = self._misses_in_row.get(i, 0) + 1
+        lost = {i for i in missed
+                if self._misses_in_row[i] >= LOST_AFTER_MISSES or i in self._searched}
         must_now = set(ids) if must is None else {int(i) for i in must}
         # at once: a tracked robot lost from its window, a robot this camera has just
         # taken over; on the scan schedule: the others without a track
@@ -824,6 +841,14 @@ class CameraModel:
                 if i in detected:
                     found[i] = detected[i]
                     self.fallback_fixes += 1
+                    self._searched.add(i)
+                elif i in lost:         # occluded, or gone: on the scan schedule now
+                    self._tracks.pop(i, None)
+                    self._misses_in_row.pop(i, None)
+        for i in found:
+            self._misses_in_row.pop(i, None)
+            if i in windows_of:
+                self._searched.discard(i)
         fixes = self._fixes(found, truth, center)
         for i, fix in fixes.items():
             old = self._tracks.get(i)

@@ -334,24 +334,31 @@ def test_a_fast_robot_is_kept_in_its_window_by_its_velocity():
 
 
 def test_a_robot_outside_its_predicted_window_is_found_by_a_full_tile_search():
-    """A robot that jumps 1 m (far outside its window) is missed there, found by the
-    full-tile search that frame, and counted as such; the next frame takes the jump for
-    its velocity and misses once more, then its track follows it. Kills: no fallback
-    (the robot loses its fix), a fallback that is not counted, a track not updated from
-    the fallback's fix (a miss every frame after)."""
-    spec = CameraSpec().noiseless()
-    cam = CameraModel(spec, max_marker_id=5, seed=3)
-    path = _line((-1.0, 0.5, 0.0), (0.1, 0.0, 0.0), 5)
-    path += [p + np.array([1.0, -0.8, 0.0]) for p in _line(path[-1], (0.1, 0.0, 0.0), 5)]
+    """A robot that jumps 1 m at frame 3 (far outside its window) is missed there that
+    frame and the next (LOST_AFTER_MISSES = 2: a single miss is mostly the detector's),
+    then found by the full-tile search, counted as such; the next frame takes the jump
+    for its velocity and misses again, and as a robot last found by a search it is
+    searched for at once; then its window follows it. Only frame 3 has no fix. Kills:
+    no fallback (the robot never fixed again), a fallback that is not counted, a track
+    not updated from the fallback's fix (a miss every frame after), a search after
+    every single miss (4 searches), a search-found robot given the grace too (frame 5
+    without a fix)."""
+    from simulator.camera import LOST_AFTER_MISSES
+
+    assert LOST_AFTER_MISSES == 2
+    cam = CameraModel(CameraSpec().noiseless(), max_marker_id=5, seed=3)
+    path = _line((-1.0, 0.5, 0.0), (0.1, 0.0, 0.0), 3)
+    path += [p + np.array([1.0, -0.8, 0.0]) for p in _line(path[-1], (0.1, 0.0, 0.0), 7)]
     other = _line((1.2, 1.0, 0.0), (0.0, -0.1, 0.0), 10)
-    frames = _tracked_run(cam, {1: path, 4: other})
+    frames = _tracked_run(cam, {1: path, 4: other}, must={4})   # robot 1: no scan
     for k, fixes in enumerate(frames):
-        assert sorted(fixes) == [1, 4], k
-        assert np.linalg.norm(fixes[1].p[:2] - path[k][:2]) < 0.01, k
-    assert cam.window_misses == 2                  # frames 5 (the jump) and 6 (its speed)
-    assert cam.full_searches == 3                  # frame 0 (no tracks), 5 and 6
-    assert cam.fallback_fixes == 2 + 2             # both robots at 0, robot 1 at 5 and 6
-    assert cam.window_fixes == 2 * 10 - 4
+        assert sorted(fixes) == ([4] if k == 3 else [1, 4]), k
+        if k != 3:
+            assert np.linalg.norm(fixes[1].p[:2] - path[k][:2]) < 0.01, k
+    assert cam.window_misses == 3                  # frames 3, 4 (the jump) and 5 (speed)
+    assert cam.full_searches == 3                  # frame 0 (no tracks), 4 and 5
+    assert cam.fallback_fixes == 2 + 2             # both robots at 0, robot 1 at 4 and 5
+    assert cam.window_fixes == 2 * 10 - 2 - 3
 
 
 def test_neighbours_in_each_others_window_give_one_fix_each():
@@ -392,6 +399,26 @@ def test_robots_without_a_track_cost_a_full_search_only_on_the_scan_schedule():
         assert all(sorted(f) == [1] for f in out)
         assert cam.full_searches == pytest.approx(frames * 0.1 / period, abs=1.01)
         assert cam.window_misses == 0
+
+
+def test_an_occluded_robot_goes_on_the_scan_schedule():
+    """Robot 2 moves under robot 3 (same xy: the higher id is drawn on top) and stays
+    there: lost after LOST_AFTER_MISSES window misses, one full-tile search finds
+    nothing, and from then on it costs a search only every RESEARCH_MUST_S. Kills: a
+    track kept after a failed search (a search every frame until the track ages out)."""
+    from simulator.camera import RESEARCH_MUST_S
+
+    cam = CameraModel(CameraSpec().noiseless(), max_marker_id=5, seed=7)
+    frames = 25
+    top = [np.array([0.5, 0.0, 0.0])] * frames
+    under = [np.array([-1.0 if k < 4 else 0.5, 0.0, -0.5]) for k in range(frames)]
+    out = _tracked_run(cam, {2: under, 3: top})
+    assert all(3 in f for f in out)
+    assert [k for k, f in enumerate(out) if 2 not in f] == list(range(4, frames))
+    assert cam.window_misses == 2                   # frames 4 and 5: then lost
+    # frame 0 (no tracks), frame 5 (lost), then the scans: every RESEARCH_MUST_S
+    scans = (frames - 1 - 5) * 0.1 / RESEARCH_MUST_S
+    assert 2 + scans - 1 <= cam.full_searches <= 2 + scans + 1
 
 
 def test_a_robot_handed_over_is_searched_for_at_once():
