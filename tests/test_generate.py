@@ -40,6 +40,9 @@ def test_tree_is_a_valid_scenario(n: int) -> None:
     offsets = sc.desired_offsets()
     desired = np.array([offsets[r.id] for r in sc.robots])
     assert np.linalg.norm(initial - desired, axis=1).max() <= 0.1 + 1e-12
+    # seen from above, no robot's place is under another's (the overhead camera would
+    # not see its marker): kills a placement check in 3-D only
+    assert _min_pairwise(np.vstack([desired, np.zeros((1, 3))])[:, :2]) >= 0.7
     # straight leader path at 0.3 m/s, about 30 s long
     traj = sc.leader.trajectory()
     assert sc.leader.speed == pytest.approx(0.3)

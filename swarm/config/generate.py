@@ -11,7 +11,8 @@ What it builds, for ``n_robots`` robots and a ``seed``:
 * a random rooted tree: each robot hangs from a node (the leader or an earlier robot)
   that has fewer than ``branching`` children, through a link ``(α, β, d)`` with
   ``d ∈ [1.2, 2.0]`` m and an elevation that keeps every cumulative ``|B| ≤ 0.35`` rad;
-  a link is kept only if its desired position is at least 1.2 m from every other one;
+  a link is kept only if its desired position is at least 1.2 m from every other one,
+  and 0.7 m seen from above (the overhead camera does not see a marker under another);
 * initial positions within 0.1 m of the desired ones, so robots start at least 1 m apart
   (surface gap 0.7 m > ``d_r``): no robot starts in avoidance mode;
 * a straight leader path along +x at 0.3 m/s for 30 s after a 2 s hold, then 10 s of
@@ -44,6 +45,10 @@ _GAINS_FROM = Path(__file__).resolve().parent / "scenarios" / "paper_sim.yaml"
 _COPIED = ("robot_defaults", "control", "apf", "trigger", "pendulum", "physics", "localization")
 
 MIN_SPACING = 1.2       # m between desired positions
+#: m between desired positions seen from above (xy): the overhead camera cannot see a
+#: marker under another one, so two robots at different depths must not share a spot
+#: of the image (0.4 m markers with their quiet border, 0.1 m start jitter each, slack)
+MIN_TOP_VIEW_SPACING = 0.7
 START_JITTER = 0.1      # m, largest offset of an initial position from its desired one
 LINK_LENGTH = (1.2, 2.0)
 MAX_ELEVATION = 0.35    # rad, bound of every cumulative elevation B
@@ -225,7 +230,9 @@ def _random_tree(n: int, branching: int, rng: np.random.Generator
             B = float(rng.uniform(-MAX_ELEVATION, MAX_ELEVATION))
             d = float(rng.uniform(*LINK_LENGTH))
             p = pos[parent] + desired_edge(A, B, d)         # p_child^d = p_parent^d + e^d
-            if np.min(np.linalg.norm(pos[:node] - p, axis=1)) >= MIN_SPACING:
+            if (np.min(np.linalg.norm(pos[:node] - p, axis=1)) >= MIN_SPACING
+                    and np.min(np.linalg.norm(pos[:node, :2] - p[:2], axis=1))
+                    >= MIN_TOP_VIEW_SPACING):
                 break
         else:
             raise ValueError(f"no room found for robot {node} of {n} "
