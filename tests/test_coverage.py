@@ -194,3 +194,26 @@ def test_compose_and_acl_know_every_camera() -> None:
         assert rules[f"{cam.name}_put"]["key_exprs"] == [f"swarm/{sc.name}/camera/*"]
         assert rules[f"{cam.name}_alive"]["key_exprs"] == [
             f"swarm/{sc.name}/alive/camera/{cam.index}"]
+
+
+def test_probe_rates_count_fixes_per_robot_not_instants_across_tiles() -> None:
+    """bench/scale.py's probe table: two tiles fixing different robots at frame instants
+    offset by one physics step must not read as a camera at twice its rate; per robot,
+    the fixes per second are counted. Kills: counting distinct instants across tiles as
+    one camera's frames (the overstated rate of the previous table)."""
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "bench"))
+    from _common import world_rates
+
+    rows = []
+    for k in range(10):                       # 1 s at 10 Hz, epoch 100, speed 1
+        rows.append([100.0 + 0.1 * k + 0.02, 0.1 * k, 1.0])           # tile A: robot 1
+        rows.append([100.0 + 0.1 * k + 0.03, 0.1 * k + 0.01, 2.0])    # tile B: robot 2
+    w = world_rates(rows, 100.0, 1.0, 0.0, 1.0)
+    assert w["per_s"] == pytest.approx(20.0)      # instants across tiles: overstated
+    assert w["robot_fixes_per_s_median"] == pytest.approx(10.0)
+    assert w["robot_fixes_per_s_min"] == pytest.approx(10.0) and w["robots"] == 2
+    assert w["lag_p50_ms"] == pytest.approx(20.0, abs=1e-6)
+    truth = world_rates([r[:2] for r in rows], 100.0, 1.0, 0.0, 1.0)
+    assert "robot_fixes_per_s_median" not in truth          # rows without a robot id
