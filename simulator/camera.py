@@ -92,8 +92,10 @@ LOST_AFTER_MISSES = 2
 #: marker clipped at the view's edge, an occluded one) are searched for by a full-tile
 #: scan at most this often, s, so that they do not cost a full frame each time ...
 RESEARCH_AFTER_S = 1.0
-#: ... and this often if the camera must report one of them.
-RESEARCH_MUST_S = 0.5
+#: ... and this often if the camera must report one of them (a robot waits for its first
+#: fix before it moves, and a marker on a bad spot of the pool's texture is detected in
+#: only about half the frames: robot 29 of the 64-robot tree at its start).
+RESEARCH_MUST_S = 0.2
 
 
 class CalibrationError(RuntimeError):
