@@ -172,20 +172,34 @@ def build(raw: dict[str, Any], source: str | None = None) -> Scenario:
     return parse_scenario(raw, source=source or f"{raw.get('name', 'scenario')}.yaml")
 
 
-def tree_scenario(n_robots: int, seed: int = 0) -> tuple[dict[str, Any], str]:
+#: ``top_view_spacing`` of the engine benchmarks' trees (frontier, stress, link bytes):
+#: 0, the generator before its top-view rule, with which their figures were recorded
+#: (BENCHMARKS.md §1, §7, §8); the engine has no camera, so the rule does not matter there.
+RECORDED_TREES = 0.0
+
+
+def tree_scenario(n_robots: int, seed: int = 0, top_view_spacing: float | None = None
+                  ) -> tuple[dict[str, Any], str]:
     """A generated tree of ``n_robots``: ``(mapping, generator)``.
 
     Uses ``swarm.config.generate.generate_tree`` when the package has it, else the fallback
     :func:`fallback_tree` below (so the benchmarks do not depend on its arrival).
+    ``top_view_spacing``: None for the generator's default (what ``swarm generate``
+    writes), :data:`RECORDED_TREES` for the trees the engine benchmarks were recorded on.
     """
     try:
         from swarm.config.generate import generate_tree  # type: ignore[import-not-found]
     except ImportError:
         return fallback_tree(n_robots, seed), "bench._common.fallback_tree"
-    tree = generate_tree(n_robots, seed)
+    if top_view_spacing is None:
+        tree = generate_tree(n_robots, seed)
+        gen = "swarm.config.generate.generate_tree"
+    else:
+        tree = generate_tree(n_robots, seed, top_view_spacing=top_view_spacing)
+        gen = f"swarm.config.generate.generate_tree(top_view_spacing={top_view_spacing:g})"
     if isinstance(tree, Scenario):
-        return dict(tree.raw), "swarm.config.generate.generate_tree"
-    return copy.deepcopy(dict(tree)), "swarm.config.generate.generate_tree"
+        return dict(tree.raw), gen
+    return copy.deepcopy(dict(tree)), gen
 
 
 TURNS = [[0.0, 0.0, 0.0], [3.0, 0.0, 0.0], [5.0, 2.0, 0.0], [7.0, 2.0, 0.0], [9.0, 0.0, 0.0],
@@ -236,7 +250,8 @@ def frontier_scenario(name: str, seed: int = 0) -> tuple[dict[str, Any], str]:
     if name.startswith("tree"):
         body = name[4:]
         mod = next((m for m in ("turn", "cross") if body.endswith(m)), "")
-        raw, gen = tree_scenario(int(body.removesuffix(mod) if mod else body), seed)
+        raw, gen = tree_scenario(int(body.removesuffix(mod) if mod else body), seed,
+                                 top_view_spacing=RECORDED_TREES)
         if mod == "turn":
             return with_turns(raw), f"{gen} + bench._common.with_turns"
         if mod == "cross":

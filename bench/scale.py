@@ -235,7 +235,8 @@ def targets(s: dict[str, Any], sc: Any, sums: dict[str, Any], dur: float) -> dic
                                                          "lag_max_ms")},
         "localized": sum(1 for r in robots.values() if r.get("localized_t") is not None),
         "failures": s.get("failures", []),
-        "converged": len(robots) - len({f["robot"] for f in s.get("failures", [])}),
+        "converged": len(robots) - len({f["robot"] for f in s.get("failures", [])
+                                        if f["robot"] is not None}),   # None: run-level
         "rms_max_m": max(rms), "rms_mean_m": float(np.mean(rms)),
         "wire_reduction_mean": float(np.mean(red)) if red else math.nan,
         "contacts": s["collisions"], "exit_code": s["bench"]["exit_code"],

@@ -42,7 +42,8 @@ APART = 1.0                 # m between sphere centres
 
 def on_path_scenario(n_robots: int, seed: int) -> Scenario:
     """``generate_tree(n_robots, seed)`` with three spheres on robots' nominal paths."""
-    base = generate_tree(n_robots, seed)
+    # the trees BENCHMARKS §8 was recorded on (bench/_common.py RECORDED_TREES)
+    base = generate_tree(n_robots, seed, top_view_spacing=0.0)
     raw = dict(base.raw)
     rng = np.random.default_rng(10_000 + seed)
     offsets = base.desired_offsets()

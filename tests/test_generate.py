@@ -192,3 +192,21 @@ def test_generate_command_writes_a_file_simulate_and_compose_run(tmp_path: Path)
     cams = [name for name in services if name.startswith("camera")]
     assert len(cams) == len(sc.cameras)
     assert {f"robot{i}" for i in sc.robot_ids} <= set(services)
+
+
+def test_top_view_spacing_zero_gives_the_recorded_benchmark_trees() -> None:
+    """``top_view_spacing=0`` is the generator before its top-view rule (the engine
+    benchmarks' trees, bench/_common.py RECORDED_TREES): for tree20 it admits a pair of
+    places closer than 0.7 m seen from above, which the default refuses; bad values are
+    named. Kills: the parameter ignored (both trees equal), the check inverted."""
+    old = generate_tree(20, 0, top_view_spacing=0.0)
+    new = generate_tree(20, 0)
+
+    def top_gap(sc) -> float:
+        ids = [r.id for r in sc.robots]
+        off = sc.desired_offsets()
+        return _min_pairwise(np.array([off[i] for i in ids])[:, :2])
+
+    assert top_gap(old) < 0.7 <= top_gap(new)
+    with pytest.raises(ValueError, match="top_view_spacing"):
+        generate_tree(5, 0, top_view_spacing=-1.0)

@@ -61,7 +61,8 @@ PASS_DISTANCE = (0.45, 0.55)   # m, centre of a sphere to the path of the robot 
 
 
 def generate_tree(n_robots: int, seed: int = 0, branching: int = 3,
-                  tick_hz: float = 20.0, obstacles: int | None = None) -> Scenario:
+                  tick_hz: float = 20.0, obstacles: int | None = None,
+                  top_view_spacing: float = MIN_TOP_VIEW_SPACING) -> Scenario:
     """A validated scenario: a leader and ``n_robots`` robots in a random tree.
 
     Parameters
@@ -77,6 +78,11 @@ def generate_tree(n_robots: int, seed: int = 0, branching: int = 3,
     obstacles : int, optional
         Number of spheres; ``None``: two, fewer where there is no room beside a path.
         A number is exact (ValueError if there is no room for them all).
+    top_view_spacing : float
+        Smallest distance between two desired positions seen from above, m (the overhead
+        camera cannot see a marker under another). 0 gives the trees of the generator
+        before this rule, for the engine benchmarks recorded with them (the engine has
+        no camera); the same seed gives another tree for many seeds otherwise.
 
     Raises
     ------
@@ -84,10 +90,13 @@ def generate_tree(n_robots: int, seed: int = 0, branching: int = 3,
         Bad arguments, or no room found for a robot (does not happen for branching ≥ 2).
     """
     _check_common(n_robots, tick_hz, obstacles)
+    if not (top_view_spacing >= 0 and math.isfinite(top_view_spacing)):
+        raise ValueError(f"top_view_spacing: expected a finite value >= 0 m, got "
+                         f"{top_view_spacing!r}")
     if isinstance(branching, bool) or not isinstance(branching, int) or branching < 1:
         raise ValueError(f"branching: expected an integer >= 1, got {branching!r}")
     rng = np.random.default_rng(seed)
-    parents, links, desired = _random_tree(n_robots, branching, rng)
+    parents, links, desired = _random_tree(n_robots, branching, rng, top_view_spacing)
     return _scenario("tree", n_robots, seed, tick_hz, obstacles, parents, links, desired, rng,
                      f"branching={branching}", "in a random tree")
 
@@ -214,7 +223,8 @@ def _in_ball(rng: np.random.Generator, n: int, radius: float) -> np.ndarray:
     return v * radius * rng.random((n, 1)) ** (1.0 / 3.0)
 
 
-def _random_tree(n: int, branching: int, rng: np.random.Generator
+def _random_tree(n: int, branching: int, rng: np.random.Generator,
+                 top_view_spacing: float = MIN_TOP_VIEW_SPACING,
                  ) -> tuple[list[int], list[tuple[float, float, float]], np.ndarray]:
     """Parents, links ``(α, β, d)`` and desired positions (row 0 the leader at the origin)."""
     pos = np.zeros((n + 1, 3))
@@ -232,7 +242,7 @@ def _random_tree(n: int, branching: int, rng: np.random.Generator
             p = pos[parent] + desired_edge(A, B, d)         # p_child^d = p_parent^d + e^d
             if (np.min(np.linalg.norm(pos[:node] - p, axis=1)) >= MIN_SPACING
                     and np.min(np.linalg.norm(pos[:node, :2] - p[:2], axis=1))
-                    >= MIN_TOP_VIEW_SPACING):
+                    >= top_view_spacing):
                 break
         else:
             raise ValueError(f"no room found for robot {node} of {n} "
