@@ -20,11 +20,12 @@ import threading
 import time
 
 import pytest
+from conftest import wait_until
 
 from swarm.config.scenario import load_scenario
 from swarm.net import keys
 from swarm.net.messages import Truth, decode
-from swarm.net.transport import free_tcp_port, load_config, open_session
+from swarm.net.transport import free_tcp_port, load_config, open_session, wait_for_router
 
 pytestmark = pytest.mark.zenoh
 
@@ -46,14 +47,25 @@ def _message_class(schema_b64: str, name: str):
     return message_factory.GetMessageClass(pool.FindMessageTypeByName(name))
 
 
-def _connect(url: str, deadline: float):
-    while True:
+def _connect(url: str, timeout: float):
+    """A WebSocket client on ``url``, retried until the bridge listens (at most ``timeout`` s)."""
+    def attempt():
         try:
             return websockets_sync.connect(url, subprotocols=[SUBPROTOCOL], open_timeout=2.0)
         except OSError:
-            if time.monotonic() > deadline:
-                raise
-            time.sleep(0.2)
+            return None
+    return wait_until(attempt, timeout, what=f"the Foxglove bridge listening on {url}",
+                      interval=0.2)
+
+
+def _stamp(ent) -> float:
+    """A scene entity's timestamp in s, rounded as the truth's keys are."""
+    return round(ent.timestamp.seconds + ent.timestamp.nanos * 1e-9, 6)
+
+
+def _latest_truth(truth: dict[float, dict], lock: threading.Lock) -> float:
+    with lock:
+        return max(truth, default=float("-inf"))
 
 
 def test_bridge_serves_scenes_that_match_the_truth(procs) -> None:
@@ -77,8 +89,8 @@ def test_bridge_serves_scenes_that_match_the_truth(procs) -> None:
     deadline = time.monotonic() + 40.0
     scenes: list[tuple[float, object]] = []
     conf = load_config(None, role="client", connect=[endpoint])
-    time.sleep(0.5)                       # the launcher's router comes up first
-    with _connect(f"ws://127.0.0.1:{ws_port}", deadline) as ws:
+    wait_for_router(endpoint, timeout=20.0)   # the launcher's router comes up first
+    with _connect(f"ws://127.0.0.1:{ws_port}", deadline - time.monotonic()) as ws:
         assert ws.subprotocol == SUBPROTOCOL
         with open_session(conf) as session:
             sub = session.declare_subscriber(keys.truth_key(ns), on_truth)
@@ -111,9 +123,15 @@ def test_bridge_serves_scenes_that_match_the_truth(procs) -> None:
                     now = time.monotonic()
                     first = now if first is None else first
                     scenes.append((now, scene_cls.FromString(frame[13:])))
+                # The truths of the last scenes seen may still be on their way: wait
+                # (bounded) until the truth of the latest scene instant has arrived.
+                last_t = max((_stamp(ent) for _, sc in scenes for ent in sc.entities),
+                             default=None)
+                if last_t is not None:
+                    wait_until(lambda: _latest_truth(truth, lock) >= last_t - 1e-6, 5.0,
+                               what=f"the truth of t = {last_t} s")
             finally:
                 sub.undeclare()
-            time.sleep(0.2)               # the last truths of the scenes seen arrive
     launch.stop()
     assert len(scenes) >= 10, f"{len(scenes)} scenes in {LISTEN_S} s"
     span = scenes[-1][0] - scenes[0][0]
@@ -128,7 +146,7 @@ def test_bridge_serves_scenes_that_match_the_truth(procs) -> None:
                 if not ent.id.startswith("robot/"):
                     continue
                 rid = int(ent.id.split("/")[1])
-                t = round(ent.timestamp.seconds + ent.timestamp.nanos * 1e-9, 6)
+                t = _stamp(ent)
                 near = min(times, key=lambda x: abs(x - t)) if times else None
                 if near is None or abs(near - t) > 1e-5 or rid not in truth[near]:
                     continue

@@ -15,11 +15,13 @@ from collections import defaultdict
 from pathlib import Path
 
 import pytest
+from conftest import wait_until
 
 from swarm.errors import SwarmError
 from swarm.net import keys
 from swarm.net.messages import CameraFix, RobotState, Telemetry, Truth
 from swarm.net.node import parse_summary_line
+from swarm.net.transport import load_config, open_session
 from swarm.ops.recording import RecordingReader, RecordingWriter, read_recording, rewrite_ns
 
 pytestmark = pytest.mark.zenoh
@@ -74,17 +76,33 @@ def _summary(proc) -> dict:
     pytest.fail(f"no SUMMARY line from {proc.argv}:\n{proc.output()}")
 
 
+def _readable(path: Path) -> int:
+    """Wire samples in the complete chunks of a recording being written (0 before the
+    file exists)."""
+    try:
+        with RecordingReader(path, allow_truncated=True) as growing:
+            return sum(1 for _ in growing)
+    except (OSError, SwarmError):         # the recorder is still creating the file
+        return 0
+
+
 def _record_replay(procs, endpoint: str, source: Path, out: Path, ns: str,
                    speed: float) -> tuple[dict, dict]:
-    """Record ``ns`` to ``out`` while ``source`` is replayed into it; both summaries."""
+    """Record ``ns`` to ``out`` while ``source`` is replayed into it; both summaries.
+
+    The recorder is stopped only once every sample of ``source`` is in a complete chunk
+    of ``out`` (it closes one every FLUSH_S s), not after a fixed sleep."""
     common = ["--connect", endpoint, "--ns", ns]
+    expected = len(read_recording(source)[1])
     recorder = procs.swarm("record", str(out), *common, "--scenario", "paper_pool")
     player = None
     try:
         recorder.wait_line("record listening on swarm/" + ns + "/**", stream="stderr")
         player = procs.swarm("replay", str(source), *common, "--speed", repr(speed))
         assert player.wait(timeout=30.0) == 0, player.output()
-        time.sleep(0.3)                       # the last samples reach the recorder
+        wait_until(lambda: _readable(out) >= expected, 10.0,
+                   what=lambda: f"{expected} samples in {out.name} (has {_readable(out)})",
+                   interval=0.1)
         recorder.signal(signal.SIGTERM)
         assert recorder.wait(timeout=15.0) == 0, recorder.output()
         return _summary(recorder), _summary(player)
@@ -134,27 +152,34 @@ def test_replay_stops_on_sigterm_and_record_on_duration(procs, zenoh_router,
         for k in range(60):
             bag.write(k * 1.0, keys.truth_key("src"), b"x" * 10)   # one sample a second
     common = ["--connect", zenoh_router.endpoint, "--ns", "c"]
-    recorder = procs.swarm("record", str(tmp_path / "c.mcap"), *common, "--duration", "1.5")
-    player = procs.swarm("replay", str(long), *common)
-    try:
-        player.wait_line("replay publishing", stream="stderr")
-        recorder.wait_line("record listening on", stream="stderr")
-        time.sleep(0.3)
-        started = time.monotonic()
-        player.signal(signal.SIGTERM)
-        assert player.wait(timeout=10.0) == 0, player.output()
-        assert time.monotonic() - started < 3.0
-        summary = _summary(player)
-        assert summary["complete"] is False and 1 <= summary["samples"] < 60
-        assert recorder.wait(timeout=10.0) == 0, recorder.output()   # --duration ends it
-        rec = _summary(recorder)
-        assert rec["ns"] == "c" and rec["duration_s"] == pytest.approx(1.5, abs=0.3)
-        header, records = read_recording(tmp_path / "c.mcap")
-        assert header["scenario"] == "" and header["scenario_source"] is None
-        assert len(records) == rec["samples"]
-    finally:
-        player.stop()
-        recorder.stop()
+    seen: list[str] = []
+    conf = load_config(None, role="client", connect=[zenoh_router.endpoint])
+    with open_session(conf) as watcher, \
+            watcher.declare_subscriber(keys.truth_key("c"),
+                                       lambda sample: seen.append(str(sample.key_expr))):
+        recorder = procs.swarm("record", str(tmp_path / "c.mcap"), *common,
+                               "--duration", "1.5")
+        player = procs.swarm("replay", str(long), *common)
+        try:
+            player.wait_line("replay publishing", stream="stderr")
+            recorder.wait_line("record listening on", stream="stderr")
+            # SIGTERM once the player has put something (its summary must count >= 1).
+            wait_until(lambda: seen, 10.0, what="a first replayed sample on the router")
+            started = time.monotonic()
+            player.signal(signal.SIGTERM)
+            assert player.wait(timeout=10.0) == 0, player.output()
+            assert time.monotonic() - started < 3.0
+            summary = _summary(player)
+            assert summary["complete"] is False and 1 <= summary["samples"] < 60
+            assert recorder.wait(timeout=10.0) == 0, recorder.output()  # --duration ends it
+            rec = _summary(recorder)
+            assert rec["ns"] == "c" and rec["duration_s"] == pytest.approx(1.5, abs=0.3)
+            header, records = read_recording(tmp_path / "c.mcap")
+            assert header["scenario"] == "" and header["scenario_source"] is None
+            assert len(records) == rec["samples"]
+        finally:
+            player.stop()
+            recorder.stop()
 
 
 def test_recorder_killed_mid_run_leaves_a_readable_file(procs, zenoh_router,
@@ -181,16 +206,9 @@ def test_recorder_killed_mid_run_leaves_a_readable_file(procs, zenoh_router,
         recorder.wait_line("record listening on", stream="stderr")
         player = procs.swarm("replay", str(source), *common)
         player.wait_line("replay publishing", stream="stderr")
-        deadline = time.monotonic() + 20.0
-        readable = 0
-        while readable < 60 and time.monotonic() < deadline:   # complete chunks on disk
-            time.sleep(0.1)
-            try:
-                with RecordingReader(out, allow_truncated=True) as growing:
-                    readable = sum(1 for _ in growing)
-            except SwarmError:            # the recorder is still creating the file
-                readable = 0
-        assert readable >= 60, "the recorder closed no chunk while running"
+        readable = wait_until(lambda: (n := _readable(out)) >= 60 and n, 20.0,
+                              what="60 samples in complete chunks (the recorder closed "
+                                   "no chunk while running)", interval=0.1)
         recorder.signal(signal.SIGKILL)
         assert recorder.wait(timeout=10.0) == -signal.SIGKILL
     finally:
