@@ -302,7 +302,8 @@ def solve_closed_form(u0: Vec3, rows: Sequence[Row], vmax: float) -> Vec3 | None
     """The QP's exact solution by active-set enumeration, or None if infeasible.
 
     The optimum of ``min ‖u − u⁰‖²`` over the (convex) feasible set has some set of at
-    most three active barriers, with or without the speed ball. For every set of 1, 2
+    most three active barriers, with or without the speed ball. The ball alone (no
+    barrier active: ``u⁰`` scaled onto it) is the first candidate; for every set of 1, 2
     and 3 barriers the closest point to ``u⁰`` on their intersection within the ball is
     a candidate; the optimum is among the candidates, so the nearest *feasible*
     candidate is the optimum. ``u⁰`` itself is returned when it is feasible.
@@ -310,6 +311,14 @@ def solve_closed_form(u0: Vec3, rows: Sequence[Row], vmax: float) -> Vec3 | None
     if _feasible(u0, rows, vmax):
         return u0
     ux, uy, uz = u0
+    # No barrier active, only the ball: ``u⁰`` outside it, cut back along its direction.
+    # If that is safe it is the optimum (the optimum over the ball alone).
+    n2 = ux * ux + uy * uy + uz * uz
+    if n2 > vmax * vmax:
+        k = vmax / math.sqrt(n2)
+        c0 = (ux * k, uy * k, uz * k)
+        if _feasible(c0, rows, vmax):
+            return c0
     # One barrier u⁰ violates: the closest point on it within the ball is the optimum of
     # that barrier and the ball alone; if it satisfies every other barrier, it is the
     # optimum (the common case, returned at once).
