@@ -9,7 +9,10 @@ Markdown table on stdout. ``mutmut show NAME`` prints the diff of one survivor.
                                     [--recheck OTHER_MUTANTS_DIR]
 
 ``--recheck`` merges a second run (``mutmut run NAME...`` of the first run's survivors
-after tests were added, in a copy of the tree): a survivor it killed counts as killed.
+after tests were added, in a copy of the tree): every mutant the second run checked takes
+its status from there (a survivor it killed counts as killed; a function changed in
+between is re-run in full and its mutants replace the first run's), the others keep the
+first run's.
 Each remaining survivor is listed with its changed line, and marked ``message`` when
 that line builds an exception (its wording is not asserted by design).
 
@@ -34,35 +37,40 @@ RAN = ("killed", "survived", "timeout", "suspicious")
 
 
 def collect(mutants: Path) -> dict[str, dict]:
-    """Per source file: status counts and the surviving mutants' names."""
+    """Per source file: status of every mutant, counts and the surviving mutants' names."""
     out: dict[str, dict] = {}
     for meta in sorted(mutants.rglob("*.py.meta")):
         data = json.loads(meta.read_text())
         codes = data.get("exit_code_by_key", {})
         if not codes:
             continue
-        status = {name: status_by_exit_code[code] for name, code in codes.items()}
-        counts = Counter(status.values())
         src = str(meta.relative_to(mutants))[: -len(".meta")]
-        out[src] = {"mutants": len(codes), "counts": dict(counts),
-                    "survived": sorted(n for n, s in status.items() if s == "survived")}
+        status = {name: status_by_exit_code[code] for name, code in codes.items()}
+        out[src] = _summarise({"status": status, "source": {n: str(mutants) for n in status}})
     return out
 
 
+def _summarise(f: dict) -> dict:
+    """Counts and survivors from ``f["status"]`` (in place; returns ``f``)."""
+    status = f["status"]
+    f["mutants"] = len(status)
+    f["counts"] = dict(Counter(status.values()))
+    f["survived"] = sorted(n for n, s in status.items() if s == "survived")
+    return f
+
+
 def recheck(files: dict[str, dict], other: dict[str, dict], other_root: Path) -> None:
-    """Survivors killed in the second run become killed (in place)."""
-    for src, f in files.items():
-        o = other.get(src)
-        if o is None:
-            continue
-        meta = json.loads((other_root / (src + ".meta")).read_text())["exit_code_by_key"]
-        killed = [n for n in f["survived"]
-                  if status_by_exit_code[meta.get(n)] in ("killed", "timeout")]
-        c = f["counts"]
-        c["survived"] -= len(killed)
-        c["killed"] = c.get("killed", 0) + len(killed)
-        f["killed_on_recheck"] = sorted(killed)
-        f["survived"] = sorted(set(f["survived"]) - set(killed))
+    """Every mutant the second run checked takes its status from there (in place)."""
+    for src, o in other.items():
+        f = files.setdefault(src, {"status": {}, "source": {}})
+        before = {n for n, s in f["status"].items() if s == "survived"}
+        for name, st in o["status"].items():
+            if st != "not checked":
+                f["status"][name] = st
+                f["source"][name] = str(other_root)
+        _summarise(f)
+        f["killed_on_recheck"] = sorted(n for n in before
+                                        if f["status"][n] in ("killed", "timeout"))
 
 
 def changed_line(mutants: Path, name: str) -> str:
@@ -89,12 +97,12 @@ def changed_line(mutants: Path, name: str) -> str:
     return new[0] if new else "?"
 
 
-def classify(mutants: Path, files: dict[str, dict]) -> None:
+def classify(files: dict[str, dict]) -> None:
     """Each survivor with its changed line, ``message`` if it builds an exception."""
     for f in files.values():
         rows = []
         for name in f["survived"]:
-            line = changed_line(mutants, name)
+            line = changed_line(Path(f["source"][name]), name)
             kind = "message" if ("Error(" in line or line.startswith("raise ")) else "logic"
             rows.append({"name": name, "line": line, "kind": kind})
         f["survivors"] = rows
@@ -139,7 +147,10 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     if args.recheck:
         recheck(files, collect(Path(args.recheck)), Path(args.recheck))
-    classify(Path(args.mutants), files)
+    classify(files)
+    for f in files.values():                  # the JSON keeps counts and survivors
+        f.pop("status")
+        f.pop("source")
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
     Path(args.json).write_text(json.dumps(files, indent=1, sort_keys=True) + "\n")
     print(table(files))

@@ -167,18 +167,52 @@ def test_filter_velocity_hands_the_current_and_min_h_on() -> None:
 
 
 def test_command_outside_the_ball_is_cut_back_when_that_is_safe() -> None:
-    """``u⁰ = (0.95, 0.8, 0)`` (‖u⁰‖ ≈ 1.24) with ``v_max = 1`` and one barrier
-    ``x ≤ 0.9`` that ``u⁰`` violates: the ball's own projection ``u⁰/‖u⁰‖`` satisfies
-    the barrier, so it is the optimum. (Before this test the enumeration had no
-    "ball only" candidate and answered (0.9, 0.436, 0), 0.37 from ``u⁰`` instead of
-    0.24: a real bug, fixed in ``solve_closed_form``; the controller's commands are
-    saturated, so it did not show in runs.)
+    """``u⁰ = (0.85, 0.3, 0.2)`` (‖u⁰‖² = 0.8525, between v_max² = 0.81 and 1) and one
+    barrier ``x ≤ 0.84`` that ``u⁰`` violates: the ball's own projection
+    ``0.9 u⁰/‖u⁰‖`` (x = 0.829) satisfies it, so it is the optimum. (Before this test the
+    enumeration had no "ball only" candidate and answered the barrier's disc point
+    (0.84, 0.269, 0.179), farther from ``u⁰``: a real bug, fixed in
+    ``solve_closed_form``; the laws saturate their commands, so it did not show in
+    runs.)
+
+    Kills (the fix's lines): ``n2`` with ``− uz²``, ``n2 > vmax / vmax``, ``uz / k``.
     """
-    u0 = (0.95, 0.8, 0.0)
-    n = math.hypot(0.95, 0.8)
-    got = solve_closed_form(u0, [(-1.0, 0.0, 0.0, -0.9)], 1.0)
+    u0 = (0.85, 0.3, 0.2)
+    k = 0.9 / _norm(u0)
+    got = solve_closed_form(u0, [(-1.0, 0.0, 0.0, -0.84)], 0.9)
     assert got is not None
-    assert got == pytest.approx((0.95 / n, 0.8 / n, 0.0), abs=1e-12)
+    assert got == pytest.approx((0.85 * k, 0.3 * k, 0.2 * k), abs=1e-12)
+
+
+def test_barrier_active_with_the_ball_although_the_command_satisfies_it() -> None:
+    """``y ≥ 0.5`` (and a slack ``z ≥ −0.5``) with ``u⁰ = (3, 0.6, 0)`` outside the ball
+    of radius 1: ``u⁰`` satisfies the barrier, its projection onto the ball does not,
+    so the optimum is on the barrier and the sphere, (√0.75, 0.5, 0) — a single-barrier
+    candidate that the early return (for violated barriers) does not take.
+
+    Kills (``solve_closed_form``): ``singles.append(None)``, ``cands = [lines]``
+    (the single candidates dropped from the enumeration).
+    """
+    for rows in ([(0.0, 1.0, 0.0, 0.5)], [(0.0, 1.0, 0.0, 0.5), (0.0, 0.0, 1.0, -0.5)]):
+        got = solve_closed_form((3.0, 0.6, 0.0), rows, 1.0)
+        assert got is not None
+        assert got == pytest.approx((math.sqrt(0.75), 0.5, 0.0), abs=1e-12)
+
+
+def test_many_rows_go_to_quadprog() -> None:
+    """``ENUMERATE_UP_TO + 1`` rows: the answer is quadprog's, safe for every row.
+
+    Kills (``solve_rows``): ``u = None`` and every argument of ``solve_quadprog``
+    dropped or replaced by None (a crash or "infeasible").
+    """
+    rows = [(1.0, 0.0, 0.0, 0.1)]
+    rows += [(0.0, 0.0, 1.0, -0.59 + 0.01 * i) for i in range(ENUMERATE_UP_TO)]
+    u0 = (-0.2, 0.3, 0.1)
+    res = solve_rows(u0, rows, 0.05, len(rows), 0.6)
+    want = solve_quadprog(u0, rows, 0.6)
+    assert want is not None and res.u == want
+    assert res.intervened and not res.infeasible and res.active == len(rows)
+    assert res.u == pytest.approx((0.1, 0.3, 0.1), abs=1e-6)
 
 
 def test_three_barriers_meet_at_the_optimum() -> None:
