@@ -57,9 +57,9 @@ TEL = m.Telemetry(id=2, seq=5, t=3.0, mode=0, ticks=300, events=12, avoidance_ti
      f"camera.obstacles: expected a list of at most {m._MAX_ROBOTS} items, "
      f"got {m._MAX_ROBOTS + 1}"),
     (lambda: msgspec.structs.replace(TEL, link=(0.0, 0.0, -1.0)),
-     "telemetry.link[2]: expected a distance >= 0, got -1.0"),
+     "telemetry: telemetry.link[2]: expected a distance >= 0, got -1.0"),
     (lambda: m.decode(msgspec.msgpack.encode({"v": 1, "k": "state", **STATE, "extra": 1})),
-     "state: missing fields [], unexpected fields ['extra']"),
+     "state: missing fields [], unexpected fields [\"'extra'\"]"),
     (lambda: m.decode(object()), "expected a bytes payload, got object"),
     (lambda: m.decode(b""), "empty payload"),
     (lambda: m.decode(b"\x05"), "expected a msgpack map, got int"),
