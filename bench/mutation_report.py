@@ -6,7 +6,7 @@ maps each mutant's exit code to its status with mutmut's own table, and writes
 Markdown table on stdout. ``mutmut show NAME`` prints the diff of one survivor.
 
     python bench/mutation_report.py [--mutants mutants] [--json bench/results/mutation.json]
-                                    [--recheck OTHER_MUTANTS_DIR]
+                                    [--recheck OTHER_MUTANTS_DIR]...
 
 ``--recheck`` merges a second run (``mutmut run NAME...`` of the first run's survivors
 after tests were added, in a copy of the tree): every mutant the second run checked takes
@@ -69,8 +69,8 @@ def recheck(files: dict[str, dict], other: dict[str, dict], other_root: Path) ->
                 f["status"][name] = st
                 f["source"][name] = str(other_root)
         _summarise(f)
-        f["killed_on_recheck"] = sorted(n for n in before
-                                        if f["status"][n] in ("killed", "timeout"))
+        f["killed_on_recheck"] = sorted(set(f.get("killed_on_recheck", ())) | {
+            n for n in before if f["status"][n] in ("killed", "timeout")})
 
 
 def changed_line(mutants: Path, name: str) -> str:
@@ -137,7 +137,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--mutants", default="mutants", help="mutmut's working directory")
     ap.add_argument("--json", default="bench/results/mutation.json", help="output file")
-    ap.add_argument("--recheck", default=None, help="mutants dir of a re-run of survivors")
+    ap.add_argument("--recheck", action="append", default=[],
+                    help="mutants dir of a re-run of survivors (repeatable, in order)")
     ap.add_argument("--survivors", action="store_true", help="also list the survivors")
     args = ap.parse_args(argv)
     files = collect(Path(args.mutants))
@@ -145,8 +146,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"no mutmut results under {args.mutants}/ (run `make mutate` first)",
               file=sys.stderr)
         return 2
-    if args.recheck:
-        recheck(files, collect(Path(args.recheck)), Path(args.recheck))
+    for other in args.recheck:
+        recheck(files, collect(Path(other)), Path(other))
     classify(files)
     for f in files.values():                  # the JSON keeps counts and survivors
         f.pop("status")
