@@ -53,6 +53,9 @@ TEL = m.Telemetry(id=2, seq=5, t=3.0, mode=0, ticks=300, events=12, avoidance_ti
     (lambda: m.Truth(seq=1, t=0, ids=[1, 1], p=[(0, 0, 0)] * 2, v=[(0, 0, 0)] * 2,
                      contacts=0, min_clearance=0),
      "truth: truth.ids: expected unique ids, got [1, 1]"),
+    (lambda: m.Truth(seq=1, t=0, ids=[1, 2], p=[(0, 0, 0)], v=[(0, 0, 0)] * 2,
+                     contacts=0, min_clearance=0),
+     "truth: truth: expected as many p and v as ids (2), got 1 and 2"),
     (lambda: m.CameraFix(**CAM, obstacles=["r"] * (m._MAX_ROBOTS + 1)),
      f"camera.obstacles: expected a list of at most {m._MAX_ROBOTS} items, "
      f"got {m._MAX_ROBOTS + 1}"),
@@ -75,7 +78,7 @@ def test_rejections_say_what_was_expected_and_what_came(build, text) -> None:
     ``.get(len, None)``, key 5 for 4); ``type(x) is not str`` on ``None``; the
     ``list`` / ``map`` branch mutants (``get_origin(None)``, ``not in``, ``is not
     dict``); ``_field_error``'s ``path and type is None`` and the key message's
-    ``upper()`` / ``[:2]`` / ``[2:]``; ``Truth._check_more``'s message and
+    ``upper()`` / ``[:2]`` / ``[2:]``; ``Truth._check_more``'s two messages and
     ``list(None)``; ``decode``'s type and map messages.
     """
     with pytest.raises(MessageError) as info:

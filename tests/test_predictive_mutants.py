@@ -18,6 +18,7 @@ import pytest
 
 from swarm.control.trigger import (
     CommTrigger,
+    ModeTrigger,
     PredictiveParams,
     PredictiveTrigger,
     TriggerParams,
@@ -245,6 +246,19 @@ def test_predictive_params_bounds_name_the_field() -> None:
                                                 "tick; give one of them a value > 0")):
         with pytest.raises(ConfigError, match=f"trigger.predictive.*{key}"):
             PredictiveParams(**kw)
+
+
+def test_trigger_constructors_name_the_bad_value() -> None:
+    """A link of length 0 for the predictive trigger and a negative APF δ for the mode
+    trigger are refused with the value named.
+
+    Kills: ``ConfigError(None)`` in ``PredictiveTrigger.__init__`` and
+    ``ModeTrigger.__init__``.
+    """
+    with pytest.raises(ConfigError, match=r"predictive trigger: link length must be > 0, got 0"):
+        PredictiveTrigger(PredictiveParams(), 0.0)
+    with pytest.raises(ConfigError, match=r"apf\.delta: expected >= 0, got -0\.1"):
+        ModeTrigger(-0.1)
 
 
 def test_trigger_params_and_policies_name_the_field() -> None:
