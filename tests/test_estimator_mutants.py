@@ -98,12 +98,17 @@ def test_vectors_and_covariances_come_back_as_floats() -> None:
 
 def test_symmetry_tolerance_is_absolute_and_relative_to_the_largest_entry() -> None:
     """The symmetry check is ``|P − P'| <= 1e-9 · max|P|`` with no relative term.
-    Rejected: an asymmetry of 5e-9 at scale 1 (kills ``_covariance`` 27: numpy's default
-    rtol 1e-5; 28: its default atol 1e-8; 29: ``rtol=1.0``) and an asymmetry of 1e-13 in a
+    Rejected: an asymmetry of 5e-9 at scale 1 (kills ``_covariance`` 28: numpy's default
+    atol 1e-8) and one of 1e-6 between entries of 0.5 (kills 27: numpy's default rtol 1e-5;
+    29: ``rtol=1.0``) and an asymmetry of 1e-13 in a
     matrix whose largest entry is 1e-12 (kills 19: ``scale`` floored at 1.0 instead of
     1e-300). Accepted: an asymmetry of 1e-8 at scale 100 (kills 30: ``1e-9 / scale``)."""
     P = _I3.copy()
     P[0, 1] = 5e-9
+    with pytest.raises(ValueError, match=r"^P: expected a symmetric matrix"):
+        kf_predict(_Z3, P, _Z3, 0.1, 0.0)
+    P = _I3.copy()
+    P[0, 1], P[1, 0] = 0.5, 0.5 + 1e-6     # both non-zero, so a relative term would pass it
     with pytest.raises(ValueError, match=r"^P: expected a symmetric matrix"):
         kf_predict(_Z3, P, _Z3, 0.1, 0.0)
     tiny = 1e-12 * _I3
@@ -182,7 +187,8 @@ def test_light_class_computes_what_filterpys_does_likelihood_included(monkeypatc
     log-likelihood as ``filterpy.kalman.KalmanFilter`` imported the ordinary way: the lazy
     ``logpdf`` forwards its arguments to ``filterpy.stats.logpdf``, ``reshape_z`` and
     ``pretty_str`` are filterpy's. Kills ``_kalman_filter_class`` mutants of the
-    ``logpdf`` forwarder (arguments dropped or None) and of the helpers' assignment."""
+    ``logpdf`` forwarder (positional or keyword arguments dropped, e.g. 31, or None;
+    filterpy calls it both ways) and of the helpers' assignment."""
     from filterpy.kalman import KalmanFilter as Ordinary
 
     light = _light_import(monkeypatch)
@@ -200,6 +206,7 @@ def test_light_class_computes_what_filterpys_does_likelihood_included(monkeypatc
     assert np.array_equal(a.x, b.x) and np.array_equal(a.P, b.P)
     assert math.isfinite(b.log_likelihood)
     assert a.log_likelihood == b.log_likelihood
+    assert a.log_likelihood_of(0.4) == b.log_likelihood_of(0.4)   # positional call of logpdf
     assert repr(a).split("\n", 1)[1] == repr(b).split("\n", 1)[1]
 
 
