@@ -505,7 +505,7 @@ def world_rates(rows: list[list[float]], epoch: float, speed: float, t_from: flo
 def launch(scenario: str | Path, *, trigger: str = "event", duration: float | None = None,
            camera_noise: bool = True, speed: float = 1.0, seed: int = 0,
            timeout: float | None = None, sample_s: float = 0.5,
-           probe: bool = False) -> dict[str, Any]:
+           probe: bool = False, extra: Sequence[str] = ()) -> dict[str, Any]:
     """``swarm launch SCENARIO --headless --summary-json F``; the summary plus the robots'
     own SUMMARY lines (``"robot_logs"``), the load around the run and, under
     ``"samples"``, every child's ``[wall time, CPU s, RSS MiB, PSS MiB]`` read from /proc
@@ -523,6 +523,7 @@ def launch(scenario: str | Path, *, trigger: str = "event", duration: float | No
         argv += ["--duration", repr(duration)]
     if not camera_noise:
         argv.append("--no-camera-noise")
+    argv += list(extra)                       # further launch options, as given
     prober = None
     if probe:
         from swarm.net.transport import free_tcp_port

@@ -37,6 +37,7 @@ import math
 import statistics
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -63,13 +64,14 @@ HOLD = 0.01     # largest fraction of skipped control ticks that still counts as
 
 
 def one(n: int, steady_s: float | None, allowance_per_robot: float, seed: int,
-        hand_camera: bool = False) -> dict[str, Any]:
+        hand_camera: bool = False, extra: Sequence[str] = ()) -> dict[str, Any]:
     """Launch a tree of ``n`` robots cold and measure.
 
     Default settings: the generated scenario as ``swarm generate tree`` writes it (no
     camera section: the derived camera tiles), for its whole mission. ``steady_s``
     instead runs that many seconds plus a start-up allowance; ``hand_camera`` puts back
     the hand-made following camera of the earlier measurements (``with_camera``).
+    ``extra``: further ``swarm launch`` options (``--launch-arg``), e.g. ``--rt-priority``.
     """
     raw, gen = tree_scenario(n, seed)
     if hand_camera:
@@ -80,7 +82,7 @@ def one(n: int, steady_s: float | None, allowance_per_robot: float, seed: int,
     path = write_temp_yaml(raw, f"tree{n}")
     try:
         s = launch(path, trigger="event", duration=duration, seed=seed, timeout=900,
-                   probe=True)
+                   probe=True, extra=extra)
     finally:
         path.unlink(missing_ok=True)
     sums = all_summaries(s["logdir"])
@@ -477,6 +479,9 @@ def main(argv: list[str] | None = None) -> int:
                          "start-up takes ~1.3 CPU s per robot, 2 cores, and the launcher's "
                          "lead is 3 + 0.3 N s)")
     ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--launch-arg", action="append", default=[], metavar="ARG",
+                    help="pass ARG to swarm launch (repeatable; e.g. --launch-arg=--rt-priority "
+                         "--launch-arg=10)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--stop-after-fail", type=int, default=2,
                     help="stop after this many consecutive sizes fail real time")
@@ -508,7 +513,7 @@ def main(argv: list[str] | None = None) -> int:
                   f"run {k + 1} "
                   f"(load {loadavg()})", file=sys.stderr, flush=True)
             r = one(n, args.duration, args.startup_allowance, args.seed + k,
-                    hand_camera=args.hand_camera)
+                    hand_camera=args.hand_camera, extra=args.launch_arg)
             print(f"scale:   skipped {100 * r['missed_frac']:.2f} % of control ticks, "
                   f"{r['cores_used_steady']:.2f} cores in the run", file=sys.stderr, flush=True)
             data["runs"].append(r)

@@ -31,6 +31,7 @@ from swarm.net import keys
 from swarm.net.clock import SimClock, TickSchedule
 from swarm.net.messages import CameraFix, Truth
 from swarm.net.node import Inbox, ProcessShell, session_config, summary_line
+from swarm.net.priority import use_realtime
 from swarm.ops.router import handle_stop_signals
 
 __all__ = ["CameraProcess", "main", "run"]
@@ -152,10 +153,12 @@ def run(args: argparse.Namespace) -> int:
     if not 0 <= args.tile < len(scenario.cameras):
         raise SwarmError(f"--tile {args.tile}: the scenario has {len(scenario.cameras)} "
                          f"camera(s), 0..{len(scenario.cameras) - 1}")
+    scheduling = use_realtime(args.rt_priority, f"camera{args.tile}")   # before the session
     stop = threading.Event()
     with handle_stop_signals(stop):
         summary = main(session_config(args), scenario, ns=args.ns, epoch=args.epoch,
                        speed=args.speed, seed=args.seed, noise=not args.no_noise,
                        rate=args.rate, duration=args.duration, stop=stop, tile=args.tile)
+    summary["scheduling"] = scheduling
     print(summary_line("camera", args.tile, summary), flush=True)
     return 0

@@ -43,6 +43,7 @@ from swarm.net.node import (
     session_config,
     summary_line,
 )
+from swarm.net.priority import use_realtime
 from swarm.ops.barrier import (
     LEAD_PER_WORKER_S,
     LEAD_S,
@@ -327,11 +328,13 @@ def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
 def run(args: argparse.Namespace) -> int:
     """``swarm physics SCENARIO``."""
     scenario = load_scenario(args.scenario)
+    scheduling = use_realtime(args.rt_priority, "physics")   # before the session's threads
     stop = threading.Event()
     with handle_stop_signals(stop):
         summary = main(session_config(args), scenario, ns=args.ns, epoch=args.epoch,
                        speed=args.speed, seed=args.seed, duration=args.duration,
                        watchdog_s=args.watchdog, stop=stop, follow_clock=args.follow_clock,
                        barrier=args.barrier)
+    summary["scheduling"] = scheduling
     print(summary_line("physics", None, summary), flush=True)
     return 0

@@ -197,6 +197,10 @@ def register_launch(sub: Subparsers) -> None:
                         "silence (0 = off)")
     p.add_argument("--drop-state", type=probability, default=0.0, metavar="P",
                    help="fault injection: robots drop incoming states with probability P")
+    p.add_argument("--rt-priority", type=int, default=10, metavar="P",
+                   help="the cameras under SCHED_RR at priority P, physics at P + 1 (needs "
+                        "root or CAP_SYS_NICE, else noted and run at normal priority; "
+                        "default 10; 0: normal scheduling)")
     p.add_argument("--secure", nargs="?", const="usrpwd", choices=("usrpwd", "tls"),
                    default=None, metavar="usrpwd|tls",
                    help="per-run credentials and the scenario's access control; every "

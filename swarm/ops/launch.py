@@ -58,6 +58,11 @@ POLL_S = 0.1          # s between two looks at the children
 STOP_GRACE_S = 5.0    # s a child gets to exit after SIGTERM before SIGKILL
 RESTARTABLE = ("router", "camera", "leader", "robot")   # stateless, or state re-derivable
 
+DEFAULT_RT_PRIORITY = 10
+"""``swarm launch --rt-priority`` default: cameras SCHED_RR 10, physics 11 (BENCHMARKS.md
+§4.1d: at 64 robots physics kept 79 → 98 % of its steps, the cameras 90–96 → 100 % of
+their frames). Refused without root/CAP_SYS_NICE, which the summary notes."""
+
 
 @dataclass(frozen=True)
 class RestartPolicy:
@@ -357,7 +362,8 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
            keepalive: float = 0.0, drop_state: float = 0.0,
            late_start: dict[int, float] | None = None,
            robot_connect: Callable[[int], str] | None = None,
-           safety: bool = True, secure: str | None = None) -> dict[str, Any]:
+           safety: bool = True, secure: str | None = None,
+           rt_priority: int = DEFAULT_RT_PRIORITY) -> dict[str, Any]:
     """Run one swarm to the end of its mission (or ``stop``) and return its summary.
 
     Every worker is started without an epoch and holds at the start-up barrier
@@ -368,7 +374,9 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
     of the router's (a benchmark puts a counting TCP proxy there: bench/link_bytes.py).
     ``safety`` False: the paper's controller (``--no-safety``). ``secure`` (``"usrpwd"`` or
     ``"tls"``): per-run credentials, each process with its own client config
-    (:func:`_secure_run`).
+    (:func:`_secure_run`). ``rt_priority`` > 0: the cameras run under ``SCHED_RR`` at
+    that priority and physics one above (its step is due every 10 ms; a camera's frame
+    must not delay it), swarm/net/priority.py; 0: normal scheduling.
     """
     stop = stop or threading.Event()
     duration = scenario.duration_s if duration is None else duration
@@ -392,7 +400,8 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
                                   trigger=trigger, seed=seed, camera_noise=camera_noise,
                                   faults=faults, late_start=late_start or {},
                                   robot_connect=robot_connect,
-                                  leader_args=["--keepalive", repr(keepalive)])
+                                  leader_args=["--keepalive", repr(keepalive)],
+                                  world_args=_world_priorities(rt_priority))
         _start_observers(sup, scenario_arg, common, trigger=trigger, seed=seed,
                          record=record, foxglove=foxglove, dashboard=dashboard,
                          duration=duration)
@@ -478,21 +487,30 @@ def _start_router_and_wire(sup: Supervisor, listen: str, endpoint: str, ns: str,
 
 _Deferred = list[tuple[float, str, list[str]]]   # (wall time, name, argv), in start order
 
+def _world_priorities(rt_priority: int) -> tuple[str, str]:
+    """``--rt-priority`` values of physics and of the cameras for the launcher's P."""
+    if rt_priority == 0:
+        return "0", "0"
+    return str(min(rt_priority + 1, 99)), str(rt_priority)
+
 
 def _start_workers(sup: Supervisor, scenario_arg: str, scenario: Scenario,
                    common: list[str], run_args: list[str], *, trigger: str, seed: int,
                    camera_noise: bool, faults: list[str], late_start: dict[int, float],
                    robot_connect: Callable[[int], str] | None = None,
-                   leader_args: Sequence[str] = ()) -> _Deferred:
+                   leader_args: Sequence[str] = (),
+                   world_args: tuple[str, str] = ("0", "0")) -> _Deferred:
     """Start physics, one camera process per tile, the leader and every robot (each with
     ``common``, the connection, or a robot's own endpoint ``robot_connect(id)``, then
     ``run_args``: speed, duration); return the robots of ``late_start``, not started yet."""
+    physics_prio, camera_prio = world_args
     sup.start("physics", ["physics", scenario_arg, *common, *run_args, "--seed", str(seed),
-                          "--follow-clock"])
+                          "--follow-clock", "--rt-priority", physics_prio])
     for cam in scenario.cameras:      # one process per camera tile
         sup.start(cam.name, ["camera", scenario_arg, *common, *run_args, "--tile",
                              str(cam.index), "--seed", str(seed + 101 * cam.index),
-                             *([] if camera_noise else ["--no-noise"])])
+                             *([] if camera_noise else ["--no-noise"]),
+                             "--rt-priority", camera_prio])
     sup.start("leader", ["leader", scenario_arg, *common, *run_args, *leader_args])
     deferred: _Deferred = []
     t_started = time.time()
@@ -632,6 +650,9 @@ def build_summary(scenario: Scenario, trigger: str, duration: float, speed: floa
         "tolerance_m": scenario.tolerance_m,
         "robots": robots,
         "cameras": {c.name: sums.get(c.name, {}) for c in scenario.cameras},
+        # physics' and the cameras' scheduling (--rt-priority; swarm/net/priority.py)
+        "scheduling": {name: sums.get(name, {}).get("scheduling")
+                       for name in ("physics", *(c.name for c in scenario.cameras))},
         "leader": sums.get("leader", {}),
         "processes": {c.name: {"pid": c.pid, "pids": c.pids, "exit_code": c.proc.returncode,
                                "restarts": c.restarts, **c.usage}
@@ -751,6 +772,10 @@ def print_summary(summary: dict[str, Any], other: dict[str, Any] | None = None) 
         console.file.flush()
         for f in run_.get("failures", []):     # one unwrapped line per failure
             print(f"FAIL [{run_['trigger_spec']}] {f['reason']}", flush=True)
+        refused = [n for n, s in run_.get("scheduling", {}).items() if s and "refused" in s]
+        if refused:
+            print(f"note [{run_['trigger_spec']}]: real-time priority refused for "
+                  f"{', '.join(refused)}: they ran at normal priority", flush=True)
         late = run_.get("barrier", {}).get("late")
         if late:
             print(f"late start [{run_['trigger_spec']}]: {', '.join(late)} missed t = 0 "
@@ -772,7 +797,8 @@ def run(args: argparse.Namespace) -> int:
                   listen=args.listen, camera_noise=not args.no_camera_noise, stop=stop,
                   record=args.record, foxglove=args.foxglove, restart=policy,
                   keepalive=args.keepalive, drop_state=args.drop_state,
-                  safety=not args.no_safety, secure=getattr(args, "secure", None))
+                  safety=not args.no_safety, secure=getattr(args, "secure", None),
+                  rt_priority=args.rt_priority)
     with handle_stop_signals(stop):
         baseline = None
         if args.compare:
