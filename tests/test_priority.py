@@ -39,14 +39,32 @@ def test_zero_leaves_scheduling_alone_and_bad_priorities_are_named() -> None:
         use_realtime(100, "x")
 
 
-@pytest.mark.skipif(os.geteuid() != 0, reason="granting SCHED_RR needs root here")
-def test_granted_as_root_and_refused_aloud_without_the_capability() -> None:
-    """As root the process (and threads it starts later) is SCHED_RR; as an unprivileged
-    user the kernel refuses, and the refusal is on stderr and in the result — never
-    silent. Kills: the policy not set, a refusal swallowed or raised as a crash."""
+def _has_cap(bit: int) -> bool:
+    """Whether this process holds capability ``bit`` (CapEff of /proc/self/status)."""
+    for line in open("/proc/self/status", encoding="ascii"):
+        if line.startswith("CapEff:"):
+            return bool(int(line.split()[1], 16) >> bit & 1)
+    return False
+
+
+CAP_SETUID, CAP_SYS_NICE = 7, 23
+
+
+@pytest.mark.skipif(not _has_cap(CAP_SYS_NICE),
+                    reason="granting SCHED_RR needs CAP_SYS_NICE (root outside a container)")
+def test_granted_with_the_capability() -> None:
+    """With CAP_SYS_NICE the process (and the threads it starts later) is SCHED_RR, and
+    says so. Kills: the policy not set, or set on nothing."""
     out, err = _child("10")
     assert out == {"got": {"policy": "rr", "priority": 10}, "policy": os.SCHED_RR}
     assert "physics: real-time priority SCHED_RR 10" in err
+
+
+@pytest.mark.skipif(not _has_cap(CAP_SETUID), reason="becoming uid 65534 needs CAP_SETUID")
+def test_refused_aloud_without_the_capability() -> None:
+    """As an unprivileged user the kernel refuses; the refusal is on stderr and in the
+    result, and the process runs on at normal priority — never silent, never a crash.
+    Kills: a refusal swallowed or raised."""
     out, err = _child("10", "65534")
     assert out["policy"] == os.SCHED_OTHER
     assert out["got"]["policy"] == "normal" and "CAP_SYS_NICE" in out["got"]["refused"]
