@@ -15,9 +15,10 @@ import numpy as np
 import pytest
 
 from swarm.control.controller import NeighbourState, RobotController
+from swarm.control.graph import FormationGraph, Link
 from swarm.control.laws import ControlParams
 from swarm.control.leader import ReferenceTrajectory
-from swarm.control.linkage import LinkSpec
+from swarm.control.linkage import LinkSpec, desired_positions
 from swarm.control.pendulum import PendulumParams
 from swarm.control.potential import APFParams, Plane
 from swarm.control.safety import solve_quadprog, solve_rows
@@ -157,6 +158,23 @@ def test_trajectory_end_with_a_repeated_last_waypoint() -> None:
     tr = ReferenceTrajectory([(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (1.0, 0.0, 0.0)], 0.5)
     assert tr.position_xyz(tr.end_time) == (1.0, 0.0, 0.0)
     assert tr.velocity_xyz(tr.end_time) == (0.0, 0.0, 0.0)
+
+
+def test_integer_input_is_held_as_floats() -> None:
+    """Integer waypoints and an integer root position are kept as float arrays (the
+    root's entry of ``desired_positions`` is the array made from ``root_position``).
+
+    Kills ``ReferenceTrajectory.__init__``'s ``np.asarray(waypoints, dtype=None)`` and
+    the call without ``dtype`` (round 2: ``__init____mutmut_4`` and ``_6``) and
+    ``desired_positions``' ``np.asarray(root_position, dtype=None)`` / no ``dtype``
+    (``x_desired_positions__mutmut_8`` and ``_10``).
+    """
+    tr = ReferenceTrajectory([(0, 0, 0), (2, 0, 0)], 0.5)
+    assert tr.points.dtype == np.float64
+    graph = FormationGraph([0, 1], [Link(0, 1)])
+    pos = desired_positions(graph, [LinkSpec(0.0, 0.0, 1.0)], (1, 2, 3))
+    assert pos[0].dtype == np.float64
+    np.testing.assert_allclose(pos[1], (2.0, 2.0, 3.0), atol=1e-12)
 
 
 # -- safety filter ------------------------------------------------------------------------
