@@ -20,7 +20,7 @@ from swarm.control.laws import ControlParams
 from swarm.control.leader import ReferenceTrajectory
 from swarm.control.linkage import LinkSpec, desired_positions
 from swarm.control.pendulum import PendulumParams
-from swarm.control.potential import APFParams, Plane
+from swarm.control.potential import APFParams, Box, Plane
 from swarm.control.safety import solve_quadprog, solve_rows
 from swarm.control.trigger import TriggerParams
 from swarm.errors import ConfigError
@@ -175,6 +175,18 @@ def test_integer_input_is_held_as_floats() -> None:
     pos = desired_positions(graph, [LinkSpec(0.0, 0.0, 1.0)], (1, 2, 3))
     assert pos[0].dtype == np.float64
     np.testing.assert_allclose(pos[1], (2.0, 2.0, 3.0), atol=1e-12)
+
+
+def test_box_distance_of_a_point_half_a_metre_outside() -> None:
+    """0.5 m off a box's face (``r = 0.5``): surface distance ``0.5 − radius`` along the
+    face's normal, not the inside branch.
+
+    Kills ``Box.distance_xyz``'s ``r > 1.000000000001`` (round 2:
+    ``xǁBoxǁdistance_xyz__mutmut_31``: every point less than 1 m off counted as inside).
+    """
+    box = Box("pier", (0.0, 0.0, 0.0), (1.0, 1.0, 1.0))
+    s, nx, ny, nz = box.distance_xyz(1.5, 0.5, 0.5, 0.15)
+    assert s == pytest.approx(0.35) and (nx, ny, nz) == (1.0, 0.0, 0.0)
 
 
 # -- safety filter ------------------------------------------------------------------------
