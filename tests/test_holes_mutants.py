@@ -177,16 +177,19 @@ def test_integer_input_is_held_as_floats() -> None:
     np.testing.assert_allclose(pos[1], (2.0, 2.0, 3.0), atol=1e-12)
 
 
-def test_box_distance_of_a_point_half_a_metre_outside() -> None:
-    """0.5 m off a box's face (``r = 0.5``): surface distance ``0.5 − radius`` along the
-    face's normal, not the inside branch.
+def test_box_distance_off_an_edge() -> None:
+    """0.5 m off two faces of a box (off its edge, ``r = √0.5``): surface distance
+    ``√0.5 − radius`` along the diagonal. (Off one face only, the inside branch's
+    "nearest face" happens to give the same answer.)
 
     Kills ``Box.distance_xyz``'s ``r > 1.000000000001`` (round 2:
-    ``xǁBoxǁdistance_xyz__mutmut_31``: every point less than 1 m off counted as inside).
+    ``xǁBoxǁdistance_xyz__mutmut_31``: every point less than 1 m off taken as inside,
+    here 0.5 − radius along x).
     """
     box = Box("pier", (0.0, 0.0, 0.0), (1.0, 1.0, 1.0))
-    s, nx, ny, nz = box.distance_xyz(1.5, 0.5, 0.5, 0.15)
-    assert s == pytest.approx(0.35) and (nx, ny, nz) == (1.0, 0.0, 0.0)
+    s, nx, ny, nz = box.distance_xyz(1.5, 1.5, 0.5, 0.15)
+    assert s == pytest.approx(math.sqrt(0.5) - 0.15)
+    assert (nx, ny, nz) == pytest.approx((math.sqrt(0.5), math.sqrt(0.5), 0.0))
 
 
 # -- safety filter ------------------------------------------------------------------------
