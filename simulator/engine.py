@@ -331,8 +331,7 @@ class Engine:
                        "robots": safety},
             "violations": ph.violations(),
         }
-        out["failures"] = failures(out, tolerance_m=self.sc.tolerance_m,
-                                   boundaries=self.sc.boundary_names)
+        out["failures"] = failures(out, tolerance_m=self.sc.tolerance_m)
         return out
 
 

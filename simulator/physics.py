@@ -201,6 +201,7 @@ class PoolPhysics:
             "contacts_total": self.contacts,
             "contacts": [{"t": t, "a": a, "b": b} for t, a, b in self.contact_log],
             "boundary_breaches": self.boundary_breaches,
+            "boundaries": sorted(self._boundaries),   # which names of `contacts` are planes
             "actuator_limit_steps": {str(i): n for i, n in zip(self.ids, self.limit_steps)},
             "min_clearance_m": {str(i): float(c) if math.isfinite(c) else None
                                 for i, c in zip(self.ids, self.min_clearance_robot)},

@@ -286,7 +286,7 @@ def test_physics_counts_boundary_breaches_and_actuator_limit_steps() -> None:
         ph.step(st, np.array([[0.3, 0.0, 0.0]]), DT)
     v = ph.violations()
     assert v["contacts_total"] == 1 and v["boundary_breaches"] == 1
-    assert v["contacts"][0]["b"] == "wall_x+"
+    assert v["contacts"][0]["b"] == "wall_x+" and "wall_x+" in v["boundaries"]
     assert v["contacts"][0]["t"] == pytest.approx(DT * math.ceil((1 - R) / (VMAX * DT) + 1e-9))
     assert v["actuator_limit_steps"] == {"7": 40}
     assert v["min_clearance_m"]["7"] < 0.0

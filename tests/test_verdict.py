@@ -76,13 +76,14 @@ def test_a_contact_fails_the_robots_that_touched_even_when_they_converged() -> N
     Kills: contacts ignored by the verdict (the crossing run with safety off exited 0
     for robots that touched and converged), only side ``a`` of a pair blamed, the
     earliest onset not the one named, boundaries not told apart from obstacles."""
-    viol = {"contacts_total": 3, "boundary_breaches": 1, "contacts": [
+    viol = {"contacts_total": 3, "boundary_breaches": 1, "boundaries": ["wall_x+"],
+            "contacts": [
         {"t": 4.0, "a": "robot3", "b": "pier"},
         {"t": 2.5, "a": "robot1", "b": "robot3"},
         {"t": 7.25, "a": "robot2", "b": "wall_x+"}]}
     summary = {"duration_s": 10.0, "violations": viol,
                "robots": {"1": GOOD, "2": GOOD, "3": GOOD}}
-    got = [(f["robot"], f["reason"]) for f in failures(summary, boundaries={"wall_x+"})]
+    got = [(f["robot"], f["reason"]) for f in failures(summary)]
     assert got == [
         (3, "robot 3 touched robot 1 at t=2.50 s (2 contacts in all: robot 1, pier)"),
         (1, "robot 1 touched robot 3 at t=2.50 s (1 contact in all: robot 3)"),

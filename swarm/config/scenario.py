@@ -181,12 +181,6 @@ class Scenario:
         """The mission's length: the leader's trajectory plus the settling time, s."""
         return self.leader.trajectory().end_time + self.settle_s
 
-    @property
-    def boundary_names(self) -> frozenset[str]:
-        """Names of the planes (tank walls, floor, surface): touching one is a boundary
-        breach in the violation accounting (docs/SAFETY.md §3)."""
-        return frozenset(o.name for o in self.obstacles if isinstance(o, Plane))
-
     def without_safety(self) -> Scenario:
         """The same scenario with the safety filter and current rejection off (the paper's
         controller; ``--no-safety``, docs/SAFETY.md)."""

@@ -662,8 +662,7 @@ def build_summary(scenario: Scenario, trigger: str, duration: float, speed: floa
         "interrupted": interrupted,
         "logdir": str(logdir),
     }
-    out["failures"] = failures(out, tolerance_m=scenario.tolerance_m,
-                              boundaries=scenario.boundary_names)
+    out["failures"] = failures(out, tolerance_m=scenario.tolerance_m)
     return out
 
 

@@ -133,14 +133,13 @@ def _robot_id(name: str) -> int | None:
     return int(name[5:]) if name.startswith("robot") and name[5:].isdigit() else None
 
 
-def contact_failures(violations: Mapping[str, Any],
-                     boundaries: frozenset[str] | set[str] = frozenset()
-                     ) -> list[tuple[int | None, str]]:
+def contact_failures(violations: Mapping[str, Any]) -> list[tuple[int | None, str]]:
     """The contact failure lines of a run: ``[(robot id, line), ...]``.
 
     One line per robot that touched anything, at its first contact, with how many onsets
     it had and what it touched, e.g. ``"robot 1 touched robot 2 at t=2.55 s (1
-    contact)"``; a boundary (a name in ``boundaries``) is called a breach. When the
+    contact)"``; a boundary (a name in the referee's ``boundaries``: the tank's planes) is
+    called a breach. When the
     referee's log was full (``contacts_total`` above the logged onsets) a last line with
     robot None says how many contacts are not itemised. A robot–robot contact gives a line
     to each of the two robots.
@@ -150,13 +149,14 @@ def contact_failures(violations: Mapping[str, Any],
     [(1, 'robot 1 touched sphere at t=2.55 s (1 contact in all: sphere)')]
     """
     log = list(violations.get("contacts", []))
+    boundaries = set(violations.get("boundaries", ()))
     per_robot: dict[int, list[tuple[float, str]]] = {}
     for c in log:
         a, b, t = str(c["a"]), str(c["b"]), float(c["t"])
         for me, other in ((a, b), (b, a)):
-            rid = _robot_id(me)
+            rid, other_id = _robot_id(me), _robot_id(other)
             if rid is not None:
-                shown = f"robot {_robot_id(other)}" if _robot_id(other) is not None else other
+                shown = other if other_id is None else f"robot {other_id}"
                 per_robot.setdefault(rid, []).append((t, shown))
     out: list[tuple[int | None, str]] = []
     for rid, hits in per_robot.items():
@@ -174,15 +174,14 @@ def contact_failures(violations: Mapping[str, Any],
 
 
 def failures(summary: Mapping[str, Any], *, tolerance_m: float = DEFAULT_TOLERANCE_M,
-             min_executed: float = MIN_EXECUTED_FRAC,
-             boundaries: frozenset[str] | set[str] = frozenset()) -> list[dict[str, Any]]:
+             min_executed: float = MIN_EXECUTED_FRAC) -> list[dict[str, Any]]:
     """Every failure of a run summary: ``[{"robot": id, "reason": line}, ...]``.
 
     Robots in the summary's order (:func:`robot_failures`), then the contacts
-    (:func:`contact_failures` on ``summary["violations"]``; ``boundaries`` names the
-    tank's planes). A summary whose referee counted no contacts (``violations`` absent or
-    without ``contacts_total``: physics left no summary) gets a line with robot None,
-    since nobody can say the robots never touched.
+    (:func:`contact_failures` on ``summary["violations"]``). A summary whose referee
+    counted no contacts (``violations`` absent or without ``contacts_total``: physics
+    left no summary) gets a line with robot None, since nobody can say the robots never
+    touched.
     """
     out = []
     duration = float(summary.get("duration_s", 0.0))
@@ -195,6 +194,6 @@ def failures(summary: Mapping[str, Any], *, tolerance_m: float = DEFAULT_TOLERAN
         out.append({"robot": None, "reason": "contacts not counted: the referee (physics) "
                                              "left no violation accounting"})
     else:
-        for rid_, line in contact_failures(violations, boundaries):
+        for rid_, line in contact_failures(violations):
             out.append({"robot": rid_, "reason": line})
     return out
