@@ -68,11 +68,11 @@ class LeaderProcess(ProcessShell):
         assert self.pub is not None
         if d.publish:
             self.last_fields = (t, tuple(d.p), tuple(d.u), 0.0, 0.0, 0, self.leader.events)
-        elif not (self.keepalive_s > 0 and self.last_fields is not None
-                  and t - self.last_sent_t >= self.keepalive_s):
-            return
-        else:
+        elif (self.keepalive_s > 0 and self.last_fields is not None
+              and t - self.last_sent_t >= self.keepalive_s):
             self.keepalive_msgs += 1   # the same state (same t, p, u), a new sequence number
+        else:
+            return
         payload = RobotState(self.lid, self.seq(), *self.last_fields).encode()
         self.pub.put(payload)
         self.latest.set(payload)

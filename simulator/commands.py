@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import argparse
+
 from swarm.ops.commands import (
     Subparsers,
     add_process_args,
@@ -38,9 +40,7 @@ def register_physics(sub: Subparsers) -> None:
     p.add_argument("--barrier", action="store_true",
                    help="as clock master: fix t = 0 only once every camera, the leader and "
                         "every robot of the scenario declared its token (docker compose)")
-    p.add_argument("--rt-priority", type=int, default=0, metavar="P",
-                   help="run under SCHED_RR at priority P (1..99; needs root or CAP_SYS_NICE; "
-                        "default 0: normal scheduling)")
+    _add_rt_priority(p)
     p.set_defaults(func=lazy("simulator.physics_node"))
 
 
@@ -52,7 +52,12 @@ def register_camera(sub: Subparsers) -> None:
     p.add_argument("--rate", type=positive_float, default=None, help="frames per simulated second")
     p.add_argument("--tile", type=int, default=0, metavar="K",
                    help="which camera of the scenario's set-up (0..; several for a large pool)")
+    _add_rt_priority(p)
+    p.set_defaults(func=lazy("simulator.camera_node"))
+
+
+def _add_rt_priority(p: argparse.ArgumentParser) -> None:
+    """``--rt-priority`` of the world processes (swarm/net/priority.py)."""
     p.add_argument("--rt-priority", type=int, default=0, metavar="P",
                    help="run under SCHED_RR at priority P (1..99; needs root or CAP_SYS_NICE; "
                         "default 0: normal scheduling)")
-    p.set_defaults(func=lazy("simulator.camera_node"))

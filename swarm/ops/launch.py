@@ -401,7 +401,7 @@ def launch(scenario_arg: str, scenario: Scenario, *, trigger: str = "event",
                                   faults=faults, late_start=late_start or {},
                                   robot_connect=robot_connect,
                                   leader_args=["--keepalive", repr(keepalive)],
-                                  world_args=_world_priorities(rt_priority))
+                                  rt_priority=rt_priority)
         _start_observers(sup, scenario_arg, common, trigger=trigger, seed=seed,
                          record=record, foxglove=foxglove, dashboard=dashboard,
                          duration=duration)
@@ -487,30 +487,24 @@ def _start_router_and_wire(sup: Supervisor, listen: str, endpoint: str, ns: str,
 
 _Deferred = list[tuple[float, str, list[str]]]   # (wall time, name, argv), in start order
 
-def _world_priorities(rt_priority: int) -> tuple[str, str]:
-    """``--rt-priority`` values of physics and of the cameras for the launcher's P."""
-    if rt_priority == 0:
-        return "0", "0"
-    return str(min(rt_priority + 1, 99)), str(rt_priority)
-
 
 def _start_workers(sup: Supervisor, scenario_arg: str, scenario: Scenario,
                    common: list[str], run_args: list[str], *, trigger: str, seed: int,
                    camera_noise: bool, faults: list[str], late_start: dict[int, float],
                    robot_connect: Callable[[int], str] | None = None,
-                   leader_args: Sequence[str] = (),
-                   world_args: tuple[str, str] = ("0", "0")) -> _Deferred:
+                   leader_args: Sequence[str] = (), rt_priority: int = 0) -> _Deferred:
     """Start physics, one camera process per tile, the leader and every robot (each with
     ``common``, the connection, or a robot's own endpoint ``robot_connect(id)``, then
-    ``run_args``: speed, duration); return the robots of ``late_start``, not started yet."""
-    physics_prio, camera_prio = world_args
+    ``run_args``: speed, duration); return the robots of ``late_start``, not started yet.
+    The cameras get ``--rt-priority rt_priority``, physics one above (0 stays 0)."""
+    physics_prio = min(rt_priority + 1, 99) if rt_priority else 0
     sup.start("physics", ["physics", scenario_arg, *common, *run_args, "--seed", str(seed),
-                          "--follow-clock", "--rt-priority", physics_prio])
+                          "--follow-clock", "--rt-priority", str(physics_prio)])
     for cam in scenario.cameras:      # one process per camera tile
         sup.start(cam.name, ["camera", scenario_arg, *common, *run_args, "--tile",
                              str(cam.index), "--seed", str(seed + 101 * cam.index),
                              *([] if camera_noise else ["--no-noise"]),
-                             "--rt-priority", camera_prio])
+                             "--rt-priority", str(rt_priority)])
     sup.start("leader", ["leader", scenario_arg, *common, *run_args, *leader_args])
     deferred: _Deferred = []
     t_started = time.time()
