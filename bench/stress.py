@@ -25,7 +25,7 @@ from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
 import numpy as np
-from _common import loadavg, machine_info, md_table, write_results
+from _common import RECORDED_TREES, loadavg, machine_info, md_table, write_results
 
 from simulator.engine import Engine
 from swarm.config.generate import LEADER_SPEED, PATH_TIME, generate_tree
@@ -42,8 +42,7 @@ APART = 1.0                 # m between sphere centres
 
 def on_path_scenario(n_robots: int, seed: int) -> Scenario:
     """``generate_tree(n_robots, seed)`` with three spheres on robots' nominal paths."""
-    # the trees BENCHMARKS §8 was recorded on (bench/_common.py RECORDED_TREES)
-    base = generate_tree(n_robots, seed, top_view_spacing=0.0)
+    base = generate_tree(n_robots, seed, top_view_spacing=RECORDED_TREES)   # as recorded
     raw = dict(base.raw)
     rng = np.random.default_rng(10_000 + seed)
     offsets = base.desired_offsets()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -240,6 +241,20 @@ def test_bad_input_is_named_with_its_unit(call, message: str) -> None:
     assert str(info.value).startswith(message), str(info.value)
 
 
+def twin_filters(light: type) -> tuple[Any, Any]:
+    """A filter of the ``light`` class and one of filterpy's ordinary import, set up alike
+    (a 2-state constant-velocity model, one measured coordinate)."""
+    from filterpy.kalman import KalmanFilter as Ordinary
+
+    a, b = light(dim_x=2, dim_z=1), Ordinary(dim_x=2, dim_z=1)
+    for f in (a, b):
+        f.F = np.array([[1.0, 0.1], [0.0, 1.0]])
+        f.H = np.array([[1.0, 0.0]])
+        f.Q = np.eye(2) * 1e-3
+        f.R = np.array([[0.01]])
+    return a, b
+
+
 def test_kalman_filter_is_filterpys_own_class() -> None:
     """The estimator's light import (swarm/control/estimator.py) runs filterpy's own
     ``kalman/kalman_filter.py`` without scipy. Kills: a hand-written stand-in for the class,
@@ -248,19 +263,13 @@ def test_kalman_filter_is_filterpys_own_class() -> None:
     from pathlib import Path
 
     import filterpy
-    from filterpy.kalman import KalmanFilter as Ordinary
 
     from swarm.control import estimator
 
     light = estimator.KalmanFilter
     expected = Path(filterpy.__file__).parent / "kalman" / "kalman_filter.py"
     assert Path(light.predict.__code__.co_filename).resolve() == expected.resolve()
-    a, b = light(dim_x=2, dim_z=1), Ordinary(dim_x=2, dim_z=1)
-    for f in (a, b):
-        f.F = np.array([[1.0, 0.1], [0.0, 1.0]])
-        f.H = np.array([[1.0, 0.0]])
-        f.Q = np.eye(2) * 1e-3
-        f.R = np.array([[0.01]])
+    a, b = twin_filters(light)
     for z in (0.1, 0.25, 0.31, 0.48):
         a.predict()
         b.predict()

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_estimator import twin_filters
 
 from swarm.control import estimator
 from swarm.control.estimator import PositionKalman, kf_predict, measurement_cov
@@ -189,15 +190,7 @@ def test_light_class_computes_what_filterpys_does_likelihood_included(monkeypatc
     ``pretty_str`` are filterpy's. Kills ``_kalman_filter_class`` mutants of the
     ``logpdf`` forwarder (positional or keyword arguments dropped, e.g. 31, or None;
     filterpy calls it both ways) and of the helpers' assignment."""
-    from filterpy.kalman import KalmanFilter as Ordinary
-
-    light = _light_import(monkeypatch)
-    a, b = light(dim_x=2, dim_z=1), Ordinary(dim_x=2, dim_z=1)
-    for f in (a, b):
-        f.F = np.array([[1.0, 0.1], [0.0, 1.0]])
-        f.H = np.array([[1.0, 0.0]])
-        f.Q = np.eye(2) * 1e-3
-        f.R = np.array([[0.01]])
+    a, b = twin_filters(_light_import(monkeypatch))
     for z in (0.1, 0.25, 0.31):
         a.predict()
         b.predict()
