@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import threading
 from array import array
+from collections.abc import Callable
 from fractions import Fraction
 
 import msgspec
@@ -168,22 +169,20 @@ def test_validation_on_a_fresh_thread() -> None:
     """
     out: list[object] = []
 
+    def refused(make: Callable[[], object], accepted: str) -> None:
+        """Record "ok" if ``make()`` raises MessageError, else what happened."""
+        try:
+            make()
+            out.append(accepted)
+        except MessageError:
+            out.append("ok")
+        except Exception as exc:
+            out.append(repr(exc))
+
     def work() -> None:
-        try:
-            m.RobotState(**{**STATE, "id": -1})
-            out.append("first invalid accepted")
-        except MessageError:
-            out.append("ok")
-        except Exception as exc:
-            out.append(repr(exc))
-        try:
-            m.RobotState(**STATE)
-            m.RobotState(**{**STATE, "id": -1})
-            out.append("second invalid accepted")
-        except MessageError:
-            out.append("ok")
-        except Exception as exc:
-            out.append(repr(exc))
+        refused(lambda: m.RobotState(**{**STATE, "id": -1}), "first invalid accepted")
+        refused(lambda: (m.RobotState(**STATE), m.RobotState(**{**STATE, "id": -1})),
+                "second invalid accepted")
 
     for _ in range(2):
         t = threading.Thread(target=work)
