@@ -194,7 +194,8 @@ def _raw(msg: m.Message) -> dict:
 
 @pytest.mark.parametrize("mutate,match", [
     (lambda d: d.pop("v"), "version"),
-    (lambda d: d.update(v=2), "version 2"),
+    (lambda d: d.update(v=2), r"missing fields \['plan'\]"),   # a v2 state carries its plan
+    (lambda d: d.update(v=3), "version 3"),
     (lambda d: d.update(v=True), "version"),
     (lambda d: d.update(v="1"), "version"),
     (lambda d: d.pop("k"), "kind"),

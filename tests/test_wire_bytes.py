@@ -164,9 +164,9 @@ def test_telemetry_v1_is_still_read_with_the_counters_absent():
         m.decode(msgpack.packb({**v2, "safety_infeasible": None}))
     with pytest.raises(MessageError, match="safety_interventions"):
         m.decode(msgpack.packb({**v2, "safety_interventions": -1}))
-    state = msgpack.unpackb(bytes.fromhex(_fixtures()["state"]))
-    with pytest.raises(MessageError, match="state: unsupported schema version 2"):
-        m.decode(msgpack.packb({**state, "v": 2}))
+    camera = msgpack.unpackb(bytes.fromhex(_fixtures()["camera"]))
+    with pytest.raises(MessageError, match="camera: unsupported schema version 2"):
+        m.decode(msgpack.packb({**camera, "v": 2}))
     with pytest.raises(MessageError, match="both safety counters or neither"):
         msgspec.structs.replace(msg, safety_interventions=1)
 

@@ -1,15 +1,18 @@
 """The versioned msgpack wire schemas of the swarm, defined once.
 
 Every message is a msgpack map carrying the schema version ``"v"``
-(:data:`SCHEMA_VERSION`, 1, for every kind but ``telemetry``, which is at 2) and its
+(:data:`SCHEMA_VERSION`, 1, for every kind but ``state``, ``cmd`` and ``telemetry``, which
+are at 2) and its
 kind ``"k"``, then the fields of one of the frozen
 ``msgspec.Struct`` classes below, under their attribute names:
 
 =========== ========= ================================================================
 class       ``k``     fields
 =========== ========= ================================================================
-RobotState  state     id, seq, t, p(3), u(3), A, B, mode, events
-Command     cmd       id, seq, t, u(3)
+RobotState  state     id, seq, t, p(3), u(3), A, B, mode, events, plan[(t, vx, vy, vz)]
+                      (version 2; version 1 without ``plan`` is read too, and a
+                      state without a plan is written as version 1)
+Command     cmd       id, seq, t, u(3), plan[(t, ux, uy, uz)] (version 2, as state)
 CameraFix   camera    id, seq, t, p(3), std(3), near[(id, x, y, z)], obstacles[str]
 Truth       truth     seq, t, ids[int], p[(3)], v[(3)] (wire name ``"vel"``: ``"v"`` is
                       the version), contacts, min_clearance
@@ -38,7 +41,8 @@ recording):
   untyped, checks and removes ``"v"``, checks the kind, that it reads that version of
   it, and that every field of that version is present (no defaults on the wire), then
   converts it with ``msgspec.convert``.
-- versions. A kind whose schema grew (only :class:`Telemetry`, at version 2) declares
+- versions. A kind whose schema grew (:class:`RobotState`, :class:`Command` and
+  :class:`Telemetry`, at version 2) declares
   ``VERSION`` and the fields it ``ADDED`` (the last ones, defaulting to None). A
   message whose added fields are all None is written as version 1 (the bytes an
   earlier build wrote), and version 1 is still read (the added fields None); a
@@ -104,6 +108,7 @@ import msgspec
 from msgspec import Meta
 
 from swarm.config.validate import locate, unwrap
+from swarm.control.plan import MAX_BREAKPOINTS, check_plan
 from swarm.errors import MessageError
 
 __all__ = [
@@ -129,10 +134,13 @@ __all__ = [
 ]
 
 SCHEMA_VERSION = 1
-"""Value of the ``"v"`` field this build writes for every kind but ``telemetry``."""
+"""Value of the ``"v"`` field this build writes for a message without what version 2 added
+(every ``clock``, ``camera`` and ``truth``; a state or command without a plan; a telemetry
+without the safety counters)."""
 
 VERSIONS = (1, 2)
-"""Schema versions this build reads (``telemetry``: 1 and 2, every other kind: 1)."""
+"""Schema versions this build reads (``state``, ``cmd``, ``telemetry``: 1 and 2; every other
+kind: 1)."""
 
 MAX_PAYLOAD = 16 * 1024  # bytes
 """Largest payload :func:`decode` accepts and :meth:`encode` produces (16 KiB)."""
@@ -175,6 +183,7 @@ Vel3 = tuple[Vel, Vel, Vel]
 Std3 = tuple[Std, Std, Std]
 Fin3 = tuple[Finite, Finite, Finite]
 Near = tuple[Id, Pos, Pos, Pos]
+PlanPoint = tuple[Time, Vel, Vel, Vel]
 Name = Annotated[str, Meta(min_length=1, max_length=_MAX_NAME)]
 DropKey = Annotated[str, Meta(min_length=1, max_length=_MAX_DROP_KEY)]
 Vec3 = tuple[float, float, float]
@@ -387,6 +396,18 @@ def _expected(tp: Any, x: Any, fallback: str) -> str:
 # message classes
 # ---------------------------------------------------------------------------
 
+def _check_plan_field(msg: Any, kind: str) -> None:
+    """A ``plan`` after the message's ``t``, in time order; an empty one is None (the
+    version-1 message: no changes planned)."""
+    if msg.plan is not None:
+        try:
+            check_plan(msg.t, msg.plan)
+        except ValueError as exc:
+            raise MessageError(f"{kind}.plan: {exc}") from None
+        if not msg.plan:
+            msgspec.structs.force_setattr(msg, "plan", None)
+
+
 class RobotState(_Message, frozen=True, tag="state"):
     """A robot's (or the leader's) broadcast state, published at its trigger events.
 
@@ -409,6 +430,11 @@ class RobotState(_Message, frozen=True, tag="state"):
         0 cruise, 1 avoidance.
     events : int
         Number of communication events so far.
+    plan : tuple of (t, vx, vy, vz) or None
+        The sender's planned velocity changes after ``t`` (docs/PREDICTIVE.md §11): at
+        most ``MAX_BREAKPOINTS``, times strictly increasing and after ``t``. Version 2;
+        None (or empty) is written as version 1, the bytes of earlier builds, and a
+        version-1 state decodes with None (a receiver extrapolates ``u`` alone).
 
     Examples
     --------
@@ -418,7 +444,13 @@ class RobotState(_Message, frozen=True, tag="state"):
     ((1.0, 2.0, 0.0), 128)
     >>> decode(s.encode(), "state") == s
     True
+    >>> s2 = msgspec.structs.replace(s, plan=[(2.5, 0.0, 0.1, 0.0)])
+    >>> s2.plan, len(s2.encode()), decode(s2.encode(), "state") == s2
+    (((2.5, 0.0, 0.1, 0.0),), 171, True)
     """
+
+    VERSION: ClassVar[int] = 2
+    ADDED: ClassVar[tuple[str, ...]] = ("plan",)
 
     id: Id
     seq: Count
@@ -429,6 +461,10 @@ class RobotState(_Message, frozen=True, tag="state"):
     B: Finite
     mode: Mode
     events: Count
+    plan: Annotated[tuple[PlanPoint, ...], Meta(max_length=MAX_BREAKPOINTS)] | None = None
+
+    def _check_more(self) -> None:
+        _check_plan_field(self, "state")
 
 
 class Command(_Message, frozen=True, tag="cmd"):
@@ -442,12 +478,23 @@ class Command(_Message, frozen=True, tag="cmd"):
         Simulation time (s) from which ``u`` applies.
     u : tuple of 3 float
         Commanded velocity (m/s).
+    plan : tuple of (t, ux, uy, uz) or None
+        The command's planned changes after ``t`` (docs/PREDICTIVE.md §11): the
+        actuators switch to each ``(ux, uy, uz)`` at its time without another message.
+        Version 2, under the same rules as :attr:`RobotState.plan`.
     """
+
+    VERSION: ClassVar[int] = 2
+    ADDED: ClassVar[tuple[str, ...]] = ("plan",)
 
     id: Id
     seq: Count
     t: Time
     u: Vel3
+    plan: Annotated[tuple[PlanPoint, ...], Meta(max_length=MAX_BREAKPOINTS)] | None = None
+
+    def _check_more(self) -> None:
+        _check_plan_field(self, "cmd")
 
 
 class CameraFix(_Message, frozen=True, tag="camera"):
@@ -712,7 +759,8 @@ def decode(payload: Any, expected_kind: str | None = None) -> Message:
     if version > 1:
         for name in cls.ADDED:  # present in this version: a value, not "not reported"
             if obj[name] is None:
-                raise MessageError(f"{kind}.{name}: expected an int (version {version}), "
+                what = "a list" if name == "plan" else "an int"
+                raise MessageError(f"{kind}.{name}: expected {what} (version {version}), "
                                    f"got NoneType")
     try:
         return _convert(cls, obj)
