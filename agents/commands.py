@@ -33,4 +33,8 @@ def register_leader(sub: Subparsers) -> None:
     add_process_args(p)
     p.add_argument("--keepalive", type=non_negative_float, default=0.0, metavar="S",
                    help="re-publish the last state after S simulated s of silence (0 = off)")
+    p.add_argument("--trigger", type=trigger_spec, default=None,
+                   help="the robots' trigger (default: the scenario's trigger.policy); "
+                        "with a predictive one that broadcasts plans the leader's states "
+                        "carry its next velocity changes")
     p.set_defaults(func=lazy("agents.leader"))

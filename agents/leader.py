@@ -18,7 +18,6 @@ from typing import Any
 import zenoh
 
 from swarm.config.scenario import Scenario, load_scenario
-from swarm.control.leader import LeaderController
 from swarm.net import keys
 from swarm.net.clock import TickSchedule
 from swarm.net.messages import RobotState
@@ -38,12 +37,13 @@ class LeaderProcess(ProcessShell):
     """The virtual leader's process: :meth:`declare`, :meth:`tick`, :meth:`summary`."""
 
     def __init__(self, scenario: Scenario, *, ns: str = "default",
-                 keepalive_s: float = 0.0) -> None:
+                 keepalive_s: float = 0.0, trigger: str | None = None) -> None:
         self.scenario = scenario
         self.keepalive_s = keepalive_s
         self.ns = ns
         self.lid = scenario.leader.id
-        self.leader = LeaderController(scenario.leader.trajectory())
+        # with plans when the robots' trigger uses them (docs/PREDICTIVE.md §11)
+        self.leader = scenario.leader_controller(trigger or scenario.default_trigger)
         self.dt = scenario.tick
         self.seq = SeqCounter()
         self.latest = LatestState(keys.state_key(ns, self.lid))
@@ -67,7 +67,8 @@ class LeaderProcess(ProcessShell):
         d = self.leader.step(t)
         assert self.pub is not None
         if d.publish:
-            self.last_fields = (t, tuple(d.p), tuple(d.u), 0.0, 0.0, 0, self.leader.events)
+            self.last_fields = (t, tuple(d.p), tuple(d.u), 0.0, 0.0, 0, self.leader.events,
+                                d.plan or None)
         elif (self.keepalive_s > 0 and self.last_fields is not None
               and t - self.last_sent_t >= self.keepalive_s):
             self.keepalive_msgs += 1   # the same state (same t, p, u), a new sequence number
@@ -89,10 +90,10 @@ class LeaderProcess(ProcessShell):
 def main(conf: zenoh.Config, scenario: Scenario, *, ns: str = "default",
          epoch: float | None = None, speed: float | None = None,
          duration: float | None = None, stop: threading.Event | None = None,
-         keepalive_s: float = 0.0) -> dict[str, Any]:
+         keepalive_s: float = 0.0, trigger: str | None = None) -> dict[str, Any]:
     """Run the leader until ``duration`` (simulated s) or ``stop``; return its summary."""
     end_t = scenario.duration_s if duration is None else duration
-    leader = LeaderProcess(scenario, ns=ns, keepalive_s=keepalive_s)
+    leader = LeaderProcess(scenario, ns=ns, keepalive_s=keepalive_s, trigger=trigger)
     return leader.run(conf, end_t, epoch=epoch, speed=speed, stop=stop)
 
 
@@ -103,6 +104,6 @@ def run(args: argparse.Namespace) -> int:
     with handle_stop_signals(stop):
         summary = main(session_config(args), scenario, ns=args.ns, epoch=args.epoch,
                        speed=args.speed, duration=args.duration, stop=stop,
-                       keepalive_s=args.keepalive)
+                       keepalive_s=args.keepalive, trigger=args.trigger)
     print(summary_line("leader", scenario.leader.id, summary), flush=True)
     return 0

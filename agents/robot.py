@@ -97,7 +97,7 @@ class Localization(NamedTuple):
 def neighbour_state(msg: RobotState) -> NeighbourState:
     """The controller's view of a decoded ``RobotState``."""
     return NeighbourState(msg.id, msg.t, np.array(msg.p), np.array(msg.u), msg.A, msg.B,
-                          msg.mode)
+                          msg.mode, msg.plan or ())
 
 
 def fetch_latest(session: zenoh.Session, key: str, inbox: Inbox, timeout: float = 1.0) -> None:
@@ -366,8 +366,8 @@ class RobotProcess(ProcessShell):
         """The state at an event (every tick in avoidance mode), else maybe a keep-alive."""
         assert self.pub_state is not None
         if d.publish and p_hat is not None:
-            fields = (t, tuple(p_hat), tuple(d.u_broadcast), d.A, d.B, int(d.avoidance),
-                      self.ctrl.counters.events)
+            fields = (t, d.p_broadcast(p_hat), tuple(d.u_broadcast), d.A, d.B,
+                      int(d.avoidance), self.ctrl.counters.events, d.plan or None)
             payload = RobotState(self.robot_id, self.state_seq(), *fields).encode()
             self.pub_state.put(payload)
             self.served.set(payload)
@@ -395,7 +395,8 @@ class RobotProcess(ProcessShell):
             return
         self.announce = self.announce_cmd = False
         assert self.pub_cmd is not None and self.clock is not None
-        self.pub_cmd.put(Command(self.robot_id, self.cmd_seq(), t, tuple(d.u)).encode())
+        self.pub_cmd.put(Command(self.robot_id, self.cmd_seq(), t, tuple(d.u),
+                                 d.cmd_plan or None).encode())
         self.counts.cmd_msgs += 1
         if frame_t is not None:
             self.frame_latency.add(time.time() - self.clock.wall_of(frame_t))

@@ -41,6 +41,7 @@ from dataclasses import dataclass, field
 
 from swarm.config.scenario import Scenario
 from swarm.control.linkage import wrap
+from swarm.control.plan import advance
 from swarm.net import keys
 from swarm.net.messages import CameraFix, RobotState, Telemetry, Truth
 from swarm.net.tally import RATE_WINDOW_S, RateWindow, Tally
@@ -154,8 +155,7 @@ class RobotView:
             return None
         if t is None or self.role != "leader":
             return st.p
-        dt = max(0.0, t - st.t)
-        return (st.p[0] + st.u[0] * dt, st.p[1] + st.u[1] * dt, st.p[2] + st.u[2] * dt)
+        return advance(st.t, st.p, st.u, st.plan or (), max(t, st.t))   # with its plan
 
     def since_event(self, t: float | None) -> float | None:
         """Simulation seconds since the robot's last communication event."""

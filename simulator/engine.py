@@ -33,7 +33,6 @@ from simulator.physics import VECTORIZE_FROM, build_physics, close_pairs
 from swarm.config.scenario import Scenario, load_scenario
 from swarm.control.controller import NeighbourState, RobotController
 from swarm.control.estimator import PositionKalman
-from swarm.control.leader import LeaderController
 from swarm.control.linkage import desired_edge_xyz, link_state, wrap
 from swarm.control.trigger import parse_policy
 from swarm.ops.verdict import failures, fmt_reduction, reduction
@@ -99,7 +98,7 @@ class Engine:
         self.leader_id = scenario.leader.id
         self.ids = list(scenario.robot_ids)
         self.order = [r for r in scenario.graph.topological_order() if r != self.leader_id]
-        self.leader = LeaderController(scenario.leader.trajectory())
+        self.leader = scenario.leader_controller(trigger)
         self.ctrl: dict[int, RobotController] = {}
         for spec in scenario.robots:
             # the very controller `swarm agent` runs (same factory, same parameters)
@@ -161,7 +160,8 @@ class Engine:
         lead = self.leader.step(t)
         bus = self.bus
         if lead.publish:
-            bus[self.leader_id] = NeighbourState(self.leader_id, t, lead.p, lead.u)
+            bus[self.leader_id] = NeighbourState(self.leader_id, t, lead.p, lead.u,
+                                                 plan=lead.plan)
         if self.noise and self.k % self._fix_every == 0:
             fixes = self.state.p + self._rng.normal(0.0, self._fix_std, size=self.state.p.shape)
             for rid, z in zip(self.ids, fixes):
@@ -187,8 +187,9 @@ class Engine:
             if d.waiting:
                 self.waiting[rid] += 1
             if d.publish:
-                bus[rid] = NeighbourState(rid, t, np.array(p), d.u_broadcast.copy(), d.A, d.B,
-                                          int(d.avoidance))
+                bus[rid] = NeighbourState(rid, t, np.array(d.p_broadcast(p)),
+                                          d.u_broadcast.copy(), d.A, d.B,
+                                          int(d.avoidance), d.plan)
             if d.avoidance and d.repulsion is not None:
                 self.triggering.update(s for s in d.repulsion.sources
                                        if s not in self._robot_names)

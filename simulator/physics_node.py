@@ -31,6 +31,7 @@ import zenoh
 from simulator.physics import build_physics
 from swarm.config.scenario import Scenario, load_scenario
 from swarm.control.linkage import cumulative_angles, desired_edge
+from swarm.control.plan import advance, velocity_at
 from swarm.net import keys
 from swarm.net.clock import SimClock, TickSchedule
 from swarm.net.messages import POS_MAX, ClockInfo, Command, RobotState, Truth
@@ -220,8 +221,10 @@ class PhysicsProcess(ProcessShell):
         self.pub = enter(session.declare_publisher(keys.truth_key(ns)))
         enter(session.liveliness().declare_token(keys.alive_key(ns, "physics", 0)))
 
-    def actuate(self) -> None:
-        """Hold each robot's last command; stop a robot whose process is gone (watchdog)."""
+    def actuate(self, t: float) -> None:
+        """Hold each robot's last command at ``t`` (a command with a plan changes at its
+        breakpoints, docs/PREDICTIVE.md §11); stop a robot whose process is gone
+        (watchdog)."""
         now = time.time()
         lost = self.liveness.lost
         for rid in self.ids:
@@ -235,12 +238,12 @@ class PhysicsProcess(ProcessShell):
                 continue
             self.stopped.discard(rid)
             cmd = self.inbox.get("cmd", rid)
-            if isinstance(cmd, Command):
-                self.u[k] = cmd.u        # zero-order hold of the last command
+            if isinstance(cmd, Command):   # hold the last command, following its plan
+                self.u[k] = velocity_at(cmd.u, cmd.plan, t) if cmd.plan else cmd.u
 
     def step(self, t: float) -> None:
         """One tick: actuate, step the pool, publish the truth, score the formation."""
-        self.actuate()
+        self.actuate(t)
         dt, state, physics = self.dt, self.state, self.physics
         # A late process skips ticks (TickSchedule); the pool must not stand still
         # meanwhile: integrate the skipped steps too (at most MAX_CATCHUP).
@@ -272,7 +275,7 @@ class PhysicsProcess(ProcessShell):
                 states[rid] = m
         if self.lid in states:
             st = states[self.lid]
-            truth[self.lid] = np.array(st.p) + np.array(st.u) * (t - st.t)
+            truth[self.lid] = np.array(advance(st.t, st.p, st.u, st.plan or (), t))
         self.referee.record(t, self.referee.errors(truth, states))
 
     def start_clock(self, session: zenoh.Session, epoch: float | None, speed: float | None,

@@ -105,7 +105,7 @@ def test_angle_rule_fires_for_a_parent_only() -> None:
 def test_deviation_rule_follows_the_held_commands_model() -> None:
     """Kills: comparing Δe with Δê (the paper's ε) instead of with the model Δê + w s —
     the error closing as planned must stay silent — and a missing ρ‖Δê‖ term."""
-    t = PredictiveTrigger(PredictiveParams(rho=0.5, floor=0.01, pred=1.0), d=1.0)
+    t = PredictiveTrigger(PredictiveParams(rho=0.5, floor=0.01, pred=1.0, plans=False), d=1.0)
     de = (0.2, 0.0, 0.0)
     t.fire(0.0, Z, (-0.1, 0.0, 0.0), 0.0, 0.0, "mode", de, Z)   # w = u − v_ff = −k Δê
     assert t.s_star == pytest.approx(2.0)
@@ -119,11 +119,11 @@ def test_deviation_rule_follows_the_held_commands_model() -> None:
 def test_arrival_rule_fires_when_the_plan_is_done() -> None:
     """Kills: a missing arrival rule (the held command would overshoot to −Δê and beyond)
     and arrival firing for a plan no larger than the floor."""
-    t = PredictiveTrigger(PredictiveParams(rho=0.5, floor=0.01, pred=1.0), d=1.0)
+    t = PredictiveTrigger(PredictiveParams(rho=0.5, floor=0.01, pred=1.0, plans=False), d=1.0)
     t.fire(0.0, Z, (-0.1, 0.0, 0.0), 0.0, 0.0, "mode", (0.2, 0.0, 0.0), Z)
     assert t.cruise_reason(1.99, Z, t.model_error(1.99), 0.0, 0.0, 0.01) is None
     assert t.cruise_reason(2.0, Z, t.model_error(2.0), 0.0, 0.0, 0.01) == "arrival"
-    small = PredictiveTrigger(PredictiveParams(rho=0.5, floor=0.01, pred=1.0), d=1.0)
+    small = PredictiveTrigger(PredictiveParams(rho=0.5, floor=0.01, pred=1.0, plans=False), d=1.0)
     small.fire(0.0, Z, (-0.004, 0.0, 0.0), 0.0, 0.0, "mode", (0.008, 0.0, 0.0), Z)
     assert small.cruise_reason(2.5, Z, small.model_error(2.5), 0.0, 0.0, 0.01) is None
 
@@ -131,7 +131,8 @@ def test_arrival_rule_fires_when_the_plan_is_done() -> None:
 def test_growth_rule_bounds_a_small_plans_overshoot() -> None:
     """Kills: a missing growth rule (a plan below the floor overshooting without bound
     until the heartbeat)."""
-    t = PredictiveTrigger(PredictiveParams(rho=0.5, floor=0.01, pred=1.0, heartbeat_s=100.0),
+    t = PredictiveTrigger(PredictiveParams(rho=0.5, floor=0.01, pred=1.0, heartbeat_s=100.0,
+                                           plans=False),
                           d=1.0)
     t.fire(0.0, Z, (-0.004, 0.0, 0.0), 0.0, 0.0, "mode", (0.008, 0.0, 0.0), Z)
     assert t.cruise_reason(4.0, Z, t.model_error(4.0), 0.0, 0.0, 0.01) is None  # −Δê
@@ -179,16 +180,20 @@ def test_dynamic_rule_spends_its_savings_and_never_fires_earlier() -> None:
 
 def test_lag_model_broadcasts_the_asymptote() -> None:
     """Kills: the lag transient's sign flipped or dropped (the receivers would keep a
-    persistent offset (v − u) τ after every change of command), or applied at the first
-    broadcast (no previous velocity)."""
+    persistent offset (v − u) τ after every change of command), or not applied at the
+    first broadcast (the robot held still before it: it starts τ late)."""
     t = PredictiveTrigger(PredictiveParams(lag_tau=0.1), d=1.0)
     t.fire(0.0, Z, (0.2, 0.0, 0.0), 0.0, 0.0, "first", Z, Z)
-    assert t.p_k == Z and t.lag_k == Z
+    # from rest to 0.2 m/s through the lag: the asymptote starts 0.2 × 0.1 = 2 cm behind
+    assert t.p_k == pytest.approx((-0.02, 0.0, 0.0)) and t.lag_k == pytest.approx(
+        (0.02, 0.0, 0.0))
+    start = 0.2 * 1.0 - 0.02 * (1.0 - math.exp(-1.0 / 0.1))
+    assert t.model_position(1.0) == pytest.approx((start, 0.0, 0.0))
     # at t = 1 the robot (moving at 0.2) is commanded 0.0: it coasts 0.2 × 0.1 = 2 cm more
-    t.fire(1.0, (0.2, 0.0, 0.0), Z, 0.0, 0.0, "link", Z, Z)
-    assert t.p_k == pytest.approx((0.22, 0.0, 0.0))
-    assert t.model_position(1.0) == pytest.approx((0.2, 0.0, 0.0))
-    coast = 0.2 + 0.02 * (1.0 - math.exp(-0.5 / 0.1))   # first-order lag, 0.5 s later
+    t.fire(1.0, (start, 0.0, 0.0), Z, 0.0, 0.0, "link", Z, Z)
+    assert t.p_k == pytest.approx((start + 0.02, 0.0, 0.0))
+    assert t.model_position(1.0) == pytest.approx((start, 0.0, 0.0))
+    coast = start + 0.02 * (1.0 - math.exp(-0.5 / 0.1))   # first-order lag, 0.5 s later
     assert t.model_position(1.5) == pytest.approx((coast, 0.0, 0.0))
     assert t.prediction_error(1.5, (coast, 0.0, 0.0)) == pytest.approx(0.0, abs=1e-12)
 

@@ -28,7 +28,8 @@ from swarm.errors import ConfigError
 
 
 def _trigger(child_d: float = 0.0, **kw) -> PredictiveTrigger:
-    params = dict(rho=0.5, floor=0.25, pred=0.25, heartbeat_s=10.0, lag_tau=0.0)
+    # the rules of docs/PREDICTIVE.md §2-§7, without plans (§11: tests/test_plan.py)
+    params = dict(rho=0.5, floor=0.25, pred=0.25, heartbeat_s=10.0, lag_tau=0.0, plans=False)
     params.update(kw)
     return PredictiveTrigger(PredictiveParams(**params), 1.0, child_d)   # d = 1: c = θ_p = 0.25
 

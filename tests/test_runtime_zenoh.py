@@ -93,6 +93,29 @@ def test_continuous_trigger_sends_state_every_tick(tmp_path: Path) -> None:
         assert r["reduction"] < 0.15
 
 
+def test_predictive_plans_travel_on_the_wire_and_the_swarm_converges(tmp_path: Path) -> None:
+    """``--trigger predictive`` (plans on by default, docs/PREDICTIVE.md §11) on real
+    processes: states and commands go out as version 2 with their plans (a state without
+    a plan is 128 B on the wire, one breakpoint adds 37), one command per state (the
+    physics process follows the plan between them), the wire monitor's counts are the
+    robots' own, and the robots converge with far fewer messages than ticks.
+
+    Kills: the robot process sending states or commands without their plans, a command
+    message at each breakpoint, the leader or the robots not given the trigger.
+    """
+    s = _launch(tmp_path, "paper_pool", "--duration", "20", "--speed", "1.5",
+                "--trigger", "predictive")
+    assert s["collisions"] == 0 and s["deaths"] == []
+    for rid, r in s["robots"].items():
+        for kind in ("state", "cmd"):
+            assert r[f"{kind}_msgs"] == r[f"own_{kind}_msgs"] > 0, (rid, kind, r)
+        assert r["cmd_msgs"] <= r["state_msgs"] + 2, (rid, r)
+        assert r["bytes"]["state"] / r["state_msgs"] > 128 + 37 * 0.5, (rid, r["bytes"])
+        assert r["bytes"]["cmd"] / r["cmd_msgs"] > 62 + 37 * 0.5, (rid, r["bytes"])
+        assert r["reduction"] > 0.75, (rid, r)      # 20 s: mostly the start transient
+        assert r["final_error_m"] < 0.1, (rid, r)
+
+
 @pytest.mark.slow
 def test_paper_sim_wire_reduction_with_camera_noise(tmp_path: Path) -> None:
     """The issue's acceptance run: paper_sim, real time, camera noise on."""

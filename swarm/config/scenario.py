@@ -30,7 +30,7 @@ from swarm.config.validate import convert, drop_nulls, parse_angle
 from swarm.control.controller import RobotController
 from swarm.control.graph import FormationGraph, Link, gamma_bound
 from swarm.control.laws import ControlParams
-from swarm.control.leader import ReferenceTrajectory
+from swarm.control.leader import LeaderController, ReferenceTrajectory
 from swarm.control.linkage import LinkSpec, desired_positions
 from swarm.control.pendulum import PendulumParams
 from swarm.control.potential import APFParams, Box, Obstacle, Plane, Sphere
@@ -241,6 +241,13 @@ class Scenario:
             self.obstacles, self.tick, policy, period, planar=self.planar,
             safety=self.safety, actuator_tau=self.physics.actuator_tau,
             virtual_ids=(self.leader.id,))
+
+    def leader_controller(self, trigger: str = "event") -> LeaderController:
+        """The virtual leader's broadcaster, as the engine and ``swarm leader`` run it:
+        with plans when the robots' trigger uses them (docs/PREDICTIVE.md §11)."""
+        policy, _ = parse_policy(trigger)
+        return LeaderController(self.leader.trajectory(),
+                                plans=policy == "predictive" and self.trigger.predictive.plans)
 
     def obstacle_names(self) -> tuple[str, ...]:
         """Names of every obstacle, tank walls included."""

@@ -181,6 +181,7 @@ class PredictiveSection(_Section, frozen=True, kw_only=True):
     drift_gain: Finite = PredictiveParams.drift_gain
     drift_min_s: Finite = PredictiveParams.drift_min_s
     lag_tau: Finite | None = None
+    plans: bool = PredictiveParams.plans
 
 
 class TriggerSection(_Section, frozen=True, kw_only=True):

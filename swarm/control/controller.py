@@ -37,6 +37,7 @@ from swarm.control.disturbance import CurrentObserver
 from swarm.control.laws import ControlParams, avoidance_control, cruise_control
 from swarm.control.linkage import LinkSpec, desired_edge_xyz, link_state, wrap
 from swarm.control.pendulum import PendulumLink, PendulumParams
+from swarm.control.plan import Plan, advance, velocity_at
 from swarm.control.potential import APFParams, Obstacle, Repulsion, repulsion_xyz
 from swarm.control.safety import (
     SafetyParams,
@@ -86,6 +87,9 @@ class NeighbourState:
         Cumulative desired angles of its incoming link, rad (0 for the leader).
     mode : int
         0 cruise, 1 avoidance.
+    plan : tuple of (t, vx, vy, vz)
+        The sender's planned velocity changes after ``t`` (docs/PREDICTIVE.md §11;
+        :mod:`swarm.control.plan`); empty: it keeps ``u``.
 
     A state is immutable: ``p`` and ``u`` are read as plain floats once and cached.
     """
@@ -97,16 +101,25 @@ class NeighbourState:
     A: float = 0.0
     B: float = 0.0
     mode: int = 0
+    plan: Plan = ()
 
     def position_at(self, t: float) -> np.ndarray:
-        """Extrapolated position ``p + u (t − t_k)``, m."""
+        """Extrapolated position ``p + u (t − t_k)`` (with a plan: its integral), m."""
+        if self.plan:
+            return np.array(self.position_at_xyz(t))
         return self.p + self.u * (t - self.t)
 
     def position_at_xyz(self, t: float) -> Vec3:
         """:meth:`position_at` as three plain floats."""
         (x, y, z), (ux, uy, uz) = self._pu
+        if self.plan:
+            return advance(self.t, (x, y, z), (ux, uy, uz), self.plan, t)
         dt = t - self.t
         return x + ux * dt, y + uy * dt, z + uz * dt
+
+    def velocity_at_xyz(self, t: float) -> Vec3:
+        """The sender's velocity at ``t`` by its state and plan, m/s."""
+        return velocity_at(self._pu[1], self.plan, t) if self.plan else self._pu[1]
 
     @property
     def u_xyz(self) -> Vec3:
@@ -153,6 +166,16 @@ class Decision:
         ``u_nominal`` the law's.
     u_nominal : ndarray or None
         The control law's command before the safety filter (None: ``u`` is the law's).
+    plan : tuple of (t, vx, vy, vz)
+        The plan a state published this tick carries (docs/PREDICTIVE.md §11); empty
+        without plans.
+    p_state : tuple of 3 float or None
+        Position to broadcast when it is not the estimate (the predictive policy's lag
+        anchor ``p_k``, docs/PREDICTIVE.md §2); None: broadcast the estimate.
+    cmd_plan : tuple of (t, vx, vy, vz)
+        The command's planned changes after this tick (docs/PREDICTIVE.md §11), sent
+        with it so the actuators follow them without another message; empty without
+        plans or when the safety filter changed the command.
     """
 
     u: np.ndarray
@@ -169,6 +192,14 @@ class Decision:
     u_state: np.ndarray | None = None
     safety: SafetyResult | None = None
     u_nominal: np.ndarray | None = None
+    plan: Plan = ()
+    p_state: Vec3 | None = None
+    cmd_plan: Plan = ()
+
+    def p_broadcast(self, p: Sequence[float]) -> Vec3:
+        """The position a state published this tick carries: the predictive policy's
+        lag anchor (docs/PREDICTIVE.md §2), else the estimate ``p`` it was given."""
+        return self.p_state if self.p_state is not None else _floats(p)
 
     @property
     def u_broadcast(self) -> np.ndarray:
@@ -257,11 +288,14 @@ class RobotController:
         self.comm = CommTrigger(trigger, policy, period)
         # the predictive family (docs/PREDICTIVE.md) replaces the trigger decision only
         self.pred = (PredictiveTrigger(trigger.predictive, link.d,
-                                       max(self.children.values(), default=0.0))
+                                       max(self.children.values(), default=0.0),
+                                       control.max_speed)
                      if policy == "predictive" else None)
+        self._plans = self.pred is not None and self.pred.params.plans
         self.adapt = PendulumLink(link.alpha, link.beta, link.d, pendulum, planar=planar)
         self.u = np.zeros(3)
         self.u_sent: np.ndarray | None = None
+        self.plan_sent: Plan = ()            # the planned changes sent with u_sent (§11)
         self.counters = _Counters()
         self.last: Decision | None = None
         self.nominal_parent_id = parent_id
@@ -359,6 +393,8 @@ class RobotController:
         obs = self.observer
         if obs is not None:                     # ĉ from fixes vs commands (docs/SAFETY.md §2)
             cx, cy, cz = obs.step(self._u_act, (px, py, pz))
+            if self.pred is not None:           # receivers add ĉ (t − t_k) to our state
+                self.pred.current = (cx, cy, cz)
         # (7)-(9): monitored state and mode
         fx, fy, fz, violations, clearance, sources = repulsion_xyz(
             px, py, pz, self.radius, self.obstacles, neighbours, self.apf)
@@ -381,7 +417,13 @@ class RobotController:
         edx, edy, edz = desired_edge_xyz(A, B, self.link.d)
         edx, edy, edz = edx + vx, edy + vy, edz + vz
         ppx, ppy, ppz = parent.position_at_xyz(t)
-        v_ff = parent.u_xyz if self.control.feedforward else _ZERO_XYZ
+        plans = self._plans
+        if plans:       # docs/PREDICTIVE.md §11: preview the parent's plan by the lag
+            v_ff = (parent.velocity_at_xyz(t + self.pred.tau)   # type: ignore[union-attr]
+                    if self.control.feedforward else _ZERO_XYZ)
+        else:
+            v_ff = parent.u_xyz if self.control.feedforward else _ZERO_XYZ
+        ax = ay = az = 0.0                      # what the feedforward takes off the parent's
         if obs is not None:
             # The parent swims in the same current: it moves with u + c between its
             # events, and the child's own u + c must match that; the virtual leader
@@ -390,13 +432,15 @@ class RobotController:
                 dtp = t - parent.t
                 ppx, ppy, ppz = ppx + cx * dtp, ppy + cy * dtp, ppz + cz * dtp
             else:
-                v_ff = (v_ff[0] - cx, v_ff[1] - cy, v_ff[2] - cz)
+                ax, ay, az = cx, cy, cz
         e = (px - ppx, py - ppy, pz - ppz)
         delta_e = (e[0] - edx, e[1] - edy, e[2] - edz)  # Δe_l = e_l − e_l^d   (docs/MATH.md §3)
         if self.pred is not None and self.pred.params.drift_gain > 0.0:
             # docs/PREDICTIVE.md §7: states carry velocities over ground; cancel our drift
-            (fx_, fy_, fz_), (dx_, dy_, dz_) = v_ff, self.pred.drift
-            v_ff = (fx_ - dx_, fy_ - dy_, fz_ - dz_)
+            dx_, dy_, dz_ = self.pred.drift
+            ax, ay, az = ax + dx_, ay + dy_, az + dz_
+        if ax or ay or az:
+            v_ff = (v_ff[0] - ax, v_ff[1] - ay, v_ff[2] - az)
         event = False
         if avoid:
             c.avoidance_ticks += 1
@@ -432,7 +476,14 @@ class RobotController:
                 c.events += 1
                 event = True
                 self.u = cruise_control(v_ff, delta_e, self.control)
-                self.pred.fire(t, pos, _floats(self.u), A, B, reason, delta_e, v_ff)
+                if plans:
+                    ff_now, ff_plan = self._feedforward_plan(parent, t, (ax, ay, az))
+                    self.pred.fire(t, pos, _floats(self.u), A, B, reason, delta_e, v_ff,
+                                   ff_now, ff_plan)
+                else:
+                    self.pred.fire(t, pos, _floats(self.u), A, B, reason, delta_e, v_ff)
+            elif plans:                         # §11: the plan's command, no message
+                self.u = np.array(self.pred.planned_command(t))
         elif to_cruise or self.comm.due(t, delta_e, self.mode.t_cruise, self.tick):
             self.comm.fire(t, delta_e)          # Δê_l := Δe_l at the event
             c.events += 1
@@ -446,6 +497,8 @@ class RobotController:
         p_des = (ppx + edx, ppy + edy, ppz + edz)      # p_parent + e_l^d
         errors = np.array((delta_e, p_des))             # one allocation for both
         u_state = np.array(self.pred.u_k) if self.pred is not None else None
+        plan = self.pred.plan if plans and self.pred is not None else ()
+        p_state = self.pred.p_k if self.pred is not None else None
         u_act, safe, u_nom = self.u, None, None
         if self._filter:
             margin = self.safety.margin
@@ -468,21 +521,49 @@ class RobotController:
                 u_act, u_nom = np.array(safe.u), self.u
         if obs is not None:
             self._u_act = safe.u if safe is not None else _floats(u_act)
-        return self._finish(Decision(u_act, publish, self._changed(u_act), avoid, event,
+        cmd_plan: Plan = ()
+        if plans and u_nom is None and self.pred is not None:
+            cmd_plan = tuple(b for b in self.pred.cmd_plan if b[0] > t)
+        return self._finish(Decision(u_act, publish, self._changed(u_act, t, cmd_plan),
+                                     avoid, event,
                                      False, errors[0], errors[1], A, B, rep, u_state=u_state,
-                                     safety=safe, u_nominal=u_nom))
+                                     safety=safe, u_nominal=u_nom, plan=plan,
+                                     p_state=p_state, cmd_plan=cmd_plan))
 
-    def _changed(self, u: np.ndarray | None = None) -> bool:
+    def _feedforward_plan(self, parent: NeighbourState, t: float, off: Vec3
+                          ) -> tuple[Vec3, Plan]:
+        """The feedforward's velocity now and its planned changes: the parent's, less
+        ``off`` (a current the robot cancels, its own drift; docs/PREDICTIVE.md §11)."""
+        if not self.control.feedforward:
+            return _ZERO_XYZ, ()
+        ox, oy, oz = off
+        ux, uy, uz = parent.velocity_at_xyz(t)
+        return (ux - ox, uy - oy, uz - oz), tuple(
+            (ti, vx - ox, vy - oy, vz - oz) for ti, vx, vy, vz in parent.plan if ti > t)
+
+    def _changed(self, u: np.ndarray | None = None, t: float = 0.0,
+                 cmd_plan: Plan = ()) -> bool:
+        """``u`` (and its planned changes) differ from what the actuators were last sent.
+
+        What was sent is a command and its plan (docs/PREDICTIVE.md §11; no plan: the
+        command alone): the actuators are at ``velocity_at(u_sent, plan_sent, t)``.
+        """
         if self.u_sent is None:
             return True
         u = self.u if u is None else u
-        (ux, uy, uz), (sx, sy, sz) = u.tolist(), self.u_sent.tolist()
-        return (math.fabs(ux - sx) > 1e-12 or math.fabs(uy - sy) > 1e-12
-                or math.fabs(uz - sz) > 1e-12)
+        sent = self.plan_sent
+        (ux, uy, uz) = u.tolist()
+        sx, sy, sz = (velocity_at(_floats(self.u_sent), sent, t) if sent
+                      else self.u_sent.tolist())
+        if (math.fabs(ux - sx) > 1e-12 or math.fabs(uy - sy) > 1e-12
+                or math.fabs(uz - sz) > 1e-12):
+            return True
+        return bool(sent or cmd_plan) and tuple(b for b in sent if b[0] > t) != cmd_plan
 
     def _finish(self, d: Decision) -> Decision:
         if d.command_changed:
             self.u_sent = d.u.copy()
+            self.plan_sent = d.cmd_plan
             self.counters.commands += 1
         if d.publish:
             self.counters.publishes += 1

@@ -36,6 +36,7 @@ __all__ = [
     "cruise_control",
     "project_tangential",
     "saturate",
+    "saturate_xyz",
 ]
 
 
@@ -80,7 +81,7 @@ def saturate(u: np.ndarray, max_speed: float) -> np.ndarray:
     return u
 
 
-def _saturate_xyz(x: float, y: float, z: float, max_speed: float) -> Vec3:
+def saturate_xyz(x: float, y: float, z: float, max_speed: float) -> Vec3:
     """:func:`saturate` on plain floats."""
     n = math.sqrt(x * x + y * y + z * z)
     if n > max_speed:
@@ -118,7 +119,7 @@ def cruise_control(v_ff: Vec3Like, delta_e_hat: Vec3Like, params: ControlParams)
     """
     (vx, vy, vz), (ex, ey, ez), k = v_ff, delta_e_hat, params.k
     # u = v_ff − k Δê_l   (12)
-    return np.array(_saturate_xyz(vx - k * ex, vy - k * ey, vz - k * ez, params.max_speed))
+    return np.array(saturate_xyz(vx - k * ex, vy - k * ey, vz - k * ez, params.max_speed))
 
 
 def avoidance_control(
@@ -156,5 +157,5 @@ def avoidance_control(
     vx, vy, vz = v_ff
     px, py, pz = _project_tangential_xyz(force, link)
     w = 1.0 - omega
-    return np.array(_saturate_xyz(vx + omega * gx + w * px, vy + omega * gy + w * py,
+    return np.array(saturate_xyz(vx + omega * gx + w * px, vy + omega * gy + w * py,
                                   vz + omega * gz + w * pz, params.max_speed))

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from swarm.control.plan import MAX_BREAKPOINTS, Plan
 from swarm.errors import ConfigError
 
 __all__ = ["LeaderController", "LeaderDecision", "ReferenceTrajectory"]
@@ -110,16 +111,32 @@ class LeaderDecision:
     p: np.ndarray
     u: np.ndarray
     publish: bool
+    plan: Plan = ()
 
 
 class LeaderController:
-    """Event-triggered broadcaster of the reference: publishes when its velocity changes."""
+    """Event-triggered broadcaster of the reference: publishes when its velocity changes.
 
-    def __init__(self, trajectory: ReferenceTrajectory) -> None:
+    With ``plans`` (docs/PREDICTIVE.md §11) each state also carries the reference's next
+    velocity changes (up to :data:`~swarm.control.plan.MAX_BREAKPOINTS`), which the
+    leader knows in advance: its children then turn with it without waiting for its
+    state at the turn.
+    """
+
+    def __init__(self, trajectory: ReferenceTrajectory, plans: bool = False) -> None:
         self.trajectory = trajectory
+        self.plans = plans
         self.u_sent: np.ndarray | None = None
         self.events = 0
         self.ticks = 0
+
+    def plan(self, t: float) -> Plan:
+        """The reference's velocity changes after ``t``: ``(t_i, v after t_i)``."""
+        if not self.plans:
+            return ()
+        traj = self.trajectory
+        return tuple((ti, *traj.velocity_xyz(ti)) for ti in traj.velocity_changes()
+                     if ti > t)[:MAX_BREAKPOINTS]
 
     def step(self, t: float) -> LeaderDecision:
         """One tick at time t."""
@@ -133,4 +150,5 @@ class LeaderController:
         if publish:
             self.u_sent = u
             self.events += 1
-        return LeaderDecision(np.array(self.trajectory.position_xyz(t)), u, publish)
+        return LeaderDecision(np.array(self.trajectory.position_xyz(t)), u, publish,
+                              self.plan(t) if publish else ())

@@ -31,6 +31,8 @@ from typing import Literal
 
 import numpy as np
 
+from swarm.control.laws import saturate_xyz
+from swarm.control.plan import MAX_BREAKPOINTS, Breakpoint, Plan, advance, velocity_at
 from swarm.control.vectors import Vec3Like
 from swarm.errors import ConfigError
 
@@ -250,10 +252,14 @@ class PredictiveParams:
     lag_tau : float or None
         Thruster time constant of the sender's model, s (§2; 0 = no lag model; None =
         the scenario's ``physics.actuator_tau``, filled in by ``Scenario.controller``).
+    plans : bool
+        Broadcast plans (§11): a cruise event's state carries when its correction ends
+        and the parent's own planned changes; the correction then ends without a
+        message and receivers follow the plan. False: the states of §2–§6 alone.
     """
 
     rho: float = 0.5
-    floor: float = 0.01
+    floor: float = 0.005
     pred: float = 0.02
     heartbeat_s: float = 10.0
     lam: float = 1.0
@@ -262,6 +268,7 @@ class PredictiveParams:
     drift_gain: float = 0.0
     drift_min_s: float = 0.5
     lag_tau: float | None = None
+    plans: bool = True
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.drift_gain <= 1.0:
@@ -308,6 +315,8 @@ class PredictiveTrigger:
     child_d : float
         Longest outgoing link, m (0 for a leaf): a change of the broadcast angles moves a
         child's desired position by up to ``child_d`` times the angle change.
+    max_speed : float
+        The robot's speed limit, m/s (saturates a planned command, §11).
 
     Attributes
     ----------
@@ -328,7 +337,8 @@ class PredictiveTrigger:
     REASONS = ("first", "mode", "prediction", "angles", "link", "arrival", "growth",
                "heartbeat", "command")
 
-    def __init__(self, params: PredictiveParams, d: float, child_d: float = 0.0) -> None:
+    def __init__(self, params: PredictiveParams, d: float, child_d: float = 0.0,
+                 max_speed: float = math.inf) -> None:
         if not d > 0:
             raise ConfigError(f"predictive trigger: link length must be > 0, got {d}")
         self.params = params
@@ -349,16 +359,29 @@ class PredictiveTrigger:
         self.drift: tuple[float, float, float] = (0.0, 0.0, 0.0)   # d̂, m/s (§7)
         self.tau = params.lag_tau or 0.0
         self.lag_k: tuple[float, float, float] = (0.0, 0.0, 0.0)   # l_k, m (§2)
+        self.plan: Plan = ()                 # breakpoints after t_k of the broadcast (§11)
+        self.u_cmd: tuple[float, float, float] = (0.0, 0.0, 0.0)  # the command at t_k
+        self.cmd_plan: Plan = ()             # its planned changes (§11)
+        self.max_speed = max_speed
+        self.current: tuple[float, float, float] = (0.0, 0.0, 0.0)  # ĉ, set by the robot
         self.events = 0
         self.reasons = dict.fromkeys(self.REASONS, 0)
 
     # -- the rules ------------------------------------------------------------------
     def model_position(self, t: float) -> tuple[float, float, float]:
         """Where the sender's model puts it at ``t``: the receivers' extrapolation
-        ``p_k + u_k (t − t_k)`` plus the thruster lag's known transient
-        ``l_k e^{−(t − t_k)/τ}`` (§2; zero without a lag model)."""
+        ``p_k + u_k (t − t_k)`` (with plans, the plan's integral, §11) plus the thruster
+        lag's known transient ``l_k e^{−(t − t_k)/τ}`` (§2; zero without a lag model),
+        plus ``ĉ (t − t_k)`` when the robot estimates a current ``ĉ`` (:attr:`current`,
+        §12): its receivers, in the same water, add theirs to its extrapolation."""
         s = t - self.t_k
         (x, y, z), (ux, uy, uz), (lx, ly, lz) = self.p_k, self.u_k, self.lag_k
+        if self.plan:
+            x, y, z = advance(self.t_k, (x, y, z), (ux, uy, uz), self.plan, t)
+            ux = uy = uz = 0.0
+        cx, cy, cz = self.current
+        if cx or cy or cz:              # receivers in the same water add their ĉ (t − t_k)
+            x, y, z = x + cx * s, y + cy * s, z + cz * s
         if self.tau > 0.0 and (lx or ly or lz):
             f = math.exp(-s / self.tau)
             return x + ux * s + lx * f, y + uy * s + ly * f, z + uz * s + lz * f
@@ -385,12 +408,18 @@ class PredictiveTrigger:
         """
         s = t - self.t_k
         (hx, hy, hz), (wx, wy, wz) = self.delta_e_hat.tolist(), self.w
+        if self.params.plans:
+            # §11: the correction w runs for s* through the thruster lag, then stops
+            g = _lagged(s, self.tau) - _lagged(s - self.s_star, self.tau)
+            return hx + wx * g, hy + wy * g, hz + wz * g
         return hx + wx * s, hy + wy * s, hz + wz * s
 
     def link_margin(self, t: float, delta_e: tuple[float, float, float]) -> float:
         """Deviation rule's margin ``ρ ‖Δê‖ + c − ‖Δe − Δe_m(t)‖`` (< 0: violated), m (§3)."""
         mx, my, mz = self.model_error(t)
         dev = _norm3(delta_e[0] - mx, delta_e[1] - my, delta_e[2] - mz)
+        if self.params.plans and t - self.t_k >= self.s_star + 3.0 * self.tau:
+            return self.c - dev                 # §11: the plan is done; only the floor
         return self.params.rho * self.held_norm + self.c - dev
 
     def link_due(self, t: float, delta_e: tuple[float, float, float], dt: float) -> bool:
@@ -409,7 +438,10 @@ class PredictiveTrigger:
 
     def arrived(self, t: float) -> bool:
         """Arrival rule: the held command has closed the held error (``t − t_k ≥ s*``)
-        and that error was larger than ``c`` (§3)."""
+        and that error was larger than ``c`` (§3). Never with plans (§11): the plan ends
+        the correction itself."""
+        if self.params.plans:
+            return False
         return self.held_norm > self.c and t - self.t_k >= self.s_star
 
     def grown(self, delta_e: tuple[float, float, float]) -> bool:
@@ -466,14 +498,18 @@ class PredictiveTrigger:
     def fire(self, t: float, p: tuple[float, float, float], u: tuple[float, float, float],
              A: float, B: float, reason: str,
              delta_e: tuple[float, float, float] | None = None,
-             v_ff: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
+             v_ff: tuple[float, float, float] = (0.0, 0.0, 0.0),
+             ff_now: tuple[float, float, float] | None = None,
+             ff_plan: Plan = ()) -> None:
         """Record a broadcast: what the receivers now predict from.
 
         ``u`` is the command; the broadcast velocity is ``u_k = u + d̂`` (§7), with the
         drift estimate ``d̂`` first corrected by the prediction's error over the interval
         that ends here: ``d̂ += g (p − p_k − u_k (t − t_k)) / (t − t_k)`` when that interval
         is at least ``drift_min_s``. With ``delta_e`` (a cruise event): ``Δê := Δe`` and
-        the model of §3 restarts from it, with ``w = u − v_ff``.
+        the model of §3 restarts from it, with ``w = u − v_ff``. With plans (§11),
+        ``ff_now`` and ``ff_plan`` are the feedforward's velocity now and its planned
+        changes (the parent's plan), and the broadcast plan is built from them.
         """
         g, s = self.params.drift_gain, t - self.t_k
         first = not math.isfinite(s)
@@ -483,12 +519,15 @@ class PredictiveTrigger:
                           dz + g * (p[2] - mz) / s)
         dx, dy, dz = self.drift
         u_k = (float(u[0]) + dx, float(u[1]) + dy, float(u[2]) + dz)
+        # before its first broadcast the robot held still (it waited for its parent)
+        v_old = (0.0, 0.0, 0.0) if first else velocity_at(self.u_k, self.plan, t)
+        self.u_cmd, self.cmd_plan, self.plan = (float(u[0]), float(u[1]), float(u[2])), (), ()
         # Thruster lag (§2): the velocity goes from the old broadcast one v to u_k with
         # time constant τ, so the position runs (v − u_k) τ (1 − e^{−s/τ}) off the line
         # p + u_k s. Broadcast the asymptote's anchor p + (v − u_k) τ; the model keeps
         # the transient l_k = −(v − u_k) τ.
-        ox, oy, oz = ((self.u_k[0] - u_k[0]) * self.tau, (self.u_k[1] - u_k[1]) * self.tau,
-                      (self.u_k[2] - u_k[2]) * self.tau) if not first else (0.0, 0.0, 0.0)
+        ox, oy, oz = ((v_old[0] - u_k[0]) * self.tau, (v_old[1] - u_k[1]) * self.tau,
+                      (v_old[2] - u_k[2]) * self.tau)
         self.t_k = t
         self.p_k = (float(p[0]) + ox, float(p[1]) + oy, float(p[2]) + oz)
         self.lag_k = (-ox, -oy, -oz)
@@ -505,8 +544,48 @@ class PredictiveTrigger:
             self.s_star = (-(hx * wx + hy * wy + hz * wz) / w2) if w2 > 1e-18 else math.inf
             if self.s_star <= 0.0:
                 self.s_star = math.inf
+            if self.params.plans and ff_now is not None:
+                self._plan(t, ff_now, ff_plan)
         self.events += 1
         self.reasons[reason] = self.reasons.get(reason, 0) + 1
+
+
+    # -- plans (§11) ------------------------------------------------------------------
+    def planned_command(self, t: float) -> tuple[float, float, float]:
+        """The command the last cruise event planned for ``t`` (§11), m/s."""
+        return velocity_at(self.u_cmd, self.cmd_plan, t)
+
+    def _plan(self, t: float, ff_now: tuple[float, float, float], ff_plan: Plan) -> None:
+        """The command plan of a cruise event and the plan its state broadcasts (§11).
+
+        The command is the feedforward previewed by τ (the parent's planned changes
+        ``t_i`` become command changes at ``t_i − τ``) plus the correction ``w`` until
+        ``t + s*``, saturated like the law. The broadcast plan is the command plan ``τ``
+        later (what the velocity does through the lag) plus the drift estimate ``d̂``.
+        """
+        (wx, wy, wz), tau = self.w, self.tau
+        t_end = t + self.s_star
+        times = sorted({bp[0] - tau for bp in ff_plan if bp[0] - tau > t}
+                       | ({t_end} if math.isfinite(t_end) else set()))[:MAX_BREAKPOINTS]
+        vmax = self.max_speed
+        cmd: list[Breakpoint] = []
+        for tc in times:
+            fx, fy, fz = velocity_at(ff_now, ff_plan, tc + tau)
+            on = tc < t_end
+            cmd.append((tc, *saturate_xyz(fx + wx * on, fy + wy * on, fz + wz * on, vmax)))
+        dx, dy, dz = self.drift
+        self.cmd_plan = tuple(cmd)
+        self.plan = tuple((tc + tau, vx + dx, vy + dy, vz + dz) for tc, vx, vy, vz in cmd)
+
+
+def _lagged(s: float, tau: float) -> float:
+    """Displacement of a unit velocity step at ``s = 0`` through a first-order lag of
+    time constant ``τ``: ``s − τ (1 − e^{−s/τ})`` for ``s > 0``, else 0."""
+    if s <= 0.0:
+        return 0.0
+    if tau <= 0.0:
+        return s
+    return s - tau * (1.0 - math.exp(-s / tau))
 
 
 def _wrap(a: float) -> float:

@@ -505,7 +505,8 @@ def _start_workers(sup: Supervisor, scenario_arg: str, scenario: Scenario,
                              str(cam.index), "--seed", str(seed + 101 * cam.index),
                              *([] if camera_noise else ["--no-noise"]),
                              "--rt-priority", str(rt_priority)])
-    sup.start("leader", ["leader", scenario_arg, *common, *run_args, *leader_args])
+    sup.start("leader", ["leader", scenario_arg, *common, *run_args, "--trigger", trigger,
+                         *leader_args])
     deferred: _Deferred = []
     t_started = time.time()
     for r in scenario.robots:

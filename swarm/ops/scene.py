@@ -51,6 +51,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from swarm.config.scenario import Scenario
+from swarm.control.plan import advance
 from swarm.control.potential import Box, Sphere
 from swarm.control.trigger import comm_threshold
 from swarm.net.messages import RobotState, Telemetry, Truth
@@ -248,8 +249,7 @@ class SceneBuilder:
         for rid, st in self.states.items():
             if rid in pos or (self.leader_id is not None and rid != self.leader_id):
                 continue
-            dt = max(0.0, t - st.t)
-            pos[rid] = (st.p[0] + st.u[0] * dt, st.p[1] + st.u[1] * dt, st.p[2] + st.u[2] * dt)
+            pos[rid] = advance(st.t, st.p, st.u, st.plan or (), max(t, st.t))   # with its plan
         return pos
 
     def parent(self, rid: int) -> int | None:
