@@ -275,7 +275,8 @@ def test_physics_follows_a_commands_plan() -> None:
 # -- end to end ------------------------------------------------------------------------
 def test_engine_plans_beat_periodic_sampling_on_a_generated_tree() -> None:
     """On a generated 20-robot tree (straight path, two spheres) the predictive trigger
-    with plans needs under half the state messages of periodic sampling at T = 2 s
+    with plans (floor 0.005) needs under half the state messages of periodic sampling at
+    T = 2 s
     (deadbeat there: T = 1/k) at no worse last-10 % error, and sends one command per
     state (each carries its plan): the wire's count is the state count's twice.
 
@@ -283,9 +284,14 @@ def test_engine_plans_beat_periodic_sampling_on_a_generated_tree() -> None:
     breakpoints, a broadcast plan that does not match the motion (errors or messages
     up).
     """
+    from dataclasses import replace
+
     from swarm.config.generate import generate_tree
 
     sc = generate_tree(20, seed=0, top_view_spacing=0)
+    # the frontier's floor for errors this low (the default, 0.02, sits above noise)
+    tr = sc.trigger
+    sc = replace(sc, trigger=replace(tr, predictive=replace(tr.predictive, floor=0.005)))
     runs = {}
     for trig in ("predictive", "periodic:2"):
         eng = Engine(sc, trig)

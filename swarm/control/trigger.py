@@ -259,7 +259,7 @@ class PredictiveParams:
     """
 
     rho: float = 0.5
-    floor: float = 0.005
+    floor: float = 0.02
     pred: float = 0.02
     heartbeat_s: float = 10.0
     lam: float = 1.0
