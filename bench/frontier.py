@@ -61,11 +61,11 @@ from swarm.control.trigger import PredictiveParams
 
 FAMILIES = ("event", "predictive", "periodic", "continuous")
 SCENARIOS = ["paper_sim", "tree20", "tree20turn", "chain10", "tree20cross"]
-PRED_KEYS = ("rho", "floor", "pred", "theta", "drift_gain")
+PRED_KEYS = ("rho", "floor", "pred", "theta", "drift_gain", "plans")
 _PD = PredictiveParams()
 DEFAULT_PREDICTIVE = {"rho": _PD.rho, "floor": _PD.floor, "pred": _PD.pred,
                       "theta": None if math.isinf(_PD.theta) else _PD.theta,
-                      "drift_gain": _PD.drift_gain}
+                      "drift_gain": _PD.drift_gain, "plans": _PD.plans}
 """The predictive trigger's documented defaults (``theta`` None = the static rule)."""
 
 FULL = {
@@ -79,6 +79,7 @@ FULL = {
     "pred": [0.005, 0.01, 0.02],
     "theta": [None, 1.0],
     "drift_gain": [0.0, 0.5],
+    "plans": [True, False],
 }
 MEDIUM = {**FULL, "sigma": [0.05, 0.1, 1.0], "gamma": [0.1, 0.2], "c0": [0.0, 0.005, 0.02]}
 """FULL with a smaller event grid (18 points, the scenarios' own σ, γ, c0 among them)."""
@@ -92,6 +93,7 @@ QUICK = {
     "pred": [0.01],
     "theta": [None],
     "drift_gain": [0.0],
+    "plans": [True],
 }
 
 
@@ -232,16 +234,23 @@ def compare(points: list[dict[str, Any]], err_key: str, default: dict[str, Any],
     keys = list(default)
     ev_front = pareto(ev, err_key)
     all_pts = [p for p in points if p["family"] != "periodic"] + per_pts
+    # periodic's most accurate point: an error below it periodic reaches at no period
+    best = min(per_front, key=lambda q: q[err_key]) if per_front else None
     rows = []
     for p in ev_front:
         m = periodic_msgs_at(per_front, p[err_key], err_key)
         e = periodic_err_at(all_pts, p["msgs_per_robot"], err_key)
+        below = m is None and best is not None and p[err_key] < best[err_key]
         rows.append({**{k: p.get(k) for k in keys},
                      "err": p[err_key], "event_msgs": p["msgs_per_robot"],
                      "periodic_msgs": m, "ratio": None if m is None else m / p["msgs_per_robot"],
+                     # a lower bound: periodic spends best's messages and still errs more
+                     "ratio_bound": (best["msgs_per_robot"] / p["msgs_per_robot"]
+                                     if below else None),
                      "periodic_err_same_msgs": e,
                      "err_ratio": None if e is None else e / max(p[err_key], 1e-9)})
     ratios = [r["ratio"] for r in rows if r["ratio"] is not None]
+    bounded = ratios + [r["ratio_bound"] for r in rows if r["ratio_bound"] is not None]
     err_ratios = [r["err_ratio"] for r in rows if r["err_ratio"] is not None]
     dflt = next((p for p in ev if is_default(p, default)), None)
     dflt_cmp = None
@@ -259,6 +268,12 @@ def compare(points: list[dict[str, Any]], err_key: str, default: dict[str, Any],
             "ratio_median": float(np.median(ratios)) if ratios else None,
             "ratio_max": max(ratios) if ratios else None,
             "n_compared": len(ratios), "n_front": len(rows), "default": dflt_cmp,
+            # the median with the front points periodic cannot reach at their lower bound
+            "ratio_median_bounded": float(np.median(bounded)) if bounded else None,
+            "n_below_periodic": len(bounded) - len(ratios),
+            "periodic_best": (None if best is None else
+                              {"period": best["period"], "err": best[err_key],
+                               "msgs": best["msgs_per_robot"]}),
             "err_ratio_median": float(np.median(err_ratios)) if err_ratios else None,
             "err_ratio_min": min(err_ratios) if err_ratios else None,
             "err_ratio_max": max(err_ratios) if err_ratios else None,
@@ -280,9 +295,11 @@ def predictive_table(data: dict[str, Any]) -> str:
         for ek in ("err_last10_m", "err_run_mean_m"):
             for mk in ("msgs_per_robot", "wire_msgs_per_robot"):
                 c = compare(pts, ek, DEFAULT_PREDICTIVE, "predictive", mk)
-                r = c["ratio_median"]
+                r = c["ratio_median_bounded"]
                 mark = "" if r is None else (" ✓" if r >= 2.0 else " ✗")
-                cells.append(f"{fmt(r, '.2f')}×{mark} ({c['n_compared']}/{c['n_front']})")
+                ge = "≥ " if c["n_below_periodic"] else ""
+                cells.append(f"{ge}{fmt(r, '.2f')}×{mark} ({c['n_compared']}+"
+                             f"{c['n_below_periodic']}/{c['n_front']})")
         if dp is not None and de is not None:
             ok = (dp["msgs_per_robot"] < de["msgs_per_robot"]
                   and dp["err_last10_m"] <= de["err_last10_m"]
