@@ -18,6 +18,7 @@ from pathlib import Path
 
 import pytest
 import zenoh
+from conftest import holds_for, wait_until
 from launched import LaunchedSwarm
 
 from swarm.net import keys
@@ -43,14 +44,50 @@ def _secrets_line(swarm: LaunchedSwarm) -> tuple[str, Path, str]:
     raise AssertionError(f"no secrets line in {swarm.lines}")
 
 
-def _check_converged_and_counted(s: dict) -> None:
+def _finished(out: Path, mode: str, root: Path) -> dict:
+    """The run's summary, after checking it ran secured and left no secrets behind."""
+    s = json.loads(out.read_text())
+    assert s["secure"] == {"mode": mode, "secrets_removed": True}
+    assert not root.exists()
     assert s["deaths"] == [] and s["restarts"] == []
     assert s["collisions"] == 0
     for rid, r in s["robots"].items():
-        assert r["final_error_m"] < 0.1, (rid, r)
         # the wire monitor (a listen-only user) saw exactly what each robot sent
         assert r["state_msgs"] == r["own_state_msgs"] > 0, (rid, r)
         assert r["cmd_msgs"] == r["own_cmd_msgs"] > 0, (rid, r)
+    return s
+
+
+def _client(root: Path, user: str, endpoint: str, timeout: float = 20.0) -> zenoh.Session:
+    """A session with ``user``'s generated credentials, retried until the router is up."""
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            return zenoh.open(load_config(root / "clients" / f"{user}.json5", role="client",
+                                          connect=[endpoint]))
+        except zenoh.ZError:
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(0.1)
+
+
+def _wait_joined(root: Path, ns: str, port_a: int, port_b: int) -> None:
+    """Until robot 1's put on router A reaches the wire monitor on router B: the two
+    secured routers have authenticated to each other and relay."""
+    got: list[str] = []
+    wire = _client(root, "wire", f"tcp/127.0.0.1:{port_b}")
+    robot1 = _client(root, "robot1", f"tcp/127.0.0.1:{port_a}")
+    try:
+        wire.declare_subscriber(keys.state_key(ns, 1), lambda s: got.append(
+            s.payload.to_string()))
+        deadline = time.monotonic() + 20.0
+        while "probe" not in got:
+            assert time.monotonic() < deadline, "secured routers did not join"
+            robot1.put(keys.state_key(ns, 1), "probe")
+            time.sleep(0.1)       # the put's period while waiting, not a settle
+    finally:
+        wire.close()
+        robot1.close()
 
 
 @pytest.mark.slow
@@ -67,28 +104,32 @@ def test_launch_secure_converges_refuses_intruders_and_removes_secrets(tmp_path:
         with pytest.raises(zenoh.ZError):              # no credentials: refused
             zenoh.open(load_config(None, role="client", connect=[endpoint])).close()
         ns = _ns_of(root)
-        forger = zenoh.open(load_config(root / "clients" / "robot2.json5", role="client",
-                                        connect=[endpoint]))
+        forger = _client(root, "robot2", endpoint)
+        watcher = _client(root, "wire", endpoint)     # may read robot 1's keys
         heard: list[int] = []
+        forged: list[bytes] = []
         try:    # connected and hearing the swarm (robot 2 may read everything)...
             sub = forger.declare_subscriber(keys.truth_key(ns), lambda _s: heard.append(1))
-            time.sleep(0.5)
+            for key in (keys.cmd_key(ns, 1), keys.state_key(ns, 1)):
+                watcher.declare_subscriber(key, lambda s: forged.append(
+                    s.payload.to_bytes()) if s.payload.to_bytes() == b"\x00forged" else None)
+            wait_until(lambda: len(heard) > 10, 10.0, what="robot 2 hears the truth")
             for _ in range(20):        # ...but its garbage would be counted as invalid
                 forger.put(keys.cmd_key(ns, 1), b"\x00forged")
                 forger.put(keys.state_key(ns, 1), b"\x00forged")
-            time.sleep(0.5)
+            # a put the router denies has no event to wait for: watch for a bounded time
+            holds_for(lambda: not forged, 0.5, what="no forged sample is delivered")
             sub.undeclare()
         finally:
             forger.close()
-        assert len(heard) > 10
+            watcher.close()
         rc = swarm.wait(timeout=120)
     finally:
         swarm.kill()
     assert rc == 0
-    s = json.loads(out.read_text())
-    assert s["secure"] == {"mode": "usrpwd", "secrets_removed": True}
-    assert not root.exists()
-    _check_converged_and_counted(s)
+    s = _finished(out, "usrpwd", root)
+    for rid, r in s["robots"].items():
+        assert r["final_error_m"] < 0.1, (rid, r)
     physics = _summary(Path(s["logdir"]) / "physics.log")
     # physics decodes every command and state: none of the forged ones reached it
     assert physics["dropped"] == {}, physics["dropped"]
@@ -107,13 +148,7 @@ def test_launch_secure_tls_converges(tmp_path: Path) -> None:
     finally:
         swarm.kill()
     assert rc == 0
-    s = json.loads(out.read_text())
-    assert s["secure"] == {"mode": "tls", "secrets_removed": True}
-    assert not root.exists()
-    assert s["deaths"] == [] and s["collisions"] == 0
-    for rid, r in s["robots"].items():
-        assert r["state_msgs"] == r["own_state_msgs"] > 0, (rid, r)
-        assert r["cmd_msgs"] == r["own_cmd_msgs"] > 0, (rid, r)
+    _finished(out, "tls", root)
 
 
 def _ns_of(root: Path) -> str:
@@ -148,33 +183,26 @@ def test_secured_router_pair_joins_and_keeps_the_policy(procs) -> None:
         for conf in (conf_a, conf_b):
             procs.swarm("router", "--config", str(conf)).wait_line("router listening on ")
 
-        def session(user: str, port: int) -> zenoh.Session:
-            deadline = time.monotonic() + 20.0
-            while True:
-                try:
-                    return zenoh.open(load_config(run.root / "clients" / f"{user}.json5",
-                                                  role="client",
-                                                  connect=[f"tcp/127.0.0.1:{port}"]))
-                except zenoh.ZError:
-                    if time.monotonic() > deadline:
-                        raise
-                    time.sleep(0.1)
-
+        _wait_joined(run.root, ns, port_a, port_b)
         got: list[str] = []
-        wire, robot1, robot2 = session("wire", port_b), session("robot1", port_a), \
-            session("robot2", port_a)
+        wire = _client(run.root, "wire", f"tcp/127.0.0.1:{port_b}")
+        robot1 = _client(run.root, "robot1", f"tcp/127.0.0.1:{port_a}")
+        robot2 = _client(run.root, "robot2", f"tcp/127.0.0.1:{port_a}")
         try:
             wire.declare_subscriber(keys.all_keys(ns), lambda s: got.append(
                 s.payload.to_string()))
-            deadline = time.monotonic() + 20.0
-            while "real" not in got:         # until the routers have joined
-                assert time.monotonic() < deadline, "secured routers did not join"
-                robot1.put(keys.state_key(ns, 1), "real")
-                time.sleep(0.1)
+            wait_until(lambda: robot1.put(keys.state_key(ns, 1), "real") or "real" in got,
+                       20.0, what="the wire monitor on B hears robot 1 on A", interval=0.1)
+            n_real = got.count("real")
             for _ in range(10):
                 robot2.put(keys.state_key(ns, 1), "forged")
                 robot1.put(keys.state_key(ns, 1), "real")
-            time.sleep(0.5)
+            # robot 2's own key is allowed: once its probe is through, so were (or were
+            # not) its forgeries, sent before it on the same session
+            wait_until(lambda: robot2.put(keys.state_key(ns, 2), "probe2") or "probe2" in got,
+                       10.0, what="robot 2's allowed put reaches B", interval=0.1)
+            wait_until(lambda: got.count("real") >= n_real + 10, 10.0,
+                       what="robot 1's ten states reach B")
         finally:
             for s in (wire, robot1, robot2):
                 s.close()
@@ -202,7 +230,7 @@ def test_split_swarm_converges_over_two_secured_routers(procs, tmp_path: Path) -
                                              port_b=port_b)
         for conf in (conf_a, conf_b):
             procs.swarm("router", "--config", str(conf)).wait_line("router listening on ")
-        time.sleep(1.0)     # the routers' link (each retries the other)
+        _wait_joined(run.root, ns, port_a, port_b)
         names = ("physics", "camera", "leader", "robot1", "robot2", "wire")
         started = start_swarm(
             procs, scenario="paper_pool", tmp=tmp_path, duration=10.0, ns=ns,
