@@ -20,6 +20,7 @@ import zenoh
 from swarm.config.scenario import Scenario, load_scenario
 from swarm.net import keys
 from swarm.net.clock import TickSchedule
+from swarm.net.keepalive import KeepAlive
 from swarm.net.messages import RobotState
 from swarm.net.node import (
     LatestState,
@@ -39,7 +40,6 @@ class LeaderProcess(ProcessShell):
     def __init__(self, scenario: Scenario, *, ns: str = "default",
                  keepalive_s: float = 0.0, trigger: str | None = None) -> None:
         self.scenario = scenario
-        self.keepalive_s = keepalive_s
         self.ns = ns
         self.lid = scenario.leader.id
         # with plans when the robots' trigger uses them (docs/PREDICTIVE.md §11)
@@ -49,8 +49,7 @@ class LeaderProcess(ProcessShell):
         self.latest = LatestState(keys.state_key(ns, self.lid))
         self.sent = 0
         self.keepalive_msgs = 0   # of sent, the keep-alives
-        self.last_fields: tuple[Any, ...] | None = None
-        self.last_sent_t = 0.0
+        self.keep = KeepAlive(keepalive_s)   # the last event's state, and when to repeat it
         self.pub: zenoh.Publisher | None = None
         self.sched: TickSchedule | None = None
 
@@ -66,19 +65,20 @@ class LeaderProcess(ProcessShell):
         """Step the trajectory; publish the state at a velocity change, or a keep-alive."""
         d = self.leader.step(t)
         assert self.pub is not None
+        keep = self.keep
         if d.publish:
-            self.last_fields = (t, tuple(d.p), tuple(d.u), 0.0, 0.0, 0, self.leader.events,
-                                d.plan or None)
-        elif (self.keepalive_s > 0 and self.last_fields is not None
-              and t - self.last_sent_t >= self.keepalive_s):
+            keep.event(t, (t, tuple(d.p), tuple(d.u), 0.0, 0.0, 0, self.leader.events,
+                           d.plan or None))
+        elif keep.due(t):
             self.keepalive_msgs += 1   # the same state (same t, p, u), a new sequence number
+            keep.resent(t)
         else:
             return
-        payload = RobotState(self.lid, self.seq(), *self.last_fields).encode()
+        assert keep.fields is not None
+        payload = RobotState(self.lid, self.seq(), *keep.fields).encode()
         self.pub.put(payload)
         self.latest.set(payload)
         self.sent += 1
-        self.last_sent_t = t
 
     def summary(self, end_t: float) -> dict[str, Any]:
         """The leader's summary (the ``SUMMARY`` line's fields)."""

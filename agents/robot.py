@@ -36,6 +36,7 @@ from swarm.control.linkage import wrap
 from swarm.net import keys
 from swarm.net.clock import SimClock, TickSchedule
 from swarm.net.faults import LossInjector
+from swarm.net.keepalive import KeepAlive
 from swarm.net.link import RouterLink
 from swarm.net.messages import CameraFix, Command, RobotState, Telemetry
 from swarm.net.node import (
@@ -123,7 +124,6 @@ class RobotProcess(ProcessShell):
         self.scenario = scenario
         self.robot_id = robot_id
         self.ns = ns
-        self.keepalive_s = keepalive_s
         self.loss = loss
         self.ctrl = scenario.controller(robot_id, trigger)
         self.spec = scenario.robot(robot_id)
@@ -161,8 +161,8 @@ class RobotProcess(ProcessShell):
         self.kf: PositionKalman | None = None
         self.u_prev = np.zeros(3)
         self.tel_gate = TelemetryGate()      # on a mode change, else a 5 s heartbeat
-        self.last_event: tuple | None = None   # fields of the last state sent at an event
-        self.last_event_t = self.last_sent_t = -1.0
+        self.keep = KeepAlive(keepalive_s)   # the last event's state, and when to repeat it
+        self.last_event_t = -1.0
         self.rejoined_t: float | None = None
         self.localized_t: float | None = None   # tick of the first camera fix
         # The router link (swarm/net/link.py): hold while cut, re-fetch and re-announce
@@ -371,21 +371,20 @@ class RobotProcess(ProcessShell):
             payload = RobotState(self.robot_id, self.state_seq(), *fields).encode()
             self.pub_state.put(payload)
             self.served.set(payload)
-            self.last_event = fields
+            self.keep.event(t, fields)
             self.counts.state_msgs += 1
-            self.last_event_t = self.last_sent_t = t
-        elif (self.keepalive_s > 0 and self.last_event is not None
-              and t - self.last_sent_t >= self.keepalive_s):
+            self.last_event_t = t
+        elif self.keep.due(t):
             # keep-alive: the same state again (same t, p, u), a new sequence number
             self.pub_state.put(
-                RobotState(self.robot_id, self.state_seq(), *self.last_event).encode())
+                RobotState(self.robot_id, self.state_seq(), *self.keep.fields).encode())
             self.counts.state_msgs += 1
             self.counts.keepalive_msgs += 1
-            self.last_sent_t = t
-        if self.announce and self.last_event is not None and not d.publish:
+            self.keep.resent(t)
+        if self.announce and self.keep.fields is not None and not d.publish:
             # back from a cut: children and physics missed what we sent meanwhile
             self.pub_state.put(
-                RobotState(self.robot_id, self.state_seq(), *self.last_event).encode())
+                RobotState(self.robot_id, self.state_seq(), *self.keep.fields).encode())
             self.counts.state_msgs += 1
             self.counts.rejoin_msgs += 1
 
