@@ -305,3 +305,41 @@ def test_engine_plans_beat_periodic_sampling_on_a_generated_tree() -> None:
     qm, _, qe, _ = runs["periodic:2"]
     assert pm < 0.5 * qm and pe <= qe and pcoll == 0
     assert pc <= pm * 1.05
+
+
+def test_settle_rule_bounds_a_residuals_integral_after_the_plan() -> None:
+    """After a plan (here: none, Δê = 0, so it is done at once) a residual below the
+    floor ``c`` still fires once its integral reaches ``settle_s · c``: a residual of
+    ``c/2`` after ``2 settle_s``; none while the plan runs; the integral restarts at the
+    event.
+
+    Kills: the integral not accumulated (a residual below the floor held until the
+    heartbeat: the plateau a launched robot 3 of paper_sim sat on, 4 cm on its 2 m link),
+    ``>`` for ``>=``, no reset at an event, the rule active while a correction runs.
+    """
+    p = PredictiveParams(floor=0.02, pred=1.0, heartbeat_s=100.0, settle_s=1.0, lag_tau=0.0)
+    t = PredictiveTrigger(p, d=1.0)
+    t.fire(0.0, Z, Z, 0.0, 0.0, "first", Z, Z, Z, ())
+    half = (0.01, 0.0, 0.0)                      # c / 2
+    dt = 0.01
+    fired = None
+    for i in range(1, 400):
+        r = t.cruise_reason(i * dt, Z, half, 0.0, 0.0, dt)
+        if r is not None:
+            fired = i * dt
+            break
+    assert r == "settle" and fired == pytest.approx(2.0, abs=1.5 * dt)
+    t.fire(fired, Z, Z, 0.0, 0.0, r, half, Z, Z, ())
+    assert t.residual_area == 0.0 and not t.settle_due
+    # a plan running (Δê = 0.1, w = −0.05: s* = 2 s): no settle while it runs
+    t2 = PredictiveTrigger(p, d=1.0)
+    t2.fire(0.0, Z, (-0.05, 0.0, 0.0), 0.0, 0.0, "first", (0.1, 0.0, 0.0), Z, Z, ())
+    for i in range(1, 190):
+        s = i * dt
+        model = t2.model_error(s)
+        assert t2.cruise_reason(s, Z, (model[0] + 0.01, 0.0, 0.0), 0.0, 0.0, dt) is None, s
+    off = PredictiveTrigger(PredictiveParams(floor=0.02, pred=1.0, heartbeat_s=100.0,
+                                             settle_s=None, lag_tau=0.0), d=1.0)
+    off.fire(0.0, Z, Z, 0.0, 0.0, "first", Z, Z, Z, ())
+    assert all(off.cruise_reason(i * dt, Z, half, 0.0, 0.0, dt) is None
+               for i in range(1, 1000))

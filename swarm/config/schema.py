@@ -182,6 +182,7 @@ class PredictiveSection(_Section, frozen=True, kw_only=True):
     drift_min_s: Finite = PredictiveParams.drift_min_s
     lag_tau: Finite | None = None
     plans: bool = PredictiveParams.plans
+    settle_s: Finite | None = PredictiveParams.settle_s
 
 
 class TriggerSection(_Section, frozen=True, kw_only=True):

@@ -256,6 +256,11 @@ class PredictiveParams:
         Broadcast plans (§11): a cruise event's state carries when its correction ends
         and the parent's own planned changes; the correction then ends without a
         message and receivers follow the plan. False: the states of §2–§6 alone.
+    settle_s : float or None
+        With plans, once a plan is done: re-plan when the residual's integral reaches
+        ``settle_s · c`` (a residual of ``c`` is tolerated ``settle_s`` s, one of ``c/k``
+        ``k · settle_s``; §11). None: a residual below ``c`` is tolerated until the
+        heartbeat.
     """
 
     rho: float = 0.5
@@ -269,6 +274,7 @@ class PredictiveParams:
     drift_min_s: float = 0.5
     lag_tau: float | None = None
     plans: bool = True
+    settle_s: float | None = 1.0
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.drift_gain <= 1.0:
@@ -285,6 +291,9 @@ class PredictiveParams:
             if not (v >= 0 and math.isfinite(v)):
                 raise ConfigError(f"trigger.predictive.{name}: expected a finite value >= 0, "
                                   f"got {v}")
+        if self.settle_s is not None and not self.settle_s > 0:
+            raise ConfigError(f"trigger.predictive.settle_s: expected > 0 or null, "
+                              f"got {self.settle_s}")
         for name in ("heartbeat_s", "lam", "theta"):
             v = getattr(self, name)
             if not v > 0:
@@ -334,8 +343,8 @@ class PredictiveTrigger:
         How many broadcasts each rule caused.
     """
 
-    REASONS = ("first", "mode", "prediction", "angles", "link", "arrival", "growth",
-               "heartbeat", "command")
+    REASONS = ("first", "mode", "prediction", "angles", "link", "settle", "arrival",
+               "growth", "heartbeat", "command")
 
     def __init__(self, params: PredictiveParams, d: float, child_d: float = 0.0,
                  max_speed: float = math.inf) -> None:
@@ -360,6 +369,8 @@ class PredictiveTrigger:
         self.tau = params.lag_tau or 0.0
         self.lag_k: tuple[float, float, float] = (0.0, 0.0, 0.0)   # l_k, m (§2)
         self.plan: Plan = ()                 # breakpoints after t_k of the broadcast (§11)
+        self.residual_area = 0.0             # ∫ residual dt since the plan was done, m·s
+        self.settle_due = False
         self.u_cmd: tuple[float, float, float] = (0.0, 0.0, 0.0)  # the command at t_k
         self.cmd_plan: Plan = ()             # its planned changes (§11)
         self.max_speed = max_speed
@@ -430,6 +441,13 @@ class PredictiveTrigger:
         the margin may go negative for a while, paid for by what it saved before.
         """
         m = self.link_margin(t, delta_e)
+        settle = self.params.settle_s
+        if (self.params.plans and settle is not None
+                and t - self.t_k >= self.s_star + 3.0 * self.tau):
+            # §11: the plan is done; a residual below the floor is tolerated for a time
+            # inversely proportional to its size: its integral may reach settle · c
+            self.residual_area += (self.c - m) * dt
+            self.settle_due = self.residual_area >= settle * self.c
         if math.isinf(self.params.theta):
             return m < 0.0
         due = self.eta + self.params.theta * m < 0.0
@@ -465,6 +483,8 @@ class PredictiveTrigger:
             return "angles"
         if link:
             return "link"
+        if self.settle_due:
+            return "settle"
         if self.arrived(t):
             return "arrival"
         if self.grown(delta_e):
@@ -529,6 +549,7 @@ class PredictiveTrigger:
         ox, oy, oz = ((v_old[0] - u_k[0]) * self.tau, (v_old[1] - u_k[1]) * self.tau,
                       (v_old[2] - u_k[2]) * self.tau)
         self.t_k = t
+        self.residual_area, self.settle_due = 0.0, False
         self.p_k = (float(p[0]) + ox, float(p[1]) + oy, float(p[2]) + oz)
         self.lag_k = (-ox, -oy, -oz)
         self.u_k = u_k
@@ -544,6 +565,8 @@ class PredictiveTrigger:
             self.s_star = (-(hx * wx + hy * wy + hz * wz) / w2) if w2 > 1e-18 else math.inf
             if self.s_star <= 0.0:
                 self.s_star = math.inf
+            if self.params.plans and w2 <= 1e-18:
+                self.s_star = 0.0               # §11: nothing to correct: the plan is done
             if self.params.plans and ff_now is not None:
                 self._plan(t, ff_now, ff_plan)
         self.events += 1
@@ -566,7 +589,7 @@ class PredictiveTrigger:
         (wx, wy, wz), tau = self.w, self.tau
         t_end = t + self.s_star
         times = sorted({bp[0] - tau for bp in ff_plan if bp[0] - tau > t}
-                       | ({t_end} if math.isfinite(t_end) else set()))[:MAX_BREAKPOINTS]
+                       | ({t_end} if t < t_end < math.inf else set()))[:MAX_BREAKPOINTS]
         vmax = self.max_speed
         cmd: list[Breakpoint] = []
         for tc in times:
