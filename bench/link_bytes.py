@@ -40,6 +40,7 @@ from _common import (
     loadavg,
     machine_info,
     md_table,
+    tree_scenario,
     with_camera,
     write_results,
     write_temp_yaml,
@@ -126,7 +127,16 @@ class CountingProxy:
 
 def scenario_file(name: str) -> tuple[str, dict[str, Any] | None]:
     """A launchable scenario: a shipped name as is; a generated one (treeN...) as a temp
-    YAML with a camera that sees the whole formation."""
+    YAML with a camera that sees the whole formation.
+
+    ``treeN`` is the *current* generator's tree (places 0.7 m apart seen from above), not
+    the recorded one of the engine frontier (``RECORDED_TREES``): in that one some robots
+    at different depths share a spot of the overhead image, the camera cannot tell their
+    markers apart (BENCHMARKS.md §4.1c), and those robots' errors would be the camera's.
+    """
+    if name.startswith("tree") and name[4:].isdigit():
+        raw, _ = tree_scenario(int(name[4:]), 0)
+        return str(write_temp_yaml(with_camera(raw), name)), raw
     raw, _ = frontier_scenario(name)
     if name.startswith(("tree", "chain")):
         return str(write_temp_yaml(with_camera(raw), name)), raw
