@@ -343,3 +343,36 @@ def test_settle_rule_bounds_a_residuals_integral_after_the_plan() -> None:
     off.fire(0.0, Z, Z, 0.0, 0.0, "first", Z, Z, Z, ())
     assert all(off.cruise_reason(i * dt, Z, half, 0.0, 0.0, dt) is None
                for i in range(1, 1000))
+
+
+def test_parent_rule_replans_when_the_parents_new_plan_moves_it() -> None:
+    """Robot 1 planned on its parent at rest. A new parent state planning 0.1 m/s from
+    t = 2 s moves the parent 0.1 (s − 2) away from where the robot's plan expects it:
+    over the heartbeat (100 s here) that passes the floor, so the robot re-plans at once
+    (reason "parent"), once; a keep-alive (same state again) and a new state with the
+    same motion do not.
+
+    Kills: the rule missing (the robot drifts by the parent's correction until its own
+    floor: the tree20cross transient), judged every tick (a keep-alive would re-plan),
+    the breakpoints left out of the evaluated times (a change that ends before the
+    horizon would be missed).
+    """
+    c = _controller()
+    ed = np.array(desired_edge_xyz(c.link.alpha, c.link.beta, c.link.d))
+    rest = NeighbourState(0, 0.0, np.zeros(3), np.zeros(3))
+    d = c.step(0.0, ed, rest, {})
+    assert d.publish and c.pred.reasons["first"] == 1
+    same = NeighbourState(0, 0.5, np.zeros(3), np.zeros(3))          # still at rest
+    assert not c.step(0.5, ed, same, {}).publish
+    assert not c.step(0.55, ed, same, {}).publish                      # a keep-alive
+    # out 5 cm and back: only the breakpoint at 2.5 s sees it (no displacement at the end)
+    moving = NeighbourState(0, 1.0, np.zeros(3), np.zeros(3),
+                            plan=((2.0, 0.1, 0.0, 0.0), (2.5, -0.1, 0.0, 0.0),
+                                  (3.0, 0.0, 0.0, 0.0)))
+    d = c.step(1.0, ed, moving, {})
+    assert d.publish and c.pred.reasons["parent"] == 1
+    assert not c.step(1.05, ed, moving, {}).publish
+    small = NeighbourState(0, 1.5, np.zeros(3), np.zeros(3),
+                           plan=((2.0, 0.1, 0.0, 0.0), (2.5 + 0.001, -0.1, 0.0, 0.0),
+                                 (3.0, 0.0, 0.0, 0.0)))
+    assert not c.step(1.5, np.array(c.pred.model_position(1.5)), small, {}).publish

@@ -292,6 +292,7 @@ class RobotController:
                                        control.max_speed)
                      if policy == "predictive" else None)
         self._plans = self.pred is not None and self.pred.params.plans
+        self._planned_on: NeighbourState | None = None   # the parent state of the last plan
         self.adapt = PendulumLink(link.alpha, link.beta, link.d, pendulum, planar=planar)
         self.u = np.zeros(3)
         self.u_sent: np.ndarray | None = None
@@ -471,6 +472,10 @@ class RobotController:
             pos = (px, py, pz)
             reason = "mode" if to_cruise else self.pred.cruise_reason(t, pos, delta_e, A, B,
                                                                        self.tick)
+            if reason is None and plans and self._parent_replanned(parent, t, (cx, cy, cz)
+                                                                   if obs is not None
+                                                                   else _ZERO_XYZ):
+                reason = "parent"               # §11: a known change of the parent's plan
             publish = reason is not None
             if reason is not None:
                 c.events += 1
@@ -480,6 +485,7 @@ class RobotController:
                     ff_now, ff_plan = self._feedforward_plan(parent, t, (ax, ay, az))
                     self.pred.fire(t, pos, _floats(self.u), A, B, reason, delta_e, v_ff,
                                    ff_now, ff_plan)
+                    self._planned_on = parent
                 else:
                     self.pred.fire(t, pos, _floats(self.u), A, B, reason, delta_e, v_ff)
             elif plans:                         # §11: the plan's command, no message
@@ -540,6 +546,36 @@ class RobotController:
         ux, uy, uz = parent.velocity_at_xyz(t)
         return (ux - ox, uy - oy, uz - oz), tuple(
             (ti, vx - ox, vy - oy, vz - oz) for ti, vx, vy, vz in parent.plan if ti > t)
+
+    def _parent_replanned(self, parent: NeighbourState, t: float, c: Vec3) -> bool:
+        """The parent's new state moves where the robot's plan expects it, by ``c`` or more
+        within a heartbeat (docs/PREDICTIVE.md §11, parent rule).
+
+        The robot's plan follows the parent state it was built on. When a new one arrives,
+        the difference of the two extrapolations, ``D(s) = p_new(s) − p_old(s)`` (both
+        with the current the robot adds to a parent in the water), is what the robot's
+        link error will drift by if it keeps its plan; ``D`` is piecewise linear, so its
+        largest value over ``[t, t + heartbeat]`` is at a breakpoint of either plan or at
+        an end. Evaluated once per new parent state (a keep-alive is the same state).
+        """
+        old = self._planned_on
+        if old is None or (old.t == parent.t and old.id == parent.id):
+            return False
+        self._planned_on = parent               # judged once; the next new one is judged again
+        if old.id != parent.id:
+            return True
+        h = self.pred.params.heartbeat_s if self.pred is not None else 10.0
+        end = t + (h if math.isfinite(h) else 10.0)
+        # a parent in the water: its extrapolations differ by ĉ (t_old − t_new) as well
+        k = 0.0 if self.parent_id in self.virtual_ids else old.t - parent.t
+        times = [t, end, *(b[0] for b in (*old.plan, *parent.plan) if t < b[0] < end)]
+        thr = self.pred.c if self.pred is not None else 0.0
+        for s in times:
+            (nx, ny, nz), (ox, oy, oz) = parent.position_at_xyz(s), old.position_at_xyz(s)
+            dx, dy, dz = nx - ox + c[0] * k, ny - oy + c[1] * k, nz - oz + c[2] * k
+            if dx * dx + dy * dy + dz * dz >= thr * thr:
+                return True
+        return False
 
     def _changed(self, u: np.ndarray | None = None, t: float = 0.0,
                  cmd_plan: Plan = ()) -> bool:

@@ -343,8 +343,8 @@ class PredictiveTrigger:
         How many broadcasts each rule caused.
     """
 
-    REASONS = ("first", "mode", "prediction", "angles", "link", "settle", "arrival",
-               "growth", "heartbeat", "command")
+    REASONS = ("first", "mode", "prediction", "angles", "link", "settle", "parent",
+               "arrival", "growth", "heartbeat", "command")
 
     def __init__(self, params: PredictiveParams, d: float, child_d: float = 0.0,
                  max_speed: float = math.inf) -> None:
