@@ -440,6 +440,8 @@ class RobotProcess(ProcessShell):
             "localized_t": self.localized_t,
             "events": c.events, "avoidance_ticks": c.avoidance_ticks, "updates": ctrl.updates,
             **asdict(self.counts), "dropped": self.inbox.drops.as_dict(),
+            # catch-up replies to late joiners: on the link, unseen by the wire monitor
+            "query_replies": self.served.replies, "query_reply_bytes": self.served.reply_bytes,
             "seq_resyncs": self.inbox.resync_counts(),
             "injected_loss": self.loss.dropped if self.loss is not None else 0,
             "obstacles_triggering_avoidance": sorted(self.triggering),

@@ -70,3 +70,38 @@ def test_add_savings_against_the_continuous_run() -> None:
     assert run["robots"]["1"]["byte_saving"] == pytest.approx(0.91)
     assert run["robots"]["2"]["msg_saving"] is None
     assert run["robots"]["2"]["byte_saving"] is None
+
+
+def test_catch_up_replies_are_counted_and_added_to_the_link_estimate() -> None:
+    """A robot's link also carries its replies to late joiners' catch-up queries, which
+    no subscriber (the wire monitor) sees: ``LatestState`` counts them, and the launcher
+    adds them (payload + framing) to the monitor's per-robot estimate. With plans a state
+    is 170-300 B and a robot answers its parent and each child once at start: without
+    this the estimate of a quiet tree robot's link was 5 % short of the TCP count.
+
+    Kills: replies not counted, counted without a payload to send, or left out of
+    ``link_bytes_est``.
+    """
+    from swarm.net.node import LatestState
+    from swarm.ops.launch import _robot_summary
+    from swarm.ops.wire import FRAME_BYTES
+
+    class Query:                # what LatestState.answer calls on a zenoh.Query
+        def __init__(self) -> None:
+            self.sent: list[bytes] = []
+
+        def reply(self, key: str, payload: bytes) -> None:
+            self.sent.append(payload)
+
+    latest = LatestState("swarm/t/robot/1/state")
+    q = Query()
+    latest.answer(q)                        # nothing published yet: no reply
+    assert latest.replies == 0 and q.sent == []
+    latest.set(b"x" * 171)
+    latest.answer(q)
+    latest.answer(q)
+    assert latest.replies == 2 and latest.reply_bytes == 342 and len(q.sent) == 2
+    own = {"query_replies": latest.replies, "query_reply_bytes": latest.reply_bytes}
+    row = _robot_summary(own, {}, {"link_bytes_est": 5000}, 100, 20.0, False)
+    assert row["link_bytes_est"] == 5000 + 342 + 2 * FRAME_BYTES
+    assert row["query_replies"] == 2

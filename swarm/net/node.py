@@ -235,18 +235,25 @@ class LatestState:
     """The last payload a process published on a key, served to late joiners.
 
     Declare ``session.declare_queryable(key, latest.answer)``; :meth:`set` after each put.
+    The replies are counted (``replies``, ``reply_bytes``): they travel on the process's
+    link like its puts, but no subscriber (the wire monitor) sees them.
     """
 
     def __init__(self, key: str) -> None:
         self.key = key
         self.payload: bytes | None = None
+        self.replies = 0
+        self.reply_bytes = 0
 
     def set(self, payload: bytes) -> None:
         self.payload = payload
 
     def answer(self, query: zenoh.Query) -> None:
-        if self.payload is not None:
-            query.reply(self.key, self.payload)
+        payload = self.payload
+        if payload is not None:
+            query.reply(self.key, payload)
+            self.replies += 1
+            self.reply_bytes += len(payload)
 
 
 def session_config(args: argparse.Namespace) -> zenoh.Config:

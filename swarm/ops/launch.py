@@ -12,7 +12,9 @@ Its summary extends the ``swarm simulate`` JSON with what the wire monitor saw:
 ``"wire": {"<class>": {"msgs", "bytes"}}`` and, per robot, ``state_msgs``, ``cmd_msgs``
 (on the wire), ``reduction = 1 − (state + cmd) / (2 × control ticks)`` (docs/MATH.md §9), the
 bytes of everything the robot published (``bytes`` per class, ``total_bytes``) and
-``link_bytes_est``, what its TCP link to the router carries for them. With
+``link_bytes_est``, what its TCP link to the router carries for them (the wire monitor's
+estimate plus the replies to late joiners' catch-up queries, which the robot counts
+itself: no subscriber sees a reply). With
 ``--compare`` each robot also gets ``byte_saving`` and ``msg_saving``: 1 − its bytes
 (link estimate) / messages (everything it published) over the continuous run's.
 """
@@ -49,8 +51,8 @@ from swarm.ops.recording import RECORD_READY_PREFIX
 from swarm.ops.router import READY_PREFIX as ROUTER_READY_PREFIX
 from swarm.ops.scene import BRIDGE_READY_PREFIX
 from swarm.ops.verdict import failures, fmt_reduction, reduction
+from swarm.ops.wire import FRAME_BYTES, ROBOT_CLASSES
 from swarm.ops.wire import READY_PREFIX as WIRE_READY_PREFIX
-from swarm.ops.wire import ROBOT_CLASSES
 
 __all__ = ["Child", "RestartPolicy", "Supervisor", "launch", "proc_usage", "run"]
 
@@ -702,7 +704,11 @@ def _robot_summary(own: dict[str, Any], ref: dict[str, Any], seen: dict[str, Any
         "bytes": {k: seen.get(k, {}).get("bytes", 0) for k in ROBOT_CLASSES},
         "total_msgs": seen.get("total", {}).get("msgs", 0),
         "total_bytes": seen.get("total", {}).get("bytes", 0),
-        "link_bytes_est": seen.get("link_bytes_est", 0),
+        # the monitor's estimate, plus the replies to catch-up queries the robot counted
+        # itself (its link carries them; no subscriber sees them)
+        "query_replies": own.get("query_replies", 0),
+        "link_bytes_est": (seen.get("link_bytes_est", 0) + own.get("query_reply_bytes", 0)
+                           + FRAME_BYTES * own.get("query_replies", 0)),
     }
 
 
