@@ -31,6 +31,7 @@ SCENARIO = "paper_pool"
 DURATION = 12.0      # simulated s
 KILL_AT = 6.0        # simulated s: robots converged
 LEASE_S = 2.0        # broker_configs/client.json5
+MAX_HELD_TICKS = 4   # 0.2 s at paper_pool's 20 Hz: the longest failover measured
 OBSERVER = Path(__file__).with_name("netobserver.py")
 
 
@@ -77,8 +78,10 @@ def test_primary_router_killed_every_robot_keeps_running(procs, tmp_path: Path) 
     for rid in ("1", "2"):
         assert physics["robots"][rid]["rms_error_last10pct_m"] < 0.1, physics["robots"]
         own = result[f"robot{rid}"]
-        # its control never stopped: every scheduled tick after its start ran
-        assert own["held_ticks"] == 0, own["router_cuts"]
+        # its control went on through the failover: a tick that falls inside it (the
+        # session between A and B, 0.05-0.2 s, RELIABILITY.md) holds, no more. One
+        # endpoint only would hold every tick after the kill (120 here).
+        assert own["held_ticks"] <= MAX_HELD_TICKS, own["router_cuts"]
     gaps = {}
     for rid in ("1", "2"):
         # its camera fixes (10 Hz, camera -> router -> robot): the robot's input stream
