@@ -27,7 +27,7 @@ from swarm.control.plan import advance
 from swarm.control.potential import APFParams, Plane
 from swarm.control.safety import SafetyParams
 from swarm.control.trigger import PredictiveParams, PredictiveTrigger, TriggerParams, _lagged
-from swarm.errors import MessageError
+from swarm.errors import ConfigError, MessageError
 from swarm.net import messages as m
 
 Z = (0.0, 0.0, 0.0)
@@ -245,6 +245,20 @@ def test_settle_fires_when_the_integral_reaches_settle_s_times_c() -> None:
     assert trig.residual_area == 0.25 and trig.settle_due
 
 
+def test_settle_s_must_be_positive_or_none() -> None:
+    """``settle_s = 0`` (a re-plan at every residual) is refused, naming the key; None
+    and a positive value are accepted.
+
+    Kills ``PredictiveParams.__post_init__`` 43 (``settle_s >= 0``) and 45
+    (``ConfigError(None)``).
+    """
+    for bad in (0.0, -1.0):
+        with pytest.raises(ConfigError, match=r"trigger\.predictive\.settle_s: expected > 0"):
+            PredictiveParams(settle_s=bad)
+    assert PredictiveParams(settle_s=None).settle_s is None
+    assert PredictiveParams(settle_s=0.5).settle_s == 0.5
+
+
 def _fired_at(t0: float) -> PredictiveTrigger:
     trig = PredictiveTrigger(PredictiveParams(pred=0.25, heartbeat_s=10.0, lag_tau=0.0),
                              d=1.0)
@@ -412,6 +426,30 @@ def test_parent_lost_during_a_planned_correction_sends_the_stop() -> None:
     assert d.command_changed and [b[0] for b in d.cmd_plan] == pytest.approx([0.25])
     lost = c.step(0.01, here, None, {})
     assert lost.waiting and lost.command_changed and not lost.u.any()
+
+
+def test_a_changed_plan_is_a_changed_command() -> None:
+    """The same velocity now but other planned changes is a new command (the actuators
+    would follow the old plan): a plan dropped, a plan added, a plan moved; the same
+    future plan is no change. The predictive trigger saturates its planned commands at
+    the robot's own speed limit.
+
+    Kills ``RobotController._changed`` 36 (``bool(None) and …``: plans never compared)
+    and 37 (``sent and cmd_plan``: a plan dropped or added unseen), and
+    ``RobotController.__init__`` 36 (the trigger built without ``max_speed``: unsaturated
+    plans).
+    """
+    c = _controller()
+    assert c.pred is not None and c.pred.max_speed == 10.0
+    u = np.array([0.1, 0.2, 0.3])
+    plan = ((2.0, 0.0, 0.0, 0.0),)
+    c.u_sent, c.plan_sent = u.copy(), plan
+    assert not c._changed(u, 1.0, plan)
+    assert c._changed(u, 1.0, ())
+    assert c._changed(u, 1.0, ((2.5, 0.0, 0.0, 0.0),))
+    c.plan_sent = ()
+    assert not c._changed(u, 1.0, ())
+    assert c._changed(u, 1.0, plan)
 
 
 def test_feedforward_plan_takes_the_offset_off_every_axis() -> None:
