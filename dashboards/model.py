@@ -41,7 +41,6 @@ from dataclasses import dataclass, field
 
 from swarm.config.scenario import Scenario
 from swarm.control.linkage import wrap
-from swarm.control.plan import advance
 from swarm.net import keys
 from swarm.net.messages import CameraFix, RobotState, Telemetry, Truth
 from swarm.net.tally import RATE_WINDOW_S, RateWindow, Tally
@@ -155,7 +154,7 @@ class RobotView:
             return None
         if t is None or self.role != "leader":
             return st.p
-        return advance(st.t, st.p, st.u, st.plan or (), max(t, st.t))   # with its plan
+        return st.position_at(max(t, st.t))      # with its plan
 
     def since_event(self, t: float | None) -> float | None:
         """Simulation seconds since the robot's last communication event."""

@@ -31,7 +31,7 @@ import zenoh
 from simulator.physics import build_physics
 from swarm.config.scenario import Scenario, load_scenario
 from swarm.control.linkage import cumulative_angles, desired_edge
-from swarm.control.plan import advance, velocity_at
+from swarm.control.plan import velocity_at
 from swarm.net import keys
 from swarm.net.clock import SimClock, TickSchedule
 from swarm.net.messages import POS_MAX, ClockInfo, Command, RobotState, Truth
@@ -275,7 +275,7 @@ class PhysicsProcess(ProcessShell):
                 states[rid] = m
         if self.lid in states:
             st = states[self.lid]
-            truth[self.lid] = np.array(advance(st.t, st.p, st.u, st.plan or (), t))
+            truth[self.lid] = np.array(st.position_at(t))
         self.referee.record(t, self.referee.errors(truth, states))
 
     def start_clock(self, session: zenoh.Session, epoch: float | None, speed: float | None,

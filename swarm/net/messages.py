@@ -108,7 +108,7 @@ import msgspec
 from msgspec import Meta
 
 from swarm.config.validate import locate, unwrap
-from swarm.control.plan import MAX_BREAKPOINTS, check_plan
+from swarm.control.plan import MAX_BREAKPOINTS, advance, check_plan
 from swarm.errors import MessageError
 
 __all__ = [
@@ -465,6 +465,11 @@ class RobotState(_Message, frozen=True, tag="state"):
 
     def _check_more(self) -> None:
         _check_plan_field(self, "state")
+
+    def position_at(self, t: float) -> tuple[float, float, float]:
+        """Where the state puts its sender at ``t``: ``p`` moved by ``u`` and the plan
+        (:func:`swarm.control.plan.advance`), m."""
+        return advance(self.t, self.p, self.u, self.plan or (), t)
 
 
 class Command(_Message, frozen=True, tag="cmd"):

@@ -51,7 +51,6 @@ from dataclasses import dataclass
 from typing import Any
 
 from swarm.config.scenario import Scenario
-from swarm.control.plan import advance
 from swarm.control.potential import Box, Sphere
 from swarm.control.trigger import comm_threshold
 from swarm.net.messages import RobotState, Telemetry, Truth
@@ -249,7 +248,7 @@ class SceneBuilder:
         for rid, st in self.states.items():
             if rid in pos or (self.leader_id is not None and rid != self.leader_id):
                 continue
-            pos[rid] = advance(st.t, st.p, st.u, st.plan or (), max(t, st.t))   # with its plan
+            pos[rid] = st.position_at(max(t, st.t))      # with its plan
         return pos
 
     def parent(self, rid: int) -> int | None:
