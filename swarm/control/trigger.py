@@ -384,7 +384,7 @@ class PredictiveTrigger:
         ``p_k + u_k (t − t_k)`` (with plans, the plan's integral, §11) plus the thruster
         lag's known transient ``l_k e^{−(t − t_k)/τ}`` (§2; zero without a lag model),
         plus ``ĉ (t − t_k)`` when the robot estimates a current ``ĉ`` (:attr:`current`,
-        §12): its receivers, in the same water, add theirs to its extrapolation."""
+        §2): its receivers, in the same water, add theirs to its extrapolation."""
         s = t - self.t_k
         (x, y, z), (ux, uy, uz), (lx, ly, lz) = self.p_k, self.u_k, self.lag_k
         if self.plan:
@@ -429,9 +429,14 @@ class PredictiveTrigger:
         """Deviation rule's margin ``ρ ‖Δê‖ + c − ‖Δe − Δe_m(t)‖`` (< 0: violated), m (§3)."""
         mx, my, mz = self.model_error(t)
         dev = _norm3(delta_e[0] - mx, delta_e[1] - my, delta_e[2] - mz)
-        if self.params.plans and t - self.t_k >= self.s_star + 3.0 * self.tau:
+        if self.plan_done(t):
             return self.c - dev                 # §11: the plan is done; only the floor
         return self.params.rho * self.held_norm + self.c - dev
+
+    def plan_done(self, t: float) -> bool:
+        """With plans, the correction of the last cruise event is over, its lag transient
+        decayed (``t − t_k ≥ s* + 3τ``, §11); always False without plans."""
+        return self.params.plans and t - self.t_k >= self.s_star + 3.0 * self.tau
 
     def link_due(self, t: float, delta_e: tuple[float, float, float], dt: float) -> bool:
         """The deviation rule, static or dynamic (Girard), advancing η by ``dt`` (§3–§4).
@@ -442,8 +447,7 @@ class PredictiveTrigger:
         """
         m = self.link_margin(t, delta_e)
         settle = self.params.settle_s
-        if (self.params.plans and settle is not None
-                and t - self.t_k >= self.s_star + 3.0 * self.tau):
+        if settle is not None and self.plan_done(t):
             # §11: the plan is done; a residual below the floor is tolerated for a time
             # inversely proportional to its size: its integral may reach settle · c
             self.residual_area += (self.c - m) * dt
