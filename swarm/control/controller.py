@@ -388,7 +388,7 @@ class RobotController:
             if self.observer is not None:
                 self.observer.command(_ZERO_XYZ)
                 self._u_act = None
-            return self._finish(Decision(self.u, False, self._changed(), False, False, True,
+            return self._finish(Decision(self.u, False, self._changed(None, t), False, False, True,
                                          _ZERO, np.array(p, dtype=float), 0.0, 0.0))
         px, py, pz = _floats(p)
         obs = self.observer
