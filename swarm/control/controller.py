@@ -60,7 +60,7 @@ from swarm.control.schedule import (
     make_schedule,
 )
 from swarm.control.trigger import ModeTrigger, Policy, TriggerParams
-from swarm.control.vectors import FloatArray
+from swarm.control.vectors import FloatArray, Vec3
 
 __all__ = ["Decision", "NeighbourState", "RobotController"]
 
@@ -68,8 +68,6 @@ _ZERO = np.zeros(3)
 _ZERO_XYZ = (0.0, 0.0, 0.0)
 _NO_FORCE = np.zeros(3)             # F_i^o of the (usual) tick with nothing within d_r
 _NO_FORCE.flags.writeable = False
-
-Vec3 = tuple[float, float, float]
 
 
 def _floats(v: np.ndarray | Sequence[float]) -> Vec3:

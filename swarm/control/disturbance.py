@@ -21,9 +21,9 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["CurrentObserver"]
+from swarm.control.vectors import Vec3
 
-Vec3 = tuple[float, float, float]
+__all__ = ["CurrentObserver"]
 
 
 class CurrentObserver:

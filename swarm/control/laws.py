@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swarm.control.vectors import Vec3Like
+from swarm.control.vectors import Vec3, Vec3Like
 from swarm.errors import ConfigError
 
 __all__ = [
@@ -68,9 +68,6 @@ class ControlParams:
             raise ConfigError(f"control.omega: expected in [0, 1], got {self.omega}")
         if not self.max_speed > 0:
             raise ConfigError(f"max_speed: expected > 0, got {self.max_speed}")
-
-
-Vec3 = tuple[float, float, float]
 
 
 def saturate(u: np.ndarray, max_speed: float) -> np.ndarray:

@@ -17,9 +17,10 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 
+from swarm.control.vectors import Vec3
+
 __all__ = ["MAX_BREAKPOINTS", "Breakpoint", "Plan", "advance", "check_plan", "velocity_at"]
 
-Vec3 = tuple[float, float, float]
 Breakpoint = tuple[float, float, float, float]     # (t_i, vx, vy, vz)
 Plan = tuple[Breakpoint, ...]
 

@@ -44,6 +44,7 @@ from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 from swarm.control.potential import Obstacle
+from swarm.control.vectors import Vec3
 from swarm.errors import ConfigError
 
 __all__ = [
@@ -59,7 +60,6 @@ __all__ = [
     "solve_rows",
 ]
 
-Vec3 = tuple[float, float, float]
 Row = tuple[float, float, float, float]          # (a_x, a_y, a_z, b): a · u ≥ b
 
 #: Up to this many candidate barriers the QP is solved by active-set enumeration.
