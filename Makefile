@@ -19,7 +19,7 @@ PIP_SELF   = pip install --quiet --no-deps --no-build-isolation -e .
 UV_COMPILE = $(BIN)/uv pip compile --quiet --universal --python-version 3.10 --generate-hashes \
              --custom-compile-command "make lock"
 
-.PHONY: install install-test demo test test-latest lint lock bench clean mutate
+.PHONY: install install-test demo test test-latest lint lock bench bench-report clean mutate
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -68,8 +68,15 @@ test-latest:
 	@echo "newest versions within pyproject's ranges: $(LATEST)/freeze.txt"
 	$(call CHECKS,$(LATEST)/bin)
 
+# make bench        : every benchmark in turn (~30 min), then the report step
+# make bench-report : BENCHMARKS.md and docs/MUTATION.md rendered again from their templates
+#                     (bench/*.template.md) and bench/results/*.json; runs nothing
 bench: install-test
 	$(BIN)/python bench/run_all.py
+	$(BIN)/python bench/report.py
+
+bench-report:
+	$(BIN)/python bench/report.py
 
 # make mutate : mutation testing of the pure core (mutmut 3, [tool.mutmut] in pyproject.toml);
 # slow (20–45 minutes on 2 cores), never part of `make test`. Report: docs/MUTATION.md.
@@ -77,6 +84,7 @@ mutate: install-test
 	$(BIN)/pip install --quiet 'mutmut>=3.3,<4'
 	$(BIN)/mutmut run --max-children 2
 	$(BIN)/python bench/mutation_report.py
+	$(BIN)/python bench/report.py
 
 clean:
 	rm -rf $(VENV) $(LATEST) *.egg-info .pytest_cache .ruff_cache mutants

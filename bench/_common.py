@@ -14,6 +14,7 @@ import math
 import os
 import platform
 import re
+import shlex
 import subprocess
 import sys
 import tempfile
@@ -101,8 +102,12 @@ def machine_info() -> dict[str, Any]:
 
 
 def write_results(name: str, data: dict[str, Any]) -> Path:
-    """Write ``bench/results/<name>.json`` (machine block's end load added)."""
+    """Write ``bench/results/<name>.json`` (machine block's end load added, and the
+    command line when the result records neither ``"command"`` nor ``"argv"``)."""
     RESULTS.mkdir(parents=True, exist_ok=True)
+    if "command" not in data and "argv" not in data:       # bench/report.py shows it
+        data["command"] = " ".join(["python", *(shlex.quote(a) for a in (
+            os.path.relpath(sys.argv[0], ROOT), *sys.argv[1:]))])
     data.setdefault("machine", machine_info())
     data["machine"]["loadavg_end"] = loadavg()
     path = RESULTS / f"{name}.json"

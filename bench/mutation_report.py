@@ -2,8 +2,10 @@
 
 Reads the ``mutants/**/*.py.meta`` files mutmut writes (one per mutated source file),
 maps each mutant's exit code to its status with mutmut's own table, and writes
-``bench/results/mutation.json`` (counts per file and the survivors' names) and a
-Markdown table on stdout. ``mutmut show NAME`` prints the diff of one survivor.
+``bench/results/mutation.json`` (the command, the machine, and per file the counts and
+the survivors with their changed lines) and a Markdown table on stdout; docs/MUTATION.md's
+tables are rendered from that JSON by ``bench/report.py``. ``mutmut show NAME`` prints
+the diff of one survivor.
 
     python bench/mutation_report.py [--mutants mutants] [--json bench/results/mutation.json]
                                     [--recheck OTHER_MUTANTS_DIR]...
@@ -33,6 +35,26 @@ from collections import Counter
 from pathlib import Path
 
 RAN = ("killed", "survived", "timeout", "suspicious")
+FILE_FIELDS = ("mutants", "counts", "survivors")
+"""What each file's entry of the JSON must have (:func:`files_of`)."""
+
+
+def files_of(data: dict) -> dict[str, dict]:
+    """The per-file entries of a result JSON: its ``"files"``, or, in results written
+    before the JSON had a command and machine, the whole mapping. ``ValueError`` naming
+    the field when an entry lacks one the tables need."""
+    files = data["files"] if "files" in data else data
+    if not isinstance(files, dict) or not files:
+        raise ValueError("no per-file results ('files')")
+    for src, f in files.items():
+        missing = [k for k in FILE_FIELDS if not isinstance(f, dict) or k not in f]
+        if missing:
+            raise ValueError(f"no field {missing[0]!r} for {src}")
+        for row in f["survivors"]:
+            for k in ("name", "line", "kind"):
+                if k not in row:
+                    raise ValueError(f"a survivor of {src} without {k!r}")
+    return files
 
 
 def collect(mutants: Path) -> dict[str, dict]:
@@ -156,6 +178,16 @@ def survivor_list(files: dict[str, dict]) -> str:
     return "\n".join(lines)
 
 
+def _machine() -> dict:
+    """The benchmarks' machine block (revision, date, CPUs, versions, load)."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from _common import loadavg, machine_info
+
+    m = machine_info()
+    m["loadavg_end"] = loadavg()
+    return m
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--mutants", default="mutants", help="mutmut's working directory")
@@ -168,7 +200,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.report:
         try:
-            saved = json.loads(Path(args.json).read_text())
+            saved = files_of(json.loads(Path(args.json).read_text()))
         except (OSError, ValueError) as e:
             print(f"cannot read {args.json}: {e}", file=sys.stderr)
             return 2
@@ -189,7 +221,9 @@ def main(argv: list[str] | None = None) -> int:
         f.pop("status")
         f.pop("source")
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.json).write_text(json.dumps(files, indent=1, sort_keys=True) + "\n")
+    record = {"command": "python bench/mutation_report.py " + " ".join(
+        sys.argv[1:] if argv is None else argv), "machine": _machine(), "files": files}
+    Path(args.json).write_text(json.dumps(record, indent=1, sort_keys=True) + "\n")
     print(table(files))
     if args.survivors:
         for f in files.values():
