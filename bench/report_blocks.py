@@ -368,6 +368,35 @@ def mutation_table(results: Results) -> str:
     return mutation_report.table(_mutation_files(results))
 
 
+MUTATION_TARGET = 0.9
+"""The mutation score every file should reach (killed / run)."""
+
+
+def mutation_summary(results: Results) -> str:
+    """The overall score, the files under :data:`MUTATION_TARGET`, the mutants no test ran."""
+    import mutation_report
+
+    files = _mutation_files(results)
+    total: dict[str, int] = {}
+    for f in files.values():
+        for k, v in f["counts"].items():
+            total[k] = total.get(k, 0) + v
+    score = mutation_report.score(total)
+    low = [(src, mutation_report.score(f["counts"])) for src, f in files.items()]
+    low = [(src, sc) for src, sc in low if sc is not None and sc < MUTATION_TARGET]
+    n = sum(f["mutants"] for f in files.values())
+    head = (f"**{'–' if score is None else pct(score)} of the mutants a test ran were "
+            f"killed** ({n} mutants in {len(files)} files; target ≥ "
+            f"{100 * MUTATION_TARGET:g} % overall and per file). ")
+    head += ("Below the target: " + ", ".join(f"`{src}` ({pct(sc)})" for src, sc in low)
+             + "." if low else "Every file reaches it.")
+    untested = total.get("no tests", 0) + total.get("not checked", 0)
+    if untested:
+        head += (f" {total.get('no tests', 0)} mutants had no test (code run at import "
+                 f"time), {total.get('not checked', 0)} were not checked.")
+    return head
+
+
 def mutation_survivors(results: Results) -> str:
     import mutation_report
 
@@ -450,6 +479,7 @@ BLOCKS: dict[str, Block] = {
     "safety_solver": Block(("safety_solver",), safety_solver),
     "netfaults_delay": Block(("netfaults_delay", "netfaults_delay_fine"), netfaults_delay),
     "netfaults_partition": Block(("netfaults_partition",), netfaults_partition),
+    "mutation_summary": Block((), mutation_summary),
     "mutation_table": Block((MUTATION,), mutation_table),
     "mutation_survivors": Block((), mutation_survivors),
 }

@@ -1,0 +1,169 @@
+"""BENCHMARKS.md and docs/MUTATION.md are what bench/report.py renders from the recorded
+results (bench/results/*.json) and the templates, and the renderer refuses a result that
+lacks what it needs. No benchmark runs here: only the committed JSONs are read.
+
+Each test names the mutation (bug) it kills.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "bench"))
+
+import report  # noqa: E402
+import report_blocks  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def rendered() -> dict[Path, str]:
+    results = report.Results()
+    return {doc: report.render(tpl, results) for doc, tpl in report.DOCUMENTS.items()}
+
+
+@pytest.mark.parametrize("doc", sorted(report.DOCUMENTS), ids=lambda p: p.name)
+def test_document_equals_its_render_from_the_committed_results(doc: Path,
+                                                               rendered: dict[Path, str]) -> None:
+    """Kills: a figure edited by hand in BENCHMARKS.md or docs/MUTATION.md, a result JSON
+    re-recorded (or a template edited) without `make bench-report`, and a renderer that
+    drops a table. Fix: `make bench-report` (python bench/report.py)."""
+    assert doc.read_text(encoding="utf-8") == rendered[doc], (
+        f"{doc.relative_to(ROOT)} is not what bench/report.py renders: run `make bench-report`")
+
+
+def test_every_block_of_the_templates_is_rendered_and_every_block_is_used(
+        rendered: dict[Path, str]) -> None:
+    """Kills: a block line left unreplaced in a document (a typo in a template, or the
+    substitution skipped), and a registered block no template uses (a table silently
+    gone from the documents)."""
+    used = set()
+    for doc, text in rendered.items():
+        assert "<!-- block:" not in text, doc
+        used |= set(report.BLOCK.findall(report.DOCUMENTS[doc].read_text(encoding="utf-8")))
+    assert used == set(report_blocks.BLOCKS)
+
+
+def test_each_table_names_the_command_revision_and_machine_of_its_results(
+        rendered: dict[Path, str]) -> None:
+    """Kills: a provenance line without the command or revision (or none at all) under a
+    block that reads results, and a frontier block reading another file than FRONTIER."""
+    bench = rendered[ROOT / "BENCHMARKS.md"]
+    results = report.Results()
+    for name in ("scale_rt", "latency", "stress_verdict", report_blocks.FRONTIER):
+        git, date = report.revision(results, name)
+        line = f"→ `bench/results/{name}.json` (revision `{git}`, {date}"
+        assert line in bench, name
+        assert f"`{report.command(results, name)}` {line}" in bench, name
+    assert "python bench/scale.py --sizes 64 16 --cooldown 45 --out scale_rt" in bench
+    assert f"bench/results/{report_blocks.FRONTIER}.png" in bench
+
+
+def test_the_survivor_list_has_every_survivor_of_the_mutation_results(
+        rendered: dict[Path, str]) -> None:
+    """Kills: a survivor list cut short (a hand-trimmed table, or a renderer listing only
+    the first file's survivors) and a summary whose count disagrees with the JSON."""
+    data = json.loads((ROOT / "bench" / "results" / "mutation.json").read_text())
+    files = data.get("files", data)
+    names = [row["name"] for f in files.values() for row in f["survivors"]]
+    assert names
+    doc = rendered[ROOT / "docs" / "MUTATION.md"]
+    rows = [ln for ln in doc.splitlines() if ln.startswith("| `control.")
+            or ln.startswith("| `net.")]
+    assert len(rows) == len(names)
+    assert f"{len(names)} survivors" in doc
+
+
+def _copy_results(tmp_path: Path, *names: str) -> Path:
+    for name in names:
+        shutil.copy(report.RESULTS / f"{name}.json", tmp_path / f"{name}.json")
+    return tmp_path
+
+
+def _edit(path: Path, fn) -> None:  # type: ignore[no-untyped-def]
+    data = json.loads(path.read_text())
+    fn(data)
+    path.write_text(json.dumps(data))
+
+
+def test_a_result_without_its_revision_fails_naming_the_file_and_field(tmp_path: Path) -> None:
+    """Kills: a provenance line that prints "None" (or skips the revision) for a result
+    whose machine block lacks its git revision, instead of stopping."""
+    root = _copy_results(tmp_path, *report_blocks.SCALE_RUNS)
+    _edit(root / "scale_rt.json", lambda d: d["machine"].pop("git"))
+    with pytest.raises(report.ReportError, match=r"scale_rt\.json: no field 'machine\.git'"):
+        report.render_block("scale", report.Results(root), report_blocks.BLOCKS)
+
+
+def test_a_result_without_a_command_fails_unless_the_registry_gives_one(tmp_path: Path) -> None:
+    """Kills: a block rendered with no command under it (the provenance made optional),
+    and a registry entry ignored for a result recorded before commands were."""
+    root = _copy_results(tmp_path, "safety_solver", "messages", "messages_before")
+    _edit(root / "safety_solver.json", lambda d: d.pop("command"))
+    with pytest.raises(report.ReportError, match=r"safety_solver\.json: no field 'command'"):
+        report.render_block("safety_solver", report.Results(root), report_blocks.BLOCKS)
+    out = report.render_block("messages", report.Results(root), report_blocks.BLOCKS)
+    assert f"`{report.REGISTRY['messages']['command']}` → `bench/results/messages.json`" in out
+
+
+def test_a_result_without_the_field_a_table_needs_fails_naming_it(tmp_path: Path) -> None:
+    """Kills: a renderer that shows an empty table, or dies with a bare KeyError, when the
+    result lacks the records it renders (a renamed field, a truncated file)."""
+    root = _copy_results(tmp_path, "safety_cost", report_blocks.MUTATION)
+    _edit(root / "safety_cost.json", lambda d: d.pop("best_us"))
+    with pytest.raises(report.ReportError, match=r"safety_cost\.json: no field 'best_us'"):
+        report.render_block("safety_cost", report.Results(root), report_blocks.BLOCKS)
+
+    def drop_survivors(d: dict) -> None:
+        files = d.get("files", d)
+        next(iter(files.values())).pop("survivors")
+
+    _edit(root / f"{report_blocks.MUTATION}.json", drop_survivors)
+    with pytest.raises(report.ReportError, match=r"mutation\.json: no field 'survivors'"):
+        report.render_block("mutation_survivors", report.Results(root), report_blocks.BLOCKS)
+
+
+def test_a_missing_result_or_unknown_block_fails_clearly(tmp_path: Path) -> None:
+    """Kills: a missing result file rendered as an empty block, and a template naming a
+    block that does not exist left in the document as is."""
+    with pytest.raises(report.ReportError, match=r"routers\.json: cannot read"):
+        report.render_block("routers", report.Results(tmp_path), report_blocks.BLOCKS)
+    tpl = tmp_path / "t.md"
+    tpl.write_text("# x\n\n<!-- block: no_such_block -->\n")
+    with pytest.raises(report.ReportError, match="no generated block 'no_such_block'"):
+        report.render(tpl, report.Results(tmp_path), report_blocks.BLOCKS)
+
+
+def test_check_fails_on_a_stale_document_and_write_fixes_it(tmp_path: Path,
+                                                            monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """Kills: `bench/report.py --check` exiting 0 on a document that differs from its
+    render, and the write mode not rewriting it."""
+    tpl = tmp_path / "t.template.md"
+    tpl.write_text("# Engine\n\n<!-- block: engine -->\n")
+    doc = tmp_path / "t.md"
+    doc.write_text("# Engine\n\nhand-written 99.9× real time\n")
+    monkeypatch.setattr(report, "DOCUMENTS", {doc: tpl})
+    assert report.main(["--check"]) == 1
+    assert report.main([]) == 0
+    assert report.main(["--check"]) == 0
+    assert "hand-written" not in doc.read_text()
+    assert "`python bench/bench_engine.py` → `bench/results/engine.json`" in doc.read_text()
+
+
+def test_write_results_records_the_command_line(tmp_path: Path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """Kills: a benchmark result written without the command that produced it (what the
+    report shows under its table), and a recorded command overwritten by a later --save."""
+    import _common
+
+    monkeypatch.setattr(_common, "RESULTS", tmp_path)
+    monkeypatch.setattr(sys, "argv", [str(ROOT / "bench" / "x.py"), "--sizes", "64", "1 6"])
+    _common.write_results("x", {"machine": {"git": "abc"}})
+    data = json.loads((tmp_path / "x.json").read_text())
+    assert data["command"] == "python bench/x.py --sizes 64 '1 6'"
+    _common.write_results("y", {"argv": ["--quick"], "machine": {}})
+    assert "command" not in json.loads((tmp_path / "y.json").read_text())
