@@ -84,15 +84,19 @@ def frontier_split(results: Results) -> str:
     return whole[len(head): len(whole) - len(tail)]
 
 
-def frontier_targets(results: Results) -> str:
+def _targets(results: Results) -> tuple[str, int, int, int]:
+    """frontier.targets_table, and (cells met, cells, scenarios) counted off it."""
     import frontier
 
     table = frontier.targets_table(_frontier(results))
     body = [ln for ln in table.splitlines() if ln.startswith("| ")][2:]   # no head, no rule
     cells = [c for ln in body for c in ln.strip("|").split("|")[2:]]
-    met = sum(c.strip().endswith(") met") for c in cells)
-    return (f"{table}\n\n**Met in {met} of the {len(cells)} cells** "
-            f"({len(body)} scenarios × 2 errors).")
+    return table, sum(c.strip().endswith(") met") for c in cells), len(cells), len(body)
+
+
+def frontier_targets(results: Results) -> str:
+    table, met, cells, scenarios = _targets(results)
+    return f"{table}\n\n**Met in {met} of the {cells} cells** ({scenarios} scenarios × 2 errors)."
 
 
 # --------------------------------------------------------------------------------------
@@ -408,6 +412,69 @@ def mutation_survivors(results: Results) -> str:
 
 
 # --------------------------------------------------------------------------------------
+# Headlines: one generated sentence per question
+# --------------------------------------------------------------------------------------
+def _span(xs: list[float], spec: str, unit: str = "") -> str:
+    lo, hi = format(min(xs), spec), format(max(xs), spec)
+    return f"{lo}{unit}" if lo == hi else f"{lo}–{hi}{unit}"
+
+
+def headlines(results: Results) -> str:
+    import paper_compare as pc
+
+    out = []
+    paper = _need(results, "paper_compare", "scenarios")
+    parts = []
+    for name in ("paper_sim", "paper_pool"):
+        runs = paper[name].get("launch_noise") or []
+        mine = " / ".join(f"{100 * pc.agg(runs, rid, 'reduction')[0]:.1f}"
+                          for rid in pc.PAPER[name])
+        theirs = " / ".join(f"{100 * v:.1f}" for v in pc.PAPER[name].values())
+        parts.append(f"{name} robots {', '.join(pc.PAPER[name])}: {mine} % (paper {theirs} %)")
+    out.append("- **Reductions on the wire** (launched, camera noise on, the paper's trigger): "
+               + "; ".join(parts) + " (§2).")
+    _, met, cells, _ = _targets(results)
+    out.append(f"- **The predictive trigger (beyond the paper) against the same content on a "
+               f"fixed period** (its own merit, link bytes at equal error): its targets met in "
+               f"**{met} of {cells}** scenario × error cells (§1b).")
+    errs = [abs(r["est_error"]) for run in _need(results, "link_bytes", "runs")
+            for r in run["robots"].values() if r["est_error"] is not None]
+    out.append(f"- **The wire monitor's per-robot byte estimate is within "
+               f"{100 * max(errs):.1f} %** of a counting TCP proxy's on every run (§7).")
+    lat = [r["latency"]["parent_state"] for run in _need(results, "latency", "runs")
+           for r in run["robots"].values() if r["latency"].get("parent_state", {}).get("n")]
+    out.append(f"- **Latency on the embedded router**: parent state → child p50 "
+               f"{_span([x['p50_ms'] for x in lat], '.1f')} ms, p99 "
+               f"{_span([x['p99_ms'] for x in lat], '.0f')} ms (§3).")
+    big = [r for name in ("scale_rt", "scale_rt_b") for r in _need(results, name, "runs")
+           if r["n_robots"] == 64]
+    if big:
+        tg = [r["targets"] for r in big]
+        ok = sum(t["localized"] == t["converged"] == 64 and t["exit_code"] == 0 for t in tg)
+        out.append(
+            f"- **64 robot processes on 2 cores at the default settings** ({len(big)} runs): "
+            f"physics kept {_span([100 * t['physics_steps_kept'] for t in tg], '.1f', ' %')} "
+            f"of its steps, the worst camera "
+            f"{_span([100 * t['camera_frames_kept_min'] for t in tg], '.0f', ' %')} of its "
+            f"frames, fix lateness p99 "
+            f"{_span([t['fix_lateness_ms']['lag_p99_ms'] for t in tg], '.0f', ' ms')}, "
+            f"start-up {_span([r['robot_startup_cpu_s_mean'] for r in big], '.2f')} CPU s "
+            f"per robot; every robot localized and converged with exit 0 in {ok} of "
+            f"{len(big)} (§4.1d).")
+    import netfaults
+
+    broken: dict[str, float] = {}
+    for name in ("netfaults_delay", "netfaults_delay_fine"):
+        for r in _need(results, name, "runs"):
+            if netfaults.broke(r):
+                broken[r["trigger"]] = min(broken.get(r["trigger"], math.inf), r["delay_ms"])
+    out.append("- **Network delay on every robot's link** (paper_pool): broken from "
+               + ", ".join(f"{d:g} ms each way with `{t}`" for t, d in broken.items())
+               + " (§9).")
+    return "\n".join(out)
+
+
+# --------------------------------------------------------------------------------------
 # The index and the machines (over every block's results)
 # --------------------------------------------------------------------------------------
 QUESTIONS: list[tuple[str, str, tuple[str, ...]]] = [
@@ -458,6 +525,7 @@ def machines(results: Results) -> str:
 
 BLOCKS: dict[str, Block] = {
     "index": Block((), index),
+    "headlines": Block((), headlines),
     "machines": Block((), machines),
     "frontier_run": Block((FRONTIER,), frontier_run),
     "frontier_savings": Block((), frontier_savings),
