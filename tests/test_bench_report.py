@@ -10,7 +10,9 @@ from __future__ import annotations
 import json
 import shutil
 import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -85,7 +87,7 @@ def _copy_results(tmp_path: Path, *names: str) -> Path:
     return tmp_path
 
 
-def _edit(path: Path, fn) -> None:  # type: ignore[no-untyped-def]
+def _edit(path: Path, fn: Callable[[dict[str, Any]], Any]) -> None:
     data = json.loads(path.read_text())
     fn(data)
     path.write_text(json.dumps(data))
@@ -139,8 +141,8 @@ def test_a_missing_result_or_unknown_block_fails_clearly(tmp_path: Path) -> None
         report.render(tpl, report.Results(tmp_path), report_blocks.BLOCKS)
 
 
-def test_check_fails_on_a_stale_document_and_write_fixes_it(tmp_path: Path,
-                                                            monkeypatch) -> None:  # type: ignore[no-untyped-def]
+def test_check_fails_on_a_stale_document_and_write_fixes_it(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """Kills: `bench/report.py --check` exiting 0 on a document that differs from its
     render, and the write mode not rewriting it."""
     tpl = tmp_path / "t.template.md"
@@ -155,7 +157,8 @@ def test_check_fails_on_a_stale_document_and_write_fixes_it(tmp_path: Path,
     assert "`python bench/bench_engine.py` → `bench/results/engine.json`" in doc.read_text()
 
 
-def test_write_results_records_the_command_line(tmp_path: Path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+def test_write_results_records_the_command_line(tmp_path: Path,
+                                                monkeypatch: pytest.MonkeyPatch) -> None:
     """Kills: a benchmark result written without the command that produced it (what the
     report shows under its table), and a recorded command overwritten by a later --save."""
     import _common
