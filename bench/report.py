@@ -188,7 +188,12 @@ def render_block(name: str, results: Results, blocks: Mapping[str, Block]) -> st
     except KeyError:
         raise ReportError(f"no generated block {name!r} in bench/report_blocks.py "
                           f"(known: {', '.join(sorted(blocks))})") from None
-    body = block.render(results).strip("\n")
+    try:
+        body = block.render(results).strip("\n")
+    except (KeyError, IndexError, TypeError) as exc:   # a field the renderer reads directly
+        files = ", ".join(f"bench/results/{r}.json" for r in block.results) or "its results"
+        raise ReportError(f"block {name!r}: {files}: a record lacks a field it needs "
+                          f"({type(exc).__name__}: {exc})") from exc
     if block.provenance and block.results:
         lines = [f"- {provenance(results, r)}" for r in block.results]
         body += "\n\nMeasured by:\n\n" + "\n".join(lines)

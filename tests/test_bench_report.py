@@ -130,6 +130,16 @@ def test_a_result_without_the_field_a_table_needs_fails_naming_it(tmp_path: Path
         report.render_block("mutation_survivors", report.Results(root), report_blocks.BLOCKS)
 
 
+def test_a_record_without_a_field_read_directly_fails_naming_the_block(tmp_path: Path) -> None:
+    """Kills: a bare KeyError traceback (or a silently shorter table) when a record deep in
+    a result lacks a field the renderer reads without `need` (here a router run's digest)."""
+    root = _copy_results(tmp_path, "routers")
+    _edit(root / "routers.json", lambda d: d["runs"][1].pop("digest"))
+    with pytest.raises(report.ReportError,
+                       match=r"block 'routers': bench/results/routers\.json: .*'digest'"):
+        report.render_block("routers", report.Results(root), report_blocks.BLOCKS)
+
+
 def test_a_missing_result_or_unknown_block_fails_clearly(tmp_path: Path) -> None:
     """Kills: a missing result file rendered as an empty block, and a template naming a
     block that does not exist left in the document as is."""
