@@ -344,6 +344,9 @@ def netfaults_delay(results: Results) -> str:
             not netfaults.broke(r) for r, _ in runs
             if r["trigger"] == trig and r["delay_ms"] < min(ds)) else "")
         for trig, ds in broken.items()]
+    failed = [r["delay_ms"] for r, _ in runs if "error" in r]
+    if failed:
+        lines.append(f"- from {min(failed):g} ms each way the runs did not start")
     return table + "\n\n" + "\n".join(lines)
 
 
