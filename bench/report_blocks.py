@@ -59,10 +59,15 @@ def frontier_run(results: Results) -> str:
     runs = sum(len(sd["points"]) for sd in data["scenarios"].values())
     wall = data.get("wall_s")
     when = f", {wall / 60:.1f} min of wall time on {data.get('jobs', '?')} jobs" if wall else ""
-    return (f"{runs} engine runs over {len(data['scenarios'])} scenarios "
+    text = (f"{runs} engine runs over {len(data['scenarios'])} scenarios "
             f"({', '.join(f'`{n}`' for n in data['scenarios'])}){when}; every run with its "
-            f"verdict in the result file.\n\n"
-            f"![savings frontier in bytes](bench/results/{FRONTIER}.png)")
+            f"verdict in the result file.")
+    if (results.root / f"{FRONTIER}.png").exists():     # not drawn with --no-plot
+        text += f"\n\n![savings frontier in bytes](bench/results/{FRONTIER}.png)"
+    else:
+        text += (f"\n\n(No figure: draw it with `python bench/frontier.py --report --out "
+                 f"{FRONTIER}`.)")
+    return text
 
 
 def frontier_savings(results: Results) -> str:
