@@ -168,14 +168,33 @@ def _readable(name: str) -> str:
 
 
 def survivor_list(files: dict[str, dict]) -> str:
-    """The survivors as a Markdown table: name (without ``swarm.``), kind, changed line."""
-    lines = ["| mutant | kind | changed line |", "| --- | --- | --- |"]
+    """The survivors as a Markdown table: name (without ``swarm.``), kind, why it survives
+    (its ``class`` and ``reason`` as classified when it was first read; "unclassified"
+    until then), changed line."""
+    lines = ["| mutant | kind | why it survives | changed line |", "| --- | --- | --- | --- |"]
     for f in files.values():
         for row in f["survivors"]:
             name = _readable(row["name"])
             code = row["line"].replace("|", "\\|")
-            lines.append(f"| `{name}` | {row['kind']} | `{code}` |")
+            why = row.get("class", "**unclassified**")
+            if row.get("reason"):
+                why += ": " + row["reason"]
+            why = why.replace("|", "\\|")
+            lines.append(f"| `{name}` | {row['kind']} | {why} | `{code}` |")
     return "\n".join(lines)
+
+
+def carry_classes(files: dict[str, dict], previous: dict[str, dict]) -> None:
+    """Each survivor keeps the ``class`` and ``reason`` it had in the previous result when
+    its name and changed line are the same (in place): a survivor is classified once, by
+    reading it, and a new or changed one shows as unclassified."""
+    old = {(r["name"], r["line"]): r for f in previous.values()
+           for r in f.get("survivors", ()) if "class" in r}
+    for f in files.values():
+        for row in f["survivors"]:
+            was = old.get((row["name"], row["line"]))
+            if was:
+                row.update({k: was[k] for k in ("class", "reason") if k in was})
 
 
 def _machine() -> dict:
@@ -217,6 +236,10 @@ def main(argv: list[str] | None = None) -> int:
     for other in args.recheck:
         recheck(files, collect(Path(other)), Path(other))
     classify(files)
+    try:
+        carry_classes(files, files_of(json.loads(Path(args.json).read_text())))
+    except (OSError, ValueError):
+        pass                                  # no previous result: nothing classified yet
     for f in files.values():                  # the JSON keeps counts and survivors
         f.pop("status")
         f.pop("source")

@@ -52,8 +52,7 @@ REGISTRY: dict[str, dict[str, str]] = {
                    "(twice)",
         "git": "a4bd46e", "date": "2026-12-15"},
     "mutation": {
-        "command": "make mutate, then the survivors re-checked with the tests written for "
-                   "them and merged by python bench/mutation_report.py --recheck DIR",
+        "command": "make mutate; python bench/mutation_report.py --recheck mutants-recheck",
         "git": "85cbfe0", "date": "2026-12-15"},
 }
 """Per result name: ``command``, and ``git`` / ``date`` where its JSON has no machine

@@ -413,10 +413,16 @@ def mutation_survivors(results: Results) -> str:
     import mutation_report
 
     files = _mutation_files(results)
-    n = sum(len(f["survivors"]) for f in files.values())
-    msg = sum(r["kind"] == "message" for f in files.values() for r in f["survivors"])
-    return (f"{n} survivors, {msg} of them in a line that builds an exception "
-            f"(\"message\"):\n\n" + mutation_report.survivor_list(files))
+    rows = [r for f in files.values() for r in f["survivors"]]
+    msg = sum(r["kind"] == "message" for r in rows)
+    by_class: dict[str, int] = {}
+    for r in rows:
+        by_class[r.get("class", "unclassified")] = by_class.get(
+            r.get("class", "unclassified"), 0) + 1
+    classes = "; ".join(f"{c}: {k}" for c, k in sorted(by_class.items(),
+                                                        key=lambda x: (-x[1], x[0])))
+    return (f"{len(rows)} survivors, {msg} of them in a line that builds an exception "
+            f"(\"message\"). By kind: {classes}.\n\n" + mutation_report.survivor_list(files))
 
 
 # --------------------------------------------------------------------------------------

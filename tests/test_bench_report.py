@@ -81,6 +81,29 @@ def test_the_survivor_list_has_every_survivor_of_the_mutation_results(
     assert f"{len(names)} survivors" in doc
 
 
+def test_a_rerun_keeps_each_survivors_classification_and_flags_a_new_one() -> None:
+    """Kills: `make mutate` dropping the classes of the survivors it finds again (the
+    reasons lost on every run), a class carried over to a mutant whose line changed, and a
+    new survivor listed without saying it is unclassified."""
+    import mutation_report
+
+    old = {"a.py": {"survivors": [
+        {"name": "swarm.a.x_f__mutmut_1", "line": "x = 1", "kind": "logic",
+         "class": "Ties", "reason": "equal"},
+        {"name": "swarm.a.x_f__mutmut_2", "line": "y = 2", "kind": "logic", "class": "Ties"}]}}
+    new = {"a.py": {"survivors": [
+        {"name": "swarm.a.x_f__mutmut_1", "line": "x = 1", "kind": "logic"},
+        {"name": "swarm.a.x_f__mutmut_2", "line": "y = 3", "kind": "logic"},
+        {"name": "swarm.a.x_f__mutmut_3", "line": "z = 0", "kind": "logic"}]}}
+    mutation_report.carry_classes(new, old)
+    rows = new["a.py"]["survivors"]
+    assert (rows[0]["class"], rows[0]["reason"]) == ("Ties", "equal")
+    assert "class" not in rows[1] and "class" not in rows[2]
+    listed = mutation_report.survivor_list(new)
+    assert "| `a.f 1` | logic | Ties: equal | `x = 1` |" in listed
+    assert listed.count("**unclassified**") == 2
+
+
 def _copy_results(tmp_path: Path, *names: str) -> Path:
     for name in names:
         shutil.copy(report.RESULTS / f"{name}.json", tmp_path / f"{name}.json")
