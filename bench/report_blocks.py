@@ -177,14 +177,17 @@ def scale(results: Results) -> str:
                 f"{r['robot_startup_cpu_s_mean']:.2f}",
                 f"{statistics.fmean(pss):.0f}" if pss else "–",
                 f"{r['cpu_pct']['robot_mean']:.2f}",
+                f"{r['cpu_pct'].get('cameras_sum') or math.nan:.0f} / "
+                f"{r['cpu_pct']['physics']:.1f} / {r['cores_used_steady']:.2f}",
                 f"{tg['rms_max_m']:.3f} m",
                 f"{tg['localized']}/{r['n_robots']}, {tg['converged']}/{r['n_robots']}",
                 tg["contacts"], tg["exit_code"],
                 f"{r['loadavg_before'][0]:g}" if r["loadavg_before"] else "?"])
-    return md_table(["run", "launch arguments", "robots", "physics steps kept",
+    return md_table(["run", "launch arguments, as run", "robots", "physics steps kept",
                      "camera frames kept, per camera", "fix lateness p50 / p99 ms",
                      "robots' ticks skipped (running)", "ticks run, worst robot",
                      "start-up CPU s/robot", "PSS MB/robot", "CPU %/robot, steady",
+                     "CPU %, steady: cameras / physics; cores used",
                      "RMS last 10 %, worst", "localized / converged", "contacts", "exit",
                      "load before"], rows)
 
