@@ -171,11 +171,14 @@ def revision(results: Results, name: str) -> tuple[str, str]:
 
 
 def provenance(results: Results, name: str) -> str:
-    """One line: command → file, revision, date, load, machine."""
+    """One line: command → file, revision (and how many files outside ``bench/`` were
+    modified then), date, load, machine."""
     m = machine(results, name)
     git, date = revision(results, name)
-    return (f"`{command(results, name)}` → `bench/results/{name}.json` (revision `{git}`, "
-            f"{date}{_load(m)}; {machine_label(m)})")
+    dirty = len(m.get("git_dirty_outside_bench") or ())
+    mods = f" with {dirty} file{'s' if dirty > 1 else ''} modified outside bench/" if dirty else ""
+    return (f"`{command(results, name)}` → `bench/results/{name}.json` (revision `{git}`"
+            f"{mods}, {date}{_load(m)}; {machine_label(m)})")
 
 
 # --------------------------------------------------------------------------------------

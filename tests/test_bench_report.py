@@ -59,7 +59,10 @@ def test_each_table_names_the_command_revision_and_machine_of_its_results(
     results = report.Results()
     for name in ("scale_rt", "latency", "stress_verdict", report_blocks.FRONTIER):
         git, date = report.revision(results, name)
-        line = f"→ `bench/results/{name}.json` (revision `{git}`, {date}"
+        dirty = len(results[name]["machine"].get("git_dirty_outside_bench") or ())
+        mods = (f" with {dirty} file{'s' if dirty > 1 else ''} modified outside bench/"
+                if dirty else "")
+        line = f"→ `bench/results/{name}.json` (revision `{git}`{mods}, {date}"
         assert line in bench, name
         assert f"`{report.command(results, name)}` {line}" in bench, name
     assert "python bench/scale.py --sizes 64 16 --cooldown 45 --out scale_rt" in bench
