@@ -2,6 +2,7 @@
 
     .venv/bin/python bench/report.py            # write both documents (`make bench-report`)
     .venv/bin/python bench/report.py --check    # exit 1 if a document differs from its render
+    .venv/bin/python bench/report.py --commands # a script re-measuring what they show
 
 A template (``bench/BENCHMARKS.template.md``, ``bench/MUTATION.template.md``) is the
 hand-written prose: what each question is, what is measured, how to read it, and no
@@ -219,12 +220,45 @@ DOCUMENTS = {ROOT / "BENCHMARKS.md": BENCH / "BENCHMARKS.template.md",
 """Each generated document and its template."""
 
 
+def commands(results: Results | None = None,
+             blocks: Mapping[str, Block] | None = None) -> str:
+    """A shell script re-measuring every result the documents show, with the recorded
+    commands (``--commands``): run it to bring them to one revision, then render. A command
+    that is not a ``python bench/…`` line (a launch by hand, a recorded temporary path) is
+    written as a comment to adapt."""
+    if blocks is None:
+        from report_blocks import BLOCKS
+        blocks = BLOCKS
+    results = results if results is not None else Results()
+    names: dict[str, None] = {}
+    for tpl in DOCUMENTS.values():
+        for block in BLOCK.findall(tpl.read_text(encoding="utf-8")):
+            names.update(dict.fromkeys(blocks[block].results))
+    out = ["#!/bin/sh", "# Re-measure what BENCHMARKS.md and docs/MUTATION.md show "
+           "(bench/report.py --commands), then: make bench-report", "set -e"]
+    for name in names:
+        cmd = command(results, name)
+        runnable = cmd.startswith("python bench/") and not any(
+            mark in cmd for mark in ("/tmp/", "("))
+        out.append(f".venv/bin/{cmd}" if runnable else f"# {name}: {cmd}")
+    return "\n".join(out) + "\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--check", action="store_true",
                     help="write nothing; exit 1 if a document differs from its render")
+    ap.add_argument("--commands", action="store_true",
+                    help="print a shell script re-measuring every result the documents show")
     args = ap.parse_args(argv)
     results = Results()
+    if args.commands:
+        try:
+            print(commands(results), end="")
+        except ReportError as exc:
+            print(f"bench/report.py: {exc}", file=sys.stderr)
+            return 2
+        return 0
     stale = []
     try:
         rendered = {doc: render(tpl, results) for doc, tpl in DOCUMENTS.items()}

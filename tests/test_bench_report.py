@@ -84,6 +84,23 @@ def test_the_survivor_list_has_every_survivor_of_the_mutation_results(
     assert f"{len(names)} survivors" in doc
 
 
+def test_the_remeasure_script_runs_the_recorded_command_of_every_result_shown() -> None:
+    """Kills: `bench/report.py --commands` leaving out a result a document shows, or
+    writing a command that cannot run as is (a launch by hand, a temporary path) as a
+    line of the script instead of a comment."""
+    script = report.commands()
+    results = report.Results()
+    lines = script.splitlines()
+    for name in ("scale_rt", "latency", report_blocks.FRONTIER, "stress_verdict"):
+        assert f".venv/bin/{report.command(results, name)}" in lines, name
+    for line in lines[3:]:
+        assert line.startswith((".venv/bin/python bench/", "# ")), line
+        if not line.startswith("#"):
+            script_path = ROOT / line.split()[1]
+            assert script_path.is_file(), line
+    assert any(ln.startswith("# safety_cost: ") for ln in lines)
+
+
 def test_a_rerun_keeps_each_survivors_classification_and_flags_a_new_one() -> None:
     """Kills: `make mutate` dropping the classes of the survivors it finds again (the
     reasons lost on every run), a class carried over to a mutant whose line changed, and a
