@@ -2,8 +2,10 @@
 
 Reads the ``mutants/**/*.py.meta`` files mutmut writes (one per mutated source file),
 maps each mutant's exit code to its status with mutmut's own table, and writes
-``bench/results/mutation.json`` (counts per file and the survivors' names) and a
-Markdown table on stdout. ``mutmut show NAME`` prints the diff of one survivor.
+``bench/results/mutation.json`` (the command, the machine, and per file the counts and
+the survivors with their changed lines) and a Markdown table on stdout; docs/MUTATION.md's
+tables are rendered from that JSON by ``bench/report.py``. ``mutmut show NAME`` prints
+the diff of one survivor.
 
     python bench/mutation_report.py [--mutants mutants] [--json bench/results/mutation.json]
                                     [--recheck OTHER_MUTANTS_DIR]...
@@ -33,6 +35,26 @@ from collections import Counter
 from pathlib import Path
 
 RAN = ("killed", "survived", "timeout", "suspicious")
+FILE_FIELDS = ("mutants", "counts", "survivors")
+"""What each file's entry of the JSON must have (:func:`files_of`)."""
+
+
+def files_of(data: dict) -> dict[str, dict]:
+    """The per-file entries of a result JSON: its ``"files"``, or, in results written
+    before the JSON had a command and machine, the whole mapping. ``ValueError`` naming
+    the field when an entry lacks one the tables need."""
+    files = data["files"] if "files" in data else data
+    if not isinstance(files, dict) or not files:
+        raise ValueError("no per-file results ('files')")
+    for src, f in files.items():
+        missing = [k for k in FILE_FIELDS if not isinstance(f, dict) or k not in f]
+        if missing:
+            raise ValueError(f"no field {missing[0]!r} for {src}")
+        for row in f["survivors"]:
+            for k in ("name", "line", "kind"):
+                if k not in row:
+                    raise ValueError(f"a survivor of {src} without {k!r}")
+    return files
 
 
 def collect(mutants: Path) -> dict[str, dict]:
@@ -146,14 +168,43 @@ def _readable(name: str) -> str:
 
 
 def survivor_list(files: dict[str, dict]) -> str:
-    """The survivors as a Markdown table: name (without ``swarm.``), kind, changed line."""
-    lines = ["| mutant | kind | changed line |", "| --- | --- | --- |"]
+    """The survivors as a Markdown table: name (without ``swarm.``), kind, why it survives
+    (its ``class`` and ``reason`` as classified when it was first read; "unclassified"
+    until then), changed line."""
+    lines = ["| mutant | kind | why it survives | changed line |", "| --- | --- | --- | --- |"]
     for f in files.values():
         for row in f["survivors"]:
             name = _readable(row["name"])
             code = row["line"].replace("|", "\\|")
-            lines.append(f"| `{name}` | {row['kind']} | `{code}` |")
+            why = row.get("class", "**unclassified**")
+            if row.get("reason"):
+                why += ": " + row["reason"]
+            why = why.replace("|", "\\|")
+            lines.append(f"| `{name}` | {row['kind']} | {why} | `{code}` |")
     return "\n".join(lines)
+
+
+def carry_classes(files: dict[str, dict], previous: dict[str, dict]) -> None:
+    """Each survivor keeps the ``class`` and ``reason`` it had in the previous result when
+    its name and changed line are the same (in place): a survivor is classified once, by
+    reading it, and a new or changed one shows as unclassified."""
+    old = {(r["name"], r["line"]): r for f in previous.values()
+           for r in f.get("survivors", ()) if "class" in r}
+    for f in files.values():
+        for row in f["survivors"]:
+            was = old.get((row["name"], row["line"]))
+            if was:
+                row.update({k: was[k] for k in ("class", "reason") if k in was})
+
+
+def _machine() -> dict:
+    """The benchmarks' machine block (revision, date, CPUs, versions, load)."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from _common import loadavg, machine_info
+
+    m = machine_info()
+    m["loadavg_end"] = loadavg()
+    return m
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -168,7 +219,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.report:
         try:
-            saved = json.loads(Path(args.json).read_text())
+            saved = files_of(json.loads(Path(args.json).read_text()))
         except (OSError, ValueError) as e:
             print(f"cannot read {args.json}: {e}", file=sys.stderr)
             return 2
@@ -185,11 +236,17 @@ def main(argv: list[str] | None = None) -> int:
     for other in args.recheck:
         recheck(files, collect(Path(other)), Path(other))
     classify(files)
+    try:
+        carry_classes(files, files_of(json.loads(Path(args.json).read_text())))
+    except (OSError, ValueError):
+        pass                                  # no previous result: nothing classified yet
     for f in files.values():                  # the JSON keeps counts and survivors
         f.pop("status")
         f.pop("source")
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.json).write_text(json.dumps(files, indent=1, sort_keys=True) + "\n")
+    record = {"command": "python bench/mutation_report.py " + " ".join(
+        sys.argv[1:] if argv is None else argv), "machine": _machine(), "files": files}
+    Path(args.json).write_text(json.dumps(record, indent=1, sort_keys=True) + "\n")
     print(table(files))
     if args.survivors:
         for f in files.values():
