@@ -16,6 +16,7 @@ import pytest
 
 from swarm.config.scenario import load_scenario
 from swarm.ops.launch import Supervisor, build_summary, print_summary
+from swarm.ops.summary import load_summary
 
 NO_CONTACTS = {"contacts_total": 0, "contacts": [], "boundary_breaches": 0, "boundaries": []}
 
@@ -53,7 +54,7 @@ def test_no_wire_counts_fail_the_run_and_show_no_reduction(
         assert r["reduction"] is None and r["state_msgs"] is None and r["cmd_msgs"] is None
     reasons = [f["reason"] for f in s["failures"]]
     assert reasons == [f"wire accounting {s['wire_accounting']}: " + reasons[0].split(": ", 1)[1]]
-    print_summary(s)
+    print_summary(load_summary(s))
     out = capsys.readouterr().out
     assert "100.0 %" not in out and "—" in out
     assert f"FAIL [event] wire accounting {s['wire_accounting']}" in out

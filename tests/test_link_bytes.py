@@ -8,6 +8,7 @@ import sys
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -61,15 +62,28 @@ def test_counting_proxy_counts_each_direction_exactly() -> None:
 def test_add_savings_against_the_continuous_run() -> None:
     """Kills: savings computed on the state messages only, on payload instead of link
     bytes, against the wrong robot, or a made-up 0 when the baseline saw nothing."""
-    run = {"robots": {"1": {"total_msgs": 30, "link_bytes_est": 9_000},
-                      "2": {"total_msgs": 10, "link_bytes_est": 5_000}}}
-    base = {"robots": {"1": {"total_msgs": 1_000, "link_bytes_est": 100_000},
-                       "2": {"total_msgs": 0, "link_bytes_est": 0}}}
-    add_savings(run, base)
-    assert run["robots"]["1"]["msg_saving"] == pytest.approx(0.97)
-    assert run["robots"]["1"]["byte_saving"] == pytest.approx(0.91)
-    assert run["robots"]["2"]["msg_saving"] is None
-    assert run["robots"]["2"]["byte_saving"] is None
+    from swarm.ops.summary import load_summary
+
+    def run_of(counts: dict[str, tuple[int, int]]) -> Any:
+        robot = {"ticks": 10, "executed_ticks": 10, "waiting_ticks": 0, "missed_ticks": 0,
+                 "localized_t": 0.0, "events": 0, "avoidance_ticks": 0, "updates": 0,
+                 "reduction": None, "final_error_m": 0.0, "rms_error_last10pct_m": 0.0}
+        safety = {"enabled": False, "filter": False, "current_rejection": False,
+                  "interventions": 0, "infeasible": 0, "robots": {}}
+        return load_summary({
+            "scenario": "s", "trigger": "event", "trigger_spec": "event",
+            "duration_s": 1.0, "tick_hz": 10.0, "wall_s": 1.0, "collisions": 0,
+            "min_clearance_m": 1.0, "obstacles_triggering_avoidance": [], "leader": {},
+            "tolerance_m": 0.1, "safety": safety, "violations": {}, "blocked_goals": {},
+            "failures": [], "robots": {rid: {**robot, "total_msgs": m, "link_bytes_est": b}
+                                       for rid, (m, b) in counts.items()}})
+
+    run = run_of({"1": (30, 9_000), "2": (10, 5_000)})
+    add_savings(run, run_of({"1": (1_000, 100_000), "2": (0, 0)}))
+    assert run.robots["1"].msg_saving == pytest.approx(0.97)
+    assert run.robots["1"].byte_saving == pytest.approx(0.91)
+    assert run.robots["2"].msg_saving is None
+    assert run.robots["2"].byte_saving is None
 
 
 def test_catch_up_replies_are_counted_and_added_to_the_link_estimate() -> None:

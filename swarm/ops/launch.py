@@ -58,7 +58,7 @@ from swarm.ops.runplan import (
     token_roster,
 )
 from swarm.ops.scene import BRIDGE_READY_PREFIX
-from swarm.ops.summary import normalize
+from swarm.ops.summary import RunSummary, load_summary, normalize, to_data
 from swarm.ops.supervisor import (
     POLL_S,
     Child,
@@ -476,71 +476,77 @@ def _pct(x: float | None) -> str:
     return "–" if x is None else f"{100 * x:.1f} %"
 
 
-def add_savings(summary: dict[str, Any], baseline: dict[str, Any]) -> None:
+def add_savings(summary: RunSummary, baseline: RunSummary) -> None:
     """Per robot, ``msg_saving`` and ``byte_saving`` against the continuous ``baseline``:
     1 − (all messages the robot published) / baseline's, and the same for its link bytes.
     None when the baseline saw nothing of that robot (no ratio to report)."""
-    for rid, r in summary["robots"].items():
-        b = baseline["robots"].get(rid, {})
-        bm, bb = b.get("total_msgs", 0), b.get("link_bytes_est", 0)
-        r["msg_saving"] = 1.0 - r.get("total_msgs", 0) / bm if bm else None
-        r["byte_saving"] = 1.0 - r.get("link_bytes_est", 0) / bb if bb else None
+    for rid, r in summary.robots.items():
+        b = baseline.robots.get(rid)
+        bm = (b.total_msgs or 0) if b is not None else 0
+        bb = (b.link_bytes_est or 0) if b is not None else 0
+        r.msg_saving = 1.0 - (r.total_msgs or 0) / bm if bm else None
+        r.byte_saving = 1.0 - (r.link_bytes_est or 0) / bb if bb else None
 
 
-def print_summary(summary: dict[str, Any], other: dict[str, Any] | None = None) -> None:
+def print_summary(summary: RunSummary, other: RunSummary | None = None) -> None:
     """A table of a launched run; with ``other``, the two side by side."""
     from rich.console import Console
     from rich.table import Table
 
     runs = [summary] if other is None else [other, summary]
-    table = Table(title=f"{summary['scenario']} on Zenoh — {summary['duration_s']:.1f} s at "
-                        f"{summary['tick_hz']:g} Hz, speed {summary['speed']:g}",
+    table = Table(title=f"{summary.scenario} on Zenoh — {summary.duration_s:.1f} s at "
+                        f"{summary.tick_hz:g} Hz, speed "
+                        f"{'—' if summary.speed is None else format(summary.speed, 'g')}",
                   caption="messages seen on the wire; reduction = 1 − (state + cmd) / "
                           "(2 × control ticks); kB = the robot's link bytes (everything it "
                           "published: state, cmd, telemetry, liveliness, with framing); "
                           "err = RMS formation error, last 10 %")
     table.add_column("robot", justify="right")
     for run_ in runs:
-        tag = run_["trigger_spec"].replace("continuous", "cont.").replace("periodic", "per.")
+        tag = run_.trigger_spec.replace("continuous", "cont.").replace("periodic", "per.")
         for col in ("state", "cmd", "reduction", "kB", "err (m)"):
             table.add_column(f"{tag}\n{col}", justify="right")
-    failing = {f["robot"] for f in summary.get("failures", [])}
+    failing = {f.robot for f in summary.failures}
     if other is not None:
         table.add_column("msgs saved\nvs cont.", justify="right")
         table.add_column("bytes saved\nvs cont.", justify="right")
-    for rid in summary["robots"]:
+    for rid, mine in summary.robots.items():
         row = [rid]
         for run_ in runs:
-            r = run_["robots"][rid]
-            row += [_count(r["state_msgs"]), _count(r["cmd_msgs"]),
-                    fmt_reduction(r["reduction"]),
-                    f"{r.get('link_bytes_est', 0) / 1000:.1f}",
-                    f"{r['rms_error_last10pct_m']:.3f}"]
+            r = run_.robots[rid]
+            row += [_count(r.state_msgs), _count(r.cmd_msgs), fmt_reduction(r.reduction),
+                    f"{(r.link_bytes_est or 0) / 1000:.1f}",
+                    f"{r.rms_error_last10pct_m:.3f}"]
         if other is not None:
-            r = summary["robots"][rid]
-            row += [_pct(r.get("msg_saving")), _pct(r.get("byte_saving"))]
+            row += [_pct(mine.msg_saving), _pct(mine.byte_saving)]
         table.add_row(*row, style="red" if int(rid) in failing else None)
     console = Console()
     console.print(table)
     for run_ in runs:
-        w = run_["wire"]
-        console.print(f"[{run_['trigger_spec']}] collisions {run_['collisions']}, min clearance "
-                      f"{run_['min_clearance_m']:.3f} m, wire " + ", ".join(
-                          f"{k} {v['msgs']} msgs/{v['bytes']} B" for k, v in w.items()
-                          if v.get("msgs")))
-        for d in run_["deaths"]:
-            console.print(f"[red]{d['name']} (pid {d['pid']}) died with code {d['code']}[/red]")
-        console.file.flush()
-        for f in run_.get("failures", []):     # one unwrapped line per failure
-            print(f"FAIL [{run_['trigger_spec']}] {f['reason']}", flush=True)
-        refused = [n for n, s in run_.get("scheduling", {}).items() if s and "refused" in s]
-        if refused:
-            print(f"note [{run_['trigger_spec']}]: real-time priority refused for "
-                  f"{', '.join(refused)}: they ran at normal priority", flush=True)
-        late = run_.get("barrier", {}).get("late")
-        if late:
-            print(f"late start [{run_['trigger_spec']}]: {', '.join(late)} missed t = 0 "
-                  f"(not ready at the start-up barrier)", flush=True)
+        _print_notes(console, run_)
+
+
+def _print_notes(console: Any, run_: RunSummary) -> None:
+    """Below the table, for one run: its wire totals, deaths, failures (one unwrapped
+    line each), refused real-time priorities and late starts."""
+    tag = run_.trigger_spec
+    console.print(f"[{tag}] collisions {run_.collisions}, min clearance "
+                  f"{run_.min_clearance_m:.3f} m, wire " + ", ".join(
+                      f"{k} {v['msgs']} msgs/{v['bytes']} B"
+                      for k, v in (run_.wire or {}).items() if v.get("msgs")))
+    for d in run_.deaths or []:
+        console.print(f"[red]{d['name']} (pid {d['pid']}) died with code {d['code']}[/red]")
+    console.file.flush()
+    for f in run_.failures:
+        print(f"FAIL [{tag}] {f.reason}", flush=True)
+    refused = [n for n, s in (run_.scheduling or {}).items() if s and "refused" in s]
+    if refused:
+        print(f"note [{tag}]: real-time priority refused for {', '.join(refused)}: they "
+              "ran at normal priority", flush=True)
+    late = (run_.barrier or {}).get("late")
+    if late:
+        print(f"late start [{tag}]: {', '.join(late)} missed t = 0 (not ready at the "
+              "start-up barrier)", flush=True)
 
 
 def options_from_args(args: argparse.Namespace, scenario: Scenario) -> LaunchOptions:
@@ -576,22 +582,22 @@ def run(args: argparse.Namespace) -> int:
     with handle_stop_signals(stop):
         baseline = None
         if args.compare:
-            baseline = launch(args.scenario, scenario,
-                              replace(options, trigger="continuous", dashboard=False),
-                              stop=stop)
-        summary = launch(args.scenario, scenario, options, stop=stop)
+            baseline = load_summary(launch(args.scenario, scenario, replace(
+                options, trigger="continuous", dashboard=False), stop=stop),
+                name="the continuous run")
+        summary = load_summary(launch(args.scenario, scenario, options, stop=stop),
+                               name="the run")
     if baseline is not None:
         add_savings(summary, baseline)
-        summary["baseline"] = baseline
-        summary = normalize(summary)
+        summary.baseline = baseline
     print_summary(summary, baseline)
     if args.summary_json:
-        Path(args.summary_json).write_text(json.dumps(summary, indent=2) + "\n")
+        Path(args.summary_json).write_text(json.dumps(to_data(summary), indent=2) + "\n")
     if stop.is_set():
         return 130
     # A robot that did not fly, missing wire counts, a death (recovered or not, unless
     # --tolerate-restarts): swarm/ops/verdict.py, in either run.
-    failed = summary["failures"] or (baseline or {}).get("failures")
+    failed = summary.failures or (baseline.failures if baseline is not None else [])
     return 1 if failed else 0
 
 

@@ -11,6 +11,12 @@ start-up barrier; the launcher has no ``max_deflection_rad`` and no per-robot ba
 minimum). ``version`` counts incompatible changes of this layout; a new optional field
 does not change it.
 
+Whoever reads a summary back — the launcher's table and ``--compare``, the benchmarks
+reading ``--summary-json`` or ``simulate --json`` — reads it with :func:`load_summary`
+(a file, its bytes, or the data already decoded) and gets a :class:`RunSummary`, or a
+:class:`SummaryError` naming the file and the field: no reader defaults a missing or
+mistyped field.
+
 ``docs/run-summary.schema.json`` is generated from these Structs (``python -m
 swarm.ops.summary > docs/run-summary.schema.json``; a test keeps it current), as
 ``docs/scenario.schema.json`` is from the scenario's. The failure rules that read a
@@ -20,9 +26,13 @@ summary are in :mod:`swarm.ops.verdict`.
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
+from pathlib import Path
 from typing import Any, Literal
 
 import msgspec
+
+from swarm.errors import SwarmError
 
 __all__ = [
     "SUMMARY_VERSION",
@@ -31,9 +41,12 @@ __all__ = [
     "RobotSummary",
     "RunSummary",
     "SafetySummary",
+    "SummaryError",
     "json_schema",
     "json_schema_text",
+    "load_summary",
     "normalize",
+    "to_data",
 ]
 
 SUMMARY_VERSION = 1
@@ -165,8 +178,76 @@ def normalize(summary: dict[str, Any]) -> dict[str, Any]:
     msgspec.ValidationError
         A field of the wrong type, a missing required one, or a key not declared.
     """
-    typed = msgspec.convert(summary, RunSummary)
-    out: dict[str, Any] = msgspec.to_builtins(typed)
+    return to_data(msgspec.convert(summary, RunSummary))
+
+
+class SummaryError(SwarmError, ValueError):
+    """A run summary that is not one: unreadable, not JSON, or a field missing, of the
+    wrong type, or not declared. The message names the source and the field."""
+
+
+def load_summary(source: str | Path | bytes | Mapping[str, Any], *,
+                 name: str | None = None) -> RunSummary:
+    """A run summary read back as :class:`RunSummary`, validated field by field.
+
+    Parameters
+    ----------
+    source : str, Path, bytes or Mapping
+        A file written by ``swarm simulate --json`` / ``swarm launch --summary-json``
+        (a path), its content (bytes), or the summary already decoded (a mapping, e.g.
+        the last line of ``simulate --json -``'s output after ``json.loads``).
+    name : str, optional
+        What to call the source in an error (default: the path, or "summary").
+
+    Raises
+    ------
+    SummaryError
+        The file cannot be read, is not JSON, or a field is missing, mistyped or not
+        declared, e.g. ``run.json: Object missing required field `final_error_m` - at
+        `$.robots['2']```.
+    """
+    where = name or (str(source) if isinstance(source, (str, Path)) else "summary")
+    data: Any = source
+    if isinstance(source, (str, Path)):
+        try:
+            data = Path(source).read_bytes()
+        except OSError as exc:
+            raise SummaryError(f"{where}: cannot read the run summary: {exc}") from None
+    if isinstance(data, (bytes, bytearray)):
+        try:    # the stdlib's decoder: a summary writes "no measurement" as NaN
+            data = json.loads(data)
+        except ValueError as exc:
+            raise SummaryError(f"{where}: not JSON: {exc}") from None
+    if not isinstance(data, Mapping):
+        raise SummaryError(f"{where}: a run summary is a JSON object, "
+                           f"found {type(data).__name__}")
+    try:
+        return msgspec.convert(dict(data), RunSummary)
+    except msgspec.ValidationError as exc:
+        raise SummaryError(f"{where}: {_which_robot(data, str(exc))}") from None
+
+
+def _which_robot(data: Mapping[str, Any], message: str) -> str:
+    """msgspec's ``message`` with the robot named: its path says ``$.robots[...]`` for
+    any key of a dict; the first robot whose row does not convert is the one."""
+    for prefix, rows, row_type in (
+            ("$.robots[...]", data.get("robots"), RobotSummary),
+            ("$.safety.robots[...]", (data.get("safety") or {}).get("robots")
+             if isinstance(data.get("safety"), Mapping) else None, RobotSafety)):
+        if prefix not in message or not isinstance(rows, Mapping):
+            continue
+        for rid, row in rows.items():
+            try:
+                msgspec.convert(row, row_type)
+            except msgspec.ValidationError:
+                return message.replace(prefix, f"{prefix[:-5]}[{str(rid)!r}]")
+    return message
+
+
+def to_data(summary: RunSummary) -> dict[str, Any]:
+    """``summary`` as plain data, in the layout of the files (what :func:`normalize`
+    returns): the inverse of :func:`load_summary`."""
+    out: dict[str, Any] = msgspec.to_builtins(summary)
     return out
 
 

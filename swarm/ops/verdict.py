@@ -137,8 +137,8 @@ def robot_failures(robot_id: int | str, r: Mapping[str, Any], *, duration_s: flo
     # A robot the supervisor restarted is judged over its last process' ticks: the killed
     # one left no counts (its death and restart are in the summary, and printed).
     unjudged = int(r.get("unjudged_ticks") or 0)      # None: not applicable (engine)
-    ticks = int(r.get("ticks", 0)) - unjudged
-    executed = int(r.get("executed_ticks", 0))
+    ticks = int(r["ticks"]) - unjudged      # required (swarm/ops/summary.py): no default
+    executed = int(r["executed_ticks"])
     if ticks > 0 and executed < min_executed * ticks:
         waiting = int(r.get("waiting_ticks", 0))
         missed = int(r.get("missed_ticks", max(0, ticks - executed - waiting))) - unjudged
@@ -299,6 +299,11 @@ def failures(summary: Mapping[str, Any], *, tolerance_m: float = DEFAULT_TOLERAN
              min_executed: float = MIN_EXECUTED_FRAC) -> list[dict[str, Any]]:
     """Every failure of a run summary: ``[{"robot": id, "reason": line}, ...]``.
 
+    ``summary`` is the summary as its builder (the engine, the launcher) assembles it,
+    before :func:`swarm.ops.summary.normalize` types it: ``duration_s``, ``robots`` and
+    each robot's ``ticks`` and ``executed_ticks`` are required (a KeyError, never a
+    default that would judge a robot on no ticks).
+
     Robots in the summary's order (:func:`robot_failures`, a blocked goal from
     ``summary["blocked_goals"]`` said in its line), then the contacts
     (:func:`contact_failures` on ``summary["violations"]``). A summary whose referee
@@ -309,9 +314,9 @@ def failures(summary: Mapping[str, Any], *, tolerance_m: float = DEFAULT_TOLERAN
     on ``deaths``, ``restarts``, ``tolerate_restarts``).
     """
     out = []
-    duration = float(summary.get("duration_s", 0.0))
+    duration = float(summary["duration_s"])
     blocked = summary.get("blocked_goals") or {}
-    for rid, r in summary.get("robots", {}).items():
+    for rid, r in summary["robots"].items():    # required: no robots is no verdict
         for line in robot_failures(rid, r, duration_s=duration, tolerance_m=tolerance_m,
                                    min_executed=min_executed, blocked=blocked.get(str(rid))):
             out.append({"robot": int(rid) if str(rid).isdigit() else rid, "reason": line})
