@@ -31,6 +31,7 @@ if str(ROOT) not in sys.path:              # `python bench/x.py` from anywhere
     sys.path.insert(0, str(ROOT))
 
 from swarm.config.scenario import Scenario, parse_scenario  # noqa: E402
+from swarm.ops.summary import SummaryError, load_summary, to_data  # noqa: E402
 
 
 # --------------------------------------------------------------------------------------
@@ -570,10 +571,10 @@ def launch(scenario: str | Path, *, trigger: str = "event", duration: float | No
     if prober is not None:
         prober.stop()
     wall = time.time() - t0
-    try:
-        summary = json.loads(Path(out).read_text())
-    except (OSError, ValueError):
-        raise RuntimeError(f"swarm launch failed (code {proc.returncode}):\n"
+    try:    # typed and validated (swarm/ops/summary.py): a missing field is an error here
+        summary = to_data(load_summary(out, name="swarm launch --summary-json"))
+    except SummaryError as exc:
+        raise RuntimeError(f"swarm launch failed (code {proc.returncode}): {exc}\n"
                            f"{''.join(err)[-3000:]}") from None
     finally:
         Path(out).unlink(missing_ok=True)

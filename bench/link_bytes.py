@@ -51,6 +51,7 @@ from _common import (
 from swarm.net.transport import free_tcp_port
 from swarm.ops.launch import LaunchOptions
 from swarm.ops.launch import launch as launch_swarm
+from swarm.ops.summary import load_summary
 from swarm.ops.wire import FRAME_BYTES, SESSION_BYTES
 
 TOLERANCE = 0.05
@@ -164,27 +165,30 @@ def run_one(name: str, trigger: str) -> dict[str, Any]:
         time.sleep(0.5)
         for p in proxies.values():
             p.close()
+    run = load_summary(summary, name=f"the {name} {trigger} run")   # typed (summary.py)
     robots = {}
-    for rid, r in summary["robots"].items():
+    for rid, r in run.robots.items():
         px = proxies[int(rid)]
-        est = r["link_bytes_est"]
+        est, payload, msgs = r.link_bytes_est, r.total_bytes, r.total_msgs
+        if est is None or payload is None or msgs is None:
+            raise RuntimeError(f"robot {rid}: the launched summary has no wire counts "
+                               f"(wire accounting {run.wire_accounting})")
         robots[rid] = {
             "tcp_up": px.up, "tcp_down": px.down, "connections": px.connections,
-            "payload_bytes": r["total_bytes"], "msgs": r["total_msgs"],
-            "bytes": r["bytes"], "link_bytes_est": est,
+            "payload_bytes": payload, "msgs": msgs, "bytes": r.bytes,
+            "link_bytes_est": est,
             "est_error": (est - px.up) / px.up if px.up else None,
-            "overhead_per_msg": (px.up - r["total_bytes"] - SESSION_BYTES) / r["total_msgs"]
-            if r["total_msgs"] else None,
-            "state_msgs": r["state_msgs"], "cmd_msgs": r["cmd_msgs"],
-            "telemetry_msgs": r.get("telemetry_msgs", 0),
-            "rms_error_last10pct_m": r["rms_error_last10pct_m"],
-            "missed_ticks": r["missed_ticks"],
+            "overhead_per_msg": (px.up - payload - SESSION_BYTES) / msgs if msgs else None,
+            "state_msgs": r.state_msgs, "cmd_msgs": r.cmd_msgs,
+            "telemetry_msgs": r.telemetry_msgs,
+            "rms_error_last10pct_m": r.rms_error_last10pct_m,
+            "missed_ticks": r.missed_ticks,
         }
-    fails = [f.get("reason", str(f)) for f in summary.get("failures", [])]
+    fails = [f.reason for f in run.failures]
     return {"scenario": name, "trigger": trigger, "wall_s": time.time() - t0,
             "failures": fails, "passed": not fails, "load_before": load0,
-            "load_after": loadavg(), "collisions": summary["collisions"],
-            "deaths": summary["deaths"], "duration_s": summary["duration_s"],
+            "load_after": loadavg(), "collisions": run.collisions,
+            "deaths": run.deaths, "duration_s": run.duration_s,
             "frame_bytes": FRAME_BYTES, "session_bytes": SESSION_BYTES, "robots": robots}
 
 
