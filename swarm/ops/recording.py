@@ -1030,16 +1030,8 @@ def record(config: Any, ns: str, path: str | Path, *, duration: float | None = N
                              source="zenoh", start_time=time.time(), trigger=trigger,
                              seed=seed, scene=scenario_obj if scene else False) as writer:
             rec = _Recorder(writer, mono0)
-            try:
-                with session.declare_subscriber(key_expr, rec.on_sample):
-                    start = time.monotonic()
-                    if on_ready is not None:
-                        on_ready(key_expr)
-                    _wait(stop, None if duration is None else start + duration, rec.failed)
-            finally:
-                rec.stop()
+            elapsed = rec.listen(session, key_expr, stop, duration, on_ready)
             rec.finish(path)
-            elapsed = time.monotonic() - start
             derived = writer.derived
     return rec.summary(path, ns, elapsed, derived)
 
@@ -1096,6 +1088,21 @@ class _Recorder:
                     next_flush = time.monotonic() + FLUSH_S
         except BaseException as exc:  # reported by the main thread (finish)
             self.error = exc
+
+    def listen(self, session: Any, key_expr: str, stop: threading.Event,
+               duration: float | None, on_ready: Any) -> float:
+        """Subscribe to ``key_expr`` until ``duration`` (s from the subscription; None:
+        none), ``stop`` or a write error; then stop the writer thread. Returns the
+        seconds subscribed."""
+        try:
+            with session.declare_subscriber(key_expr, self.on_sample):
+                start = time.monotonic()
+                if on_ready is not None:
+                    on_ready(key_expr)
+                _wait(stop, None if duration is None else start + duration, self.failed)
+        finally:
+            self.stop()
+        return time.monotonic() - start
 
     def failed(self) -> bool:
         """Whether the writer thread stopped on an error."""
@@ -1213,19 +1220,11 @@ def replay(config: Any, path: str | Path, *, ns: str | None = None, speed: float
         with ExitStack() as pubs:
             player = _Player(session, pubs, lambda key: rewrite_ns(key, old_ns, new_ns),
                              speed, stop)
-            complete = all(player.play(t_rel, key, payload) for t_rel, key, payload in rec)
-            if rec.truncated_at is not None:
-                print(f"replay: warning: {path}: no footer (a recorder that was killed?): "
-                      f"played up to offset {rec.truncated_at}", file=sys.stderr, flush=True)
+            complete = player.play_all(rec, path)
             stop.wait(linger)   # let the last puts leave before the session closes
         elapsed = time.monotonic() - player.start
-    samples, nbytes = player.counts.total()
-    return {
-        "file": str(path), "ns": new_ns, "source_ns": old_ns, "speed": speed,
-        "samples": samples, "bytes": nbytes,
-        "late": player.late, "max_late_s": player.max_late, "duration_s": elapsed,
-        "complete": complete, "classes": player.counts.as_dict(),
-    }
+    return {"file": str(path), "ns": new_ns, "source_ns": old_ns,
+            **player.summary(elapsed, complete)}
 
 
 class _Player:
@@ -1248,6 +1247,22 @@ class _Player:
         self.max_late = 0.0
         self.start = time.monotonic()   # monotonic time of the first sample
         self.t_first: float | None = None
+
+    def play_all(self, rec: RecordingReader, path: str | Path) -> bool:
+        """Play every sample of ``rec``; False if ``stop`` came first. A recording cut
+        short (no footer) is played up to its last complete chunk, with a warning."""
+        complete = all(self.play(t_rel, key, payload) for t_rel, key, payload in rec)
+        if rec.truncated_at is not None:
+            print(f"replay: warning: {path}: no footer (a recorder that was killed?): "
+                  f"played up to offset {rec.truncated_at}", file=sys.stderr, flush=True)
+        return complete
+
+    def summary(self, elapsed: float, complete: bool) -> dict[str, Any]:
+        """The counts of :func:`replay`'s result."""
+        samples, nbytes = self.counts.total()
+        return {"speed": self.speed, "samples": samples, "bytes": nbytes,
+                "late": self.late, "max_late_s": self.max_late, "duration_s": elapsed,
+                "complete": complete, "classes": self.counts.as_dict()}
 
     def play(self, t_rel: float, key: str, payload: bytes) -> bool:
         """Wait for the sample's time, then put it; False if ``stop`` came first."""
