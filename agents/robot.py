@@ -59,7 +59,8 @@ from swarm.net.node import (
 from swarm.net.telemetry import TelemetryGate
 from swarm.ops.router import handle_stop_signals
 
-__all__ = ["LatencyStats", "Localization", "RobotCounts", "RobotLink", "RobotProcess", "main",
+__all__ = ["Following", "LatencyStats", "Localization", "Localizer", "RobotCounts",
+           "RobotLink", "RobotOutputs", "RobotProcess", "RobotStats", "main",
            "neighbour_state", "run"]
 
 REJOIN_M = 0.1      # m: a (re)started robot has joined once its link error is below this
@@ -190,15 +191,142 @@ class RobotLink:
         self.announce = self.announce_cmd = False
 
 
+class Localizer:
+    """The robot's position estimate (docs/MATH.md, Appendix A): predict every
+    tick with the held command (plus the current observer's estimate, docs/SAFETY.md
+    §2), update at each camera fix moved forward by its latency with that command.
+
+    Attributes
+    ----------
+    kf : PositionKalman or None
+        None until the first fix.
+    u_held : numpy.ndarray
+        The command in force (zero while held for the link).
+    localized_t : float or None
+        Tick of the first fix.
+    """
+
+    def __init__(self, robot_id: int, dt: float, q: float) -> None:
+        self.robot_id, self.dt, self.q = robot_id, dt, q
+        self.kf: PositionKalman | None = None
+        self.u_held = np.zeros(3)
+        self.localized_t: float | None = None
+
+    def step(self, t: float, inbox: Inbox, current: np.ndarray | None,
+             counts: RobotCounts) -> Localization:
+        """Predict with the held command, update with the camera's fixes (latency-corrected)."""
+        if self.kf is not None:     # ṗ = u + ĉ: the current estimate (docs/SAFETY.md §2)
+            self.kf.predict(self.u_held + current if current is not None else self.u_held,
+                            self.dt)
+        near: tuple = ()
+        frame_t = None
+        for fix in inbox.drain("camera", self.robot_id):
+            assert isinstance(fix, CameraFix)
+            counts.fixes += 1
+            # latency compensation: move the fix forward with our own command
+            z = np.array(fix.p) + self.u_held * max(0.0, t - fix.t)
+            if self.kf is None:
+                self.kf = PositionKalman(z, float(max(fix.std) ** 2 + 1e-6), self.q)
+            else:
+                self.kf.update(z, np.maximum(np.array(fix.std), 1e-4))
+            near = fix.near
+            frame_t = fix.t
+            if self.localized_t is None:
+                self.localized_t = t
+        if not near:
+            latest = inbox.get("camera", self.robot_id)
+            near = latest.near if isinstance(latest, CameraFix) else ()
+        return Localization(self.kf.x if self.kf is not None else None, near, frame_t)
+
+    @property
+    def uncertainty(self) -> float:
+        """The estimate's standard deviation, m (0 before the first fix)."""
+        return self.kf.uncertainty if self.kf is not None else 0.0
+
+
+class RobotOutputs:
+    """What the robot puts on the wire: its state and telemetry publishers, the driver
+    its commands go through (agents/drivers/link.py), one contiguous sequence per key
+    (so a receiver can tell a lost sample from a gap), the latest state served to late
+    joiners' queries, and the keep-alive of the last event's state.
+    """
+
+    def __init__(self, ns: str, robot_id: int, keepalive_s: float, driver: str,
+                 driver_timeout_s: float) -> None:
+        self.driver_spec, self.driver_timeout_s = driver, driver_timeout_s
+        self.state: zenoh.Publisher | None = None
+        self.telemetry: zenoh.Publisher | None = None
+        self.driver: PhysicsDriver | FramedDriver | None = None
+        self.state_seq, self.cmd_seq, self.tel_seq = SeqCounter(), SeqCounter(), SeqCounter()
+        self.served = LatestState(keys.state_key(ns, robot_id))
+        self.keep = KeepAlive(keepalive_s)   # the last event's state, and when to repeat it
+        self.last_event_t = -1.0
+
+    def declare(self, session: zenoh.Session, ns: str, robot_id: int,
+                enter: Any) -> None:
+        """The state, command (through the driver) and telemetry publishers."""
+        self.state = enter(session.declare_publisher(keys.state_key(ns, robot_id)))
+        pub_cmd = enter(session.declare_publisher(keys.cmd_key(ns, robot_id)))
+        self.driver = enter(make_driver(self.driver_spec, pub_cmd, self.driver_timeout_s))
+        self.telemetry = enter(session.declare_publisher(keys.telemetry_key(ns, robot_id)))
+
+
+class Following:
+    """Whom the robot follows when its parent's process is gone: its ancestors up to
+    (not including) the leader, parent first, their and the leader's liveliness, the
+    subscriptions to ancestors followed later, and the re-attachments made."""
+
+    def __init__(self, scenario: Scenario, robot_id: int) -> None:
+        self.leader_id = scenario.leader.id
+        self.ancestors = ancestors_of(scenario.graph, robot_id)
+        self.liveness = Liveness()
+        self.subs: ExitStack | None = None     # set by declare(): undeclared after the token
+        self.state_subs: set[int] = set()      # the robots whose states we subscribe to
+        self.reattachments: list[dict[str, Any]] = []
+
+    def isolated(self) -> bool:
+        """The leader's and every ancestor's tokens gone at once: our router lost the
+        rest of the swarm (a router-to-router link is down), not our parent."""
+        lost = self.liveness.lost
+        return self.leader_id in lost and all(a in lost for a in self.ancestors)
+
+
+class RobotStats:
+    """What the robot measures of itself for its ``SUMMARY``: message counts, the
+    latencies against the shared clock (a parent's state from its publish tick to our
+    reception; a camera frame's truth instant to our command), the obstacles that put
+    it in avoidance mode, and when it joined the formation (``rejoined_t``)."""
+
+    def __init__(self) -> None:
+        self.counts = RobotCounts()
+        self.state_latency = LatencyStats()
+        self.frame_latency = LatencyStats()
+        self.last_parent_t: float | None = None
+        self.triggering: set[str] = set()
+        self.rejoined_t: float | None = None
+
+    def parent_state(self, msg_t: float, clock: SimClock | None) -> None:
+        """A parent's state received (a keep-alive repeats its ``t``: not a latency)."""
+        if clock is not None and msg_t != self.last_parent_t:
+            self.state_latency.add(time.time() - clock.wall_of(msg_t))
+        self.last_parent_t = msg_t
+
+    def latency(self) -> dict[str, Any]:
+        return {"parent_state": self.state_latency.summary(),
+                "camera_frame_to_command": self.frame_latency.summary()}
+
+
 class RobotProcess(ProcessShell):
     """One robot's process: the controller with its inputs and outputs on Zenoh.
 
     Build it, then :meth:`run`; one method per concern: :meth:`declare` (every Zenoh
-    declaration, in the caller's ``ExitStack``), :meth:`localize`, :meth:`hold_for_link`
-    (the router link's state is a :class:`RobotLink`), :meth:`choose_parent`,
-    :meth:`neighbours`, :meth:`tick`, :meth:`publish_state`, :meth:`publish_command` (sent
-    through the robot's driver, agents/drivers/link.py), :meth:`publish_telemetry` and
-    :meth:`summary`. See :func:`main` for the parameters.
+    declaration, in the caller's ``ExitStack``), :meth:`localize` (a :class:`Localizer`),
+    :meth:`hold_for_link` (the router link's state is a :class:`RobotLink`),
+    :meth:`choose_parent` (whom to follow: a :class:`Following`), :meth:`neighbours`,
+    :meth:`tick`, :meth:`publish_state`, :meth:`publish_command` (sent through the
+    robot's driver, agents/drivers/link.py), :meth:`publish_telemetry` (the wire side is
+    a :class:`RobotOutputs`) and :meth:`summary` (its counts: a :class:`RobotStats`).
+    See :func:`main` for the parameters.
     """
 
     def __init__(self, scenario: Scenario, robot_id: int, *, ns: str = "default",
@@ -207,117 +335,66 @@ class RobotProcess(ProcessShell):
                  driver_timeout_s: float = DEFAULT_TIMEOUT_S) -> None:
         self.scenario = scenario
         self.robot_id = robot_id
-        self.driver_spec, self.driver_timeout_s = driver, driver_timeout_s
-        self.driver: PhysicsDriver | FramedDriver | None = None   # agents/drivers/link.py
         self.ns = ns
         self.loss = loss
         self.ctrl = scenario.controller(robot_id, trigger)
         self.spec = scenario.robot(robot_id)
         self.radius = {r.id: r.radius for r in scenario.robots}
+        self.robot_names = {f"robot{i}" for i in scenario.robot_ids}
         self.dt = scenario.tick
         self.inbox = Inbox(loss=loss, arena=scenario.tank)   # drops what the tank cannot hold
-        # One contiguous sequence per key, so a receiver can tell a lost sample from a gap.
-        self.state_seq, self.cmd_seq, self.tel_seq = SeqCounter(), SeqCounter(), SeqCounter()
-        self.counts = RobotCounts()
-        self.served = LatestState(keys.state_key(ns, robot_id))   # for late joiners' queries
-        self.triggering: set[str] = set()
-        self.robot_names = {f"robot{i}" for i in scenario.robot_ids}
-        # Latencies, measured against the shared clock: a parent's state from its publish
-        # tick to our reception, and a camera frame (truth instant) to our command.
-        self.state_latency = LatencyStats()
-        self.frame_latency = LatencyStats()
-        self.last_parent_t: float | None = None
-        # Ancestors up to (not including) the leader, parent first: whom to follow if
-        # the parent's process is gone (its liveliness token disappears).
-        self.leader_id = scenario.leader.id
-        self.ancestors = ancestors_of(scenario.graph, robot_id)
-        self.liveness = Liveness()
-        self.reattachments: list[dict[str, Any]] = []
+        self.loc = Localizer(robot_id, self.dt, scenario.localization.q)
+        self.out = RobotOutputs(ns, robot_id, keepalive_s, driver, driver_timeout_s)
+        self.follow = Following(scenario, robot_id)
+        self.stats = RobotStats()
+        self.tel_gate = TelemetryGate()      # on a mode change, else a 5 s heartbeat
+        # The router link: hold while cut, re-fetch and re-announce once back.
+        self.link = RobotLink()
         # Set by declare() / run():
         self.session: zenoh.Session | None = None
-        self.follow_subs: ExitStack | None = None
-        self.state_subs: set[int] = set()
-        self.pub_state: zenoh.Publisher | None = None
-        self.pub_cmd: zenoh.Publisher | None = None
-        self.pub_tel: zenoh.Publisher | None = None
         self.clock: SimClock | None = None
         self.sched: TickSchedule | None = None
         self.first_tick = 0
-        # Loop state:
-        self.kf: PositionKalman | None = None
-        self.u_prev = np.zeros(3)
-        self.tel_gate = TelemetryGate()      # on a mode change, else a 5 s heartbeat
-        self.keep = KeepAlive(keepalive_s)   # the last event's state, and when to repeat it
-        self.last_event_t = -1.0
-        self.rejoined_t: float | None = None
-        self.localized_t: float | None = None   # tick of the first camera fix
-        # The router link: hold while cut, re-fetch and re-announce once back.
-        self.link = RobotLink()
 
     # -- Zenoh --------------------------------------------------------------------------
     def _on_parent_state(self, msg: Any) -> None:
-        if self.clock is not None and msg.t != self.last_parent_t:   # not a keep-alive
-            self.state_latency.add(time.time() - self.clock.wall_of(msg.t))
-        self.last_parent_t = msg.t
+        self.stats.parent_state(msg.t, self.clock)
 
     def declare(self, session: zenoh.Session, stack: ExitStack) -> None:
         """Declare every subscriber, publisher, queryable and token into ``stack``."""
-        ns, rid, inbox, ctrl = self.ns, self.robot_id, self.inbox, self.ctrl
+        ns, rid, inbox, ctrl, follow = self.ns, self.robot_id, self.inbox, self.ctrl, self.follow
         live = session.liveliness()
         self.session = session
         enter = stack.enter_context
         enter(session.declare_subscriber(
             keys.state_key(ns, ctrl.parent_id),
             inbox.handler("state", on_message=self._on_parent_state)))
-        self.state_subs.add(ctrl.parent_id)
-        for a in self.ancestors:
+        follow.state_subs.add(ctrl.parent_id)
+        for a in follow.ancestors:
             enter(live.declare_subscriber(keys.alive_key(ns, "robot", a),
-                                          self.liveness.callback, history=True))
+                                          follow.liveness.callback, history=True))
         # The leader's token too: when it goes together with the parent's, it is our own
         # link to the router that is down (every remote token vanishes), not the parent.
-        enter(live.declare_subscriber(keys.alive_key(ns, "leader", self.leader_id),
-                                      self.liveness.callback, history=True))
+        enter(live.declare_subscriber(keys.alive_key(ns, "leader", follow.leader_id),
+                                      follow.liveness.callback, history=True))
         for c in ctrl.children:
             enter(session.declare_subscriber(keys.state_key(ns, c), inbox.handler("state")))
         # The leader's and physics' tokens coming back: a repaired cut (RobotLink).
-        self.link.declare(live, ns, self.leader_id, stack)
+        self.link.declare(live, ns, follow.leader_id, stack)
         enter(session.declare_subscriber(keys.camera_key(ns, rid),
                                          inbox.handler("camera", queue=16)))
-        self.pub_state = enter(session.declare_publisher(keys.state_key(ns, rid)))
-        self.pub_cmd = enter(session.declare_publisher(keys.cmd_key(ns, rid)))
-        self.driver = enter(make_driver(self.driver_spec, self.pub_cmd, self.driver_timeout_s))
-        self.pub_tel = enter(session.declare_publisher(keys.telemetry_key(ns, rid)))
+        self.out.declare(session, ns, rid, enter)
         # The subscriptions to ancestors followed later, undeclared after the token.
-        self.follow_subs = enter(ExitStack())
-        enter(session.declare_queryable(keys.state_key(ns, rid), self.served.answer))
+        follow.subs = enter(ExitStack())
+        enter(session.declare_queryable(keys.state_key(ns, rid), self.out.served.answer))
         enter(live.declare_token(keys.alive_key(ns, "robot", rid)))
 
     # -- the concerns of one tick -------------------------------------------------------
     def localize(self, t: float) -> Localization:
-        """Predict with the held command, update with the camera's fixes (latency-corrected)."""
-        if self.kf is not None:     # ṗ = u + ĉ: the current estimate (docs/SAFETY.md §2)
-            obs = self.ctrl.observer
-            self.kf.predict(self.u_prev + obs.c if obs is not None else self.u_prev, self.dt)
-        near: tuple = ()
-        frame_t = None
-        for fix in self.inbox.drain("camera", self.robot_id):
-            assert isinstance(fix, CameraFix)
-            self.counts.fixes += 1
-            # latency compensation: move the fix forward with our own command
-            z = np.array(fix.p) + self.u_prev * max(0.0, t - fix.t)
-            if self.kf is None:
-                self.kf = PositionKalman(z, float(max(fix.std) ** 2 + 1e-6),
-                                         self.scenario.localization.q)
-            else:
-                self.kf.update(z, np.maximum(np.array(fix.std), 1e-4))
-            near = fix.near
-            frame_t = fix.t
-            if self.localized_t is None:
-                self.localized_t = t
-        if not near:
-            latest = self.inbox.get("camera", self.robot_id)
-            near = latest.near if isinstance(latest, CameraFix) else ()
-        return Localization(self.kf.x if self.kf is not None else None, near, frame_t)
+        """The position estimate this tick and the robots seen near (:class:`Localizer`)."""
+        obs = self.ctrl.observer
+        return self.loc.step(t, self.inbox, obs.c if obs is not None else None,
+                             self.stats.counts)
 
     def hold_for_link(self, t: float) -> bool:
         """The router link this tick (swarm/net/link.py): True = cut, hold (no control).
@@ -327,10 +404,9 @@ class RobotProcess(ProcessShell):
         rejoin: forget the neighbours' states, fetch the latest from their queryables
         (never act on a pre-cut state), re-announce state and command.
         """
-        ctrl, lost, session, link = self.ctrl, self.liveness.lost, self.session, self.link
+        ctrl, session, link = self.ctrl, self.session, self.link
         assert session is not None
-        isolated = self.leader_id in lost and all(a in lost for a in self.ancestors)
-        if link.update(session, t, isolated=isolated) == "rejoined":
+        if link.update(session, t, isolated=self.follow.isolated()) == "rejoined":
             for source in (ctrl.parent_id, *ctrl.children):
                 self.inbox.forget("state", source)     # pre-cut: never acted on again
                 fetch_latest(session, keys.state_key(self.ns, source), self.inbox)
@@ -350,9 +426,9 @@ class RobotProcess(ProcessShell):
 
     def choose_parent(self, t: float) -> None:
         """A lost parent: follow the nearest live ancestor through the composed link."""
-        ctrl, lost = self.ctrl, self.liveness.lost
+        ctrl, follow, lost = self.ctrl, self.follow, self.follow.liveness.lost
         target = choose_target(
-            self.ancestors, self.leader_id, lost, ctrl.parent_id,
+            follow.ancestors, follow.leader_id, lost, ctrl.parent_id,
             nominal_has_state=self.inbox.get("state", ctrl.nominal_parent_id) is not None)
         if target == ctrl.parent_id:
             return
@@ -360,24 +436,24 @@ class RobotProcess(ProcessShell):
         if gone in lost:
             self.inbox.forget("state", gone)   # its next state is the restarted one
         self._follow(target)
-        self.reattachments.append({"t": t, "follow": target, "wall": time.time(),
-                                   "parent_lost_wall": lost.get(gone)})
+        follow.reattachments.append({"t": t, "follow": target, "wall": time.time(),
+                                     "parent_lost_wall": lost.get(gone)})
 
     def _follow(self, target: int) -> None:
         """Follow ``target`` (the nominal parent, or an ancestor through the composed link)."""
-        ctrl = self.ctrl
+        ctrl, follow = self.ctrl, self.follow
         if target == ctrl.nominal_parent_id:
             ctrl.restore()
             return
-        if target not in self.state_subs:
-            assert self.session is not None and self.follow_subs is not None
+        if target not in follow.state_subs:
+            assert self.session is not None and follow.subs is not None
             key = keys.state_key(self.ns, target)
-            self.follow_subs.enter_context(
+            follow.subs.enter_context(
                 self.session.declare_subscriber(key, self.inbox.handler("state")))
-            self.state_subs.add(target)
+            follow.state_subs.add(target)
             fetch_latest(self.session, key, self.inbox)
         ctrl.reattach(target, [self.scenario.link_of(a)
-                               for a in skipped(self.ancestors, target)])
+                               for a in skipped(follow.ancestors, target)])
 
     def neighbours(self, near: tuple) -> tuple[NeighbourState | None,
                                                dict[int, NeighbourState],
@@ -399,27 +475,27 @@ class RobotProcess(ProcessShell):
         """One control tick: localize, choose whom to follow, step the controller, publish."""
         loc = self.localize(t)
         if self.hold_for_link(t):
-            self.u_prev = np.zeros(3)                  # held; physics' watchdog agrees
-            if self.driver is not None:
-                self.driver.hold()                     # a hardware robot stops too
+            self.loc.u_held = np.zeros(3)              # held; physics' watchdog agrees
+            if self.out.driver is not None:
+                self.out.driver.hold()                 # a hardware robot stops too
             return
         self.choose_parent(t)
         parent, children, near = self.neighbours(loc.near)
-        p_hat = loc.p_hat
+        p_hat, stats = loc.p_hat, self.stats
         if p_hat is None or parent is None:
-            self.counts.waiting_ticks += 1      # not localized, or no parent state yet
+            stats.counts.waiting_ticks += 1     # not localized, or no parent state yet
         if p_hat is None:       # not localized: hold still (never steer blind)
             d = self.ctrl.step(t, np.array(self.spec.initial), None, children, near)
         else:
             d = self.ctrl.step(t, p_hat, parent, children, near)
-        if self.rejoined_t is None and not d.waiting and p_hat is not None and (
+        if stats.rejoined_t is None and not d.waiting and p_hat is not None and (
                 float(np.linalg.norm(d.delta_e)) < REJOIN_M):
-            self.rejoined_t = t
+            stats.rejoined_t = t
         if d.avoidance and d.repulsion is not None:
-            self.triggering.update(s for s in d.repulsion.sources if s not in self.robot_names)
+            stats.triggering.update(s for s in d.repulsion.sources if s not in self.robot_names)
         self.publish_state(t, d, p_hat)
         self.publish_command(t, d, loc.frame_t)
-        self.u_prev = np.array(d.u)
+        self.loc.u_held = np.array(d.u)
         if (p_hat is not None and parent is not None
                 and self.tel_gate.due(t, int(d.avoidance), self.ctrl.counters.infeasible)):
             self.publish_telemetry(t, d, p_hat, parent)
@@ -427,60 +503,62 @@ class RobotProcess(ProcessShell):
     # -- output -------------------------------------------------------------------------
     def publish_state(self, t: float, d: Decision, p_hat: np.ndarray | None) -> None:
         """The state at an event (every tick in avoidance mode), else maybe a keep-alive."""
-        assert self.pub_state is not None
+        out, counts = self.out, self.stats.counts
+        assert out.state is not None
         if d.publish and p_hat is not None:
             fields = (t, d.p_broadcast(p_hat), tuple(d.u_broadcast), d.A, d.B,
                       int(d.avoidance), self.ctrl.counters.events, d.plan or None)
-            payload = RobotState(self.robot_id, self.state_seq(), *fields).encode()
-            self.pub_state.put(payload)
-            self.served.set(payload)
-            self.keep.event(t, fields)
-            self.counts.state_msgs += 1
-            self.last_event_t = t
-        elif self.keep.due(t):
+            payload = RobotState(self.robot_id, out.state_seq(), *fields).encode()
+            out.state.put(payload)
+            out.served.set(payload)
+            out.keep.event(t, fields)
+            counts.state_msgs += 1
+            out.last_event_t = t
+        elif out.keep.due(t):
             # keep-alive: the same state again (same t, p, u), a new sequence number
-            self.pub_state.put(
-                RobotState(self.robot_id, self.state_seq(), *self.keep.fields).encode())
-            self.counts.state_msgs += 1
-            self.counts.keepalive_msgs += 1
-            self.keep.resent(t)
-        if self.link.announce and self.keep.fields is not None and not d.publish:
+            out.state.put(
+                RobotState(self.robot_id, out.state_seq(), *out.keep.fields).encode())
+            counts.state_msgs += 1
+            counts.keepalive_msgs += 1
+            out.keep.resent(t)
+        if self.link.announce and out.keep.fields is not None and not d.publish:
             # back from a cut: children and physics missed what we sent meanwhile
-            self.pub_state.put(
-                RobotState(self.robot_id, self.state_seq(), *self.keep.fields).encode())
-            self.counts.state_msgs += 1
-            self.counts.rejoin_msgs += 1
+            out.state.put(
+                RobotState(self.robot_id, out.state_seq(), *out.keep.fields).encode())
+            counts.state_msgs += 1
+            counts.rejoin_msgs += 1
 
     def publish_command(self, t: float, d: Decision, frame_t: float | None) -> None:
         """The actuation command, only when the control changed (or to re-announce it)."""
         if not (d.command_changed or self.link.command_owed()):
             return
         self.link.command_sent()
-        assert self.driver is not None and self.clock is not None
-        self.driver.send(Command(self.robot_id, self.cmd_seq(), t, tuple(d.u),
-                                 d.cmd_plan or None))
-        self.counts.cmd_msgs += 1
+        driver = self.out.driver
+        assert driver is not None and self.clock is not None
+        driver.send(Command(self.robot_id, self.out.cmd_seq(), t, tuple(d.u),
+                            d.cmd_plan or None))
+        self.stats.counts.cmd_msgs += 1
         if frame_t is not None:
-            self.frame_latency.add(time.time() - self.clock.wall_of(frame_t))
+            self.stats.frame_latency.add(time.time() - self.clock.wall_of(frame_t))
 
     def publish_telemetry(self, t: float, d: Decision, p_hat: np.ndarray,
                           parent: NeighbourState) -> None:
         """The low-rate diagnostics (:class:`~swarm.net.messages.Telemetry`)."""
-        assert self.pub_tel is not None and self.sched is not None
+        out, counts = self.out, self.stats.counts
+        assert out.telemetry is not None and self.sched is not None
         ctrl, c = self.ctrl, self.ctrl.counters
-        self.pub_tel.put(Telemetry(
-            id=self.robot_id, seq=self.tel_seq(), t=t, mode=int(d.avoidance),
+        out.telemetry.put(Telemetry(
+            id=self.robot_id, seq=out.tel_seq(), t=t, mode=int(d.avoidance),
             ticks=c.ticks, events=c.events, avoidance_ticks=c.avoidance_ticks,
-            updates=ctrl.updates, state_msgs=self.counts.state_msgs,
-            cmd_msgs=self.counts.cmd_msgs, err=float(np.linalg.norm(d.delta_e)),
+            updates=ctrl.updates, state_msgs=counts.state_msgs,
+            cmd_msgs=counts.cmd_msgs, err=float(np.linalg.norm(d.delta_e)),
             link=ctrl.link_display(p_hat, parent, t),
             link_d=(ctrl.adapt.alpha_d, ctrl.adapt.beta_d, ctrl.link.d),
-            p_hat=tuple(p_hat), p_des=tuple(d.p_des),
-            kf_std=self.kf.uncertainty if self.kf is not None else 0.0,
+            p_hat=tuple(p_hat), p_des=tuple(d.p_des), kf_std=self.loc.uncertainty,
             dropped=self.inbox.drops.as_dict(), missed_ticks=self.sched.missed,
-            last_event_t=self.last_event_t, safety_interventions=c.interventions,
+            last_event_t=out.last_event_t, safety_interventions=c.interventions,
             safety_infeasible=c.infeasible).encode())
-        self.counts.telemetry_msgs += 1
+        counts.telemetry_msgs += 1
 
     # -- the process --------------------------------------------------------------------
     def schedule(self, session: zenoh.Session, clock: SimClock) -> TickSchedule:
@@ -495,29 +573,28 @@ class RobotProcess(ProcessShell):
 
     def summary(self, end_t: float) -> dict[str, Any]:
         """The robot's summary (the ``SUMMARY`` line's fields)."""
-        c, ctrl = self.ctrl.counters, self.ctrl
+        c, ctrl, stats, out = self.ctrl.counters, self.ctrl, self.stats, self.out
         return {
             "ticks": c.ticks, "scheduled_ticks": int(round(end_t * self.scenario.tick_hz)),
             "missed_ticks": self.missed_ticks,
-            "executed_ticks": c.ticks - self.counts.waiting_ticks,
-            "localized_t": self.localized_t,
+            "executed_ticks": c.ticks - stats.counts.waiting_ticks,
+            "localized_t": self.loc.localized_t,
             "events": c.events, "avoidance_ticks": c.avoidance_ticks, "updates": ctrl.updates,
-            **asdict(self.counts), "dropped": self.inbox.drops.as_dict(),
+            **asdict(stats.counts), "dropped": self.inbox.drops.as_dict(),
             # catch-up replies to late joiners: on the link, unseen by the wire monitor
-            "query_replies": self.served.replies, "query_reply_bytes": self.served.reply_bytes,
+            "query_replies": out.served.replies, "query_reply_bytes": out.served.reply_bytes,
             "seq_resyncs": self.inbox.resync_counts(),
             "injected_loss": self.loss.dropped if self.loss is not None else 0,
-            "obstacles_triggering_avoidance": sorted(self.triggering),
+            "obstacles_triggering_avoidance": sorted(stats.triggering),
             "safety_interventions": c.interventions, "safety_infeasible": c.infeasible,
             "link_deflection_rad": [wrap(a) for a in ctrl.adapt.deflection],
-            "reattachments": self.reattachments,
+            "reattachments": self.follow.reattachments,
             "started_t": self.first_tick * self.dt,
-            "rejoined_t": self.rejoined_t,
+            "rejoined_t": stats.rejoined_t,
             "router_cuts": self.link.router.cuts,
             "held_ticks": self.link.router.held_ticks,
-            "driver": self.driver.summary() if self.driver is not None else None,
-            "latency": {"parent_state": self.state_latency.summary(),
-                        "camera_frame_to_command": self.frame_latency.summary()},
+            "driver": out.driver.summary() if out.driver is not None else None,
+            "latency": stats.latency(),
         }
 
 
