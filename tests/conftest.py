@@ -43,6 +43,7 @@ import pytest
 
 from swarm.net.node import parse_summary_line
 from swarm.net.transport import free_tcp_port, wait_for_router
+from swarm.ops.lifeline import end_child
 
 PROCESS_TIMEOUT = 20.0  # s, default bound of every wait on a child process
 
@@ -88,6 +89,24 @@ def wait_matching(entity: Any, timeout: float = PROCESS_TIMEOUT, *,
 
 class ManagedProcess:
     """A child process whose output lines are collected by two reader threads.
+
+    Not the run's :class:`swarm.ops.supervisor.Supervisor`, on purpose: a test needs
+    what a run does not, and the supervisor does what a test must not.
+
+    * Two streams, kept apart and read as they come: a test waits for a line on stdout
+      or on stderr (:meth:`wait_line`, woken by the reader threads), reads the
+      ``SUMMARY`` line from stdout only and shows both in its failure message. The
+      supervisor writes a child's stdout and stderr into one log file and polls it.
+    * Any command line with any environment: ``procs.start(argv, env)`` runs a helper
+      script (tests/netobserver.py) or a compose service's command line, with the
+      environment given, not only ``python -m swarm`` processes of a
+      :class:`~swarm.ops.runplan.RunPlan` over the supervisor's own environment.
+    * No run semantics: a test's process is neither restarted nor judged (deaths,
+      readiness, the lifeline that a supervised child watches); the test decides.
+
+    What the two share is the stop: :meth:`stop` is
+    :func:`swarm.ops.lifeline.end_child`, the one SIGTERM-then-SIGKILL by PID of the
+    supervisor and the helpers that start processes of their own.
 
     Attributes
     ----------
@@ -170,14 +189,9 @@ class ManagedProcess:
             self.popen.send_signal(sig)
 
     def stop(self, timeout: float = 5.0) -> int | None:
-        """SIGTERM, then SIGKILL after ``timeout`` s; return the exit status."""
-        if self.popen.poll() is None:
-            self.popen.terminate()
-            try:
-                self.popen.wait(timeout=timeout)
-            except subprocess.TimeoutExpired:
-                self.popen.kill()
-                self.popen.wait(timeout=timeout)
+        """SIGTERM, then SIGKILL after ``timeout`` s (:func:`swarm.ops.lifeline.end_child`,
+        by PID); return the exit status."""
+        end_child(self.popen, timeout)
         for t in self._threads:
             t.join(timeout=1.0)
         return self.popen.returncode
