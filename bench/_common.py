@@ -20,6 +20,7 @@ import tempfile
 import threading
 import time
 from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -31,7 +32,7 @@ if str(ROOT) not in sys.path:              # `python bench/x.py` from anywhere
     sys.path.insert(0, str(ROOT))
 
 from swarm.config.scenario import Scenario, parse_scenario  # noqa: E402
-from swarm.ops.summary import SummaryError, load_summary, to_data  # noqa: E402
+from swarm.ops.summary import RunSummary, SummaryError, load_summary  # noqa: E402
 
 
 # --------------------------------------------------------------------------------------
@@ -503,18 +504,45 @@ def world_rates(rows: list[list[float]], epoch: float, speed: float, t_from: flo
     return out
 
 
+@dataclass
+class Launched:
+    """One ``swarm launch`` as a benchmark sees it: the run's typed summary and what the
+    benchmark measured around it.
+
+    Attributes
+    ----------
+    summary : RunSummary
+        ``--summary-json``, read with :func:`swarm.ops.summary.load_summary`.
+    logdir : str
+        The run's log directory (its children's logs and ``SUMMARY`` lines).
+    robot_logs : dict
+        Each robot's own ``SUMMARY`` line, by robot id (latencies, fixes, start time).
+    samples : dict
+        Every child's ``[wall time, CPU s, RSS MiB, PSS MiB]`` rows read from /proc.
+    bench : dict
+        ``argv``, ``exit_code``, ``wall_s``, ``git``, ``loadavg_before``/``_after``.
+    probe : dict, optional
+        With ``probe``: the :class:`Probe`'s ``truth`` and ``camera`` rows, ``error``.
+    """
+
+    summary: RunSummary
+    logdir: str
+    robot_logs: dict[str, dict[str, Any]]
+    samples: dict[str, list[list[float]]]
+    bench: dict[str, Any]
+    probe: dict[str, Any] | None = None
+
+
 def launch(scenario: str | Path, *, trigger: str = "event", duration: float | None = None,
            camera_noise: bool = True, speed: float = 1.0, seed: int = 0,
            timeout: float | None = None, sample_s: float = 0.5,
-           probe: bool = False, extra: Sequence[str] = ()) -> dict[str, Any]:
-    """``swarm launch SCENARIO --headless --summary-json F``; the summary plus the robots'
-    own SUMMARY lines (``"robot_logs"``), the load around the run and, under
-    ``"samples"``, every child's ``[wall time, CPU s, RSS MiB, PSS MiB]`` read from /proc
-    every
-    ``sample_s`` (the children's PIDs come from the launcher's ``started NAME (pid N)``
-    lines), so that start-up (imports) and the run itself can be told apart. With
-    ``probe``, a :class:`Probe` listens to the truth and the camera fixes (``"probe"``:
-    its rows)."""
+           probe: bool = False, extra: Sequence[str] = ()) -> Launched:
+    """``swarm launch SCENARIO --headless --summary-json F``: its summary (typed), the
+    robots' own SUMMARY lines, the load around the run and every child's ``[wall time,
+    CPU s, RSS MiB, PSS MiB]`` read from /proc every ``sample_s`` (the children's PIDs
+    come from the launcher's ``started NAME (pid N)`` lines), so that start-up (imports)
+    and the run itself can be told apart (:class:`Launched`). With ``probe``, a
+    :class:`Probe` listens to the truth and the camera fixes."""
     fd, out = tempfile.mkstemp(prefix="bench-launch-", suffix=".json")
     os.close(fd)
     argv = [sys.executable, "-m", "swarm", "launch", str(scenario), "--headless",
@@ -572,21 +600,21 @@ def launch(scenario: str | Path, *, trigger: str = "event", duration: float | No
         prober.stop()
     wall = time.time() - t0
     try:    # typed and validated (swarm/ops/summary.py): a missing field is an error here
-        summary = to_data(load_summary(out, name="swarm launch --summary-json"))
+        summary = load_summary(out, name="swarm launch --summary-json")
     except SummaryError as exc:
         raise RuntimeError(f"swarm launch failed (code {proc.returncode}): {exc}\n"
                            f"{''.join(err)[-3000:]}") from None
     finally:
         Path(out).unlink(missing_ok=True)
-    summary["robot_logs"] = robot_summaries(summary["logdir"])
-    summary["samples"] = samples
-    if prober is not None:
-        summary["probe"] = {"truth": prober.truth, "camera": prober.camera,
-                            "error": prober.error}
-    summary["bench"] = {"argv": argv[1:], "exit_code": proc.returncode, "wall_s": wall,
-                        "git": _git("rev-parse", "--short", "HEAD"),
-                        "loadavg_before": load0, "loadavg_after": loadavg()}
-    return summary
+    if summary.logdir is None:
+        raise RuntimeError("swarm launch wrote a summary without its logdir")
+    return Launched(
+        summary, summary.logdir, robot_summaries(summary.logdir), samples,
+        bench={"argv": argv[1:], "exit_code": proc.returncode, "wall_s": wall,
+               "git": _git("rev-parse", "--short", "HEAD"),
+               "loadavg_before": load0, "loadavg_after": loadavg()},
+        probe=({"truth": prober.truth, "camera": prober.camera, "error": prober.error}
+               if prober is not None else None))
 
 
 def steady_usage(samples: dict[str, list[list[float]]], t_from: float, t_to: float

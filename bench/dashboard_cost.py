@@ -49,6 +49,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+import msgspec
 from _common import RESULTS, ROOT, _proc_sample, finish, launch, loadavg, machine_info, md_table
 
 from dashboards.model import DashboardModel
@@ -199,29 +200,29 @@ def launched(n: int, duration: float, with_dashboard: bool) -> dict[str, Any]:
     if with_dashboard:
         watcher.start()
     try:
-        summary = launch(path, duration=duration, extra=["--listen", endpoint, "--ns", ns],
-                         timeout=duration * 4 + 120)
+        run = launch(path, duration=duration, extra=["--listen", endpoint, "--ns", ns],
+                     timeout=duration * 4 + 120)
     finally:
         stop.set()
         if with_dashboard:
             watcher.join(20)
             _tmux(sock, "kill-server")
         Path(path).unlink(missing_ok=True)
-    robots = summary.get("robots", {})
-    missed = {rid: int(r.get("missed_ticks", 0)) for rid, r in robots.items()}
-    ticks = {rid: int(r.get("ticks", 0)) for rid, r in robots.items()}
+    summary = run.summary
+    missed = {rid: r.missed_ticks for rid, r in summary.robots.items()}
+    ticks = {rid: r.ticks for rid, r in summary.robots.items()}
     out: dict[str, Any] = {
         "robots": n, "dashboard": with_dashboard, "duration_s": duration,
-        "wall_s": summary.get("wall_s"), "missed_ticks_total": sum(missed.values()),
+        "wall_s": summary.wall_s, "missed_ticks_total": sum(missed.values()),
         "missed_ticks_max": max(missed.values(), default=0),
         "ticks_total": sum(ticks.values()),
         "missed_share": sum(missed.values()) / max(1, sum(ticks.values()) + sum(missed.values())),
-        "missed_ticks": missed, "failures": summary.get("failures"),
-        "loadavg_before": summary["bench"]["loadavg_before"],
-        "loadavg_after": summary["bench"]["loadavg_after"],
-        "argv": summary["bench"]["argv"],
+        "missed_ticks": missed, "failures": msgspec.to_builtins(summary.failures),
+        "loadavg_before": run.bench["loadavg_before"],
+        "loadavg_after": run.bench["loadavg_after"],
+        "argv": run.bench["argv"],
     }
-    barrier = summary.get("barrier") or {}
+    barrier = summary.barrier or {}
     out["startup_wait_s"] = barrier.get("wait_s")     # until every worker was ready
     out["late_robots"] = barrier.get("late")
     rows = dash["samples"]

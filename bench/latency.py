@@ -47,25 +47,26 @@ DEFAULT = ["paper_pool:continuous", "paper_pool:event", "paper_sim:continuous",
 
 
 def one(scenario: str, trigger: str, seed: int, duration: float | None) -> dict[str, Any]:
-    s = launch(scenario, trigger=trigger, seed=seed, duration=duration, timeout=600)
+    run = launch(scenario, trigger=trigger, seed=seed, duration=duration, timeout=600)
+    s = run.summary
     robots = {}
-    for rid, r in s["robots"].items():
-        own = s["robot_logs"].get(rid, {})
-        robots[rid] = {"latency": own.get("latency", {}), "missed_ticks": r["missed_ticks"],
-                       "executed_ticks": r["executed_ticks"], "state_msgs": r["state_msgs"],
-                       "cmd_msgs": r["cmd_msgs"], "fixes": own.get("fixes")}
-    epoch = all_summaries(s["logdir"]).get("physics", {}).get("epoch")
+    for rid, r in s.robots.items():
+        own = run.robot_logs.get(rid, {})
+        robots[rid] = {"latency": own.get("latency", {}), "missed_ticks": r.missed_ticks,
+                       "executed_ticks": r.executed_ticks, "state_msgs": r.state_msgs,
+                       "cmd_msgs": r.cmd_msgs, "fixes": own.get("fixes")}
+    epoch = all_summaries(run.logdir).get("physics", {}).get("epoch")
     # steady state: from 2 s after the swarm's t = 0 to 1 s before its end (imports and
     # session set-up excluded), from the script's own /proc samples
-    steady = (steady_usage(s["samples"], epoch + 2.0, epoch + s["duration_s"] - 1.0)
+    steady = (steady_usage(run.samples, epoch + 2.0, epoch + s.duration_s - 1.0)
               if epoch else {})
     return {"scenario": scenario, "trigger": trigger, "seed": seed,
-            "duration_s": s["duration_s"], "tick_hz": s["tick_hz"], "wall_s": s["wall_s"],
-            "robots": robots, "processes": s["processes"], "steady": steady,
-            "wire": s["wire"],
-            "collisions": s["collisions"], "deaths": s["deaths"],
-            "loadavg_before": s["bench"]["loadavg_before"],
-            "loadavg_after": s["bench"]["loadavg_after"], "logdir": s["logdir"]}
+            "duration_s": s.duration_s, "tick_hz": s.tick_hz, "wall_s": s.wall_s,
+            "robots": robots, "processes": s.processes, "steady": steady,
+            "wire": s.wire,
+            "collisions": s.collisions, "deaths": s.deaths,
+            "loadavg_before": run.bench["loadavg_before"],
+            "loadavg_after": run.bench["loadavg_after"], "logdir": run.logdir}
 
 
 def lat(d: dict[str, Any]) -> list[str]:

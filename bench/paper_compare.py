@@ -38,6 +38,8 @@ from _common import (
     write_results,
 )
 
+from swarm.ops.summary import load_summary
+
 PAPER = {"paper_sim": {"1": 0.981, "2": 0.980, "3": 0.978},
          "paper_pool": {"1": 0.872, "2": 0.841}}
 
@@ -50,26 +52,27 @@ def in_process(name: str, noise: bool, seed: int) -> dict[str, Any]:
     from simulator.engine import Engine
 
     sc = build(raw_scenario(name))
-    s = Engine(sc, "event", seed=seed, noise=noise).run().summary
-    return {"robots": {rid: {"reduction": r["reduction"], "updates": r["updates"],
-                             "ticks": r["ticks"], "err_last10_m": r["rms_error_last10pct_m"]}
-                       for rid, r in s["robots"].items()},
-            "collisions": s["collisions"], "wall_s": s["wall_s"]}
+    s = load_summary(Engine(sc, "event", seed=seed, noise=noise).run().summary)
+    return {"robots": {rid: {"reduction": r.reduction, "updates": r.updates,
+                             "ticks": r.ticks, "err_last10_m": r.rms_error_last10pct_m}
+                       for rid, r in s.robots.items()},
+            "collisions": s.collisions, "wall_s": s.wall_s}
 
 
 def launched(name: str, camera_noise: bool, seed: int) -> dict[str, Any]:
-    s = launch(name, trigger="event", camera_noise=camera_noise, seed=seed, timeout=600)
-    return {"robots": {rid: {"reduction": r["reduction"],
-                             "update_reduction": r["update_reduction"],
-                             "state_msgs": r["state_msgs"], "cmd_msgs": r["cmd_msgs"],
-                             "own_state_msgs": r["own_state_msgs"],
-                             "own_cmd_msgs": r["own_cmd_msgs"], "ticks": r["ticks"],
-                             "missed_ticks": r["missed_ticks"],
-                             "err_last10_m": r["rms_error_last10pct_m"]}
-                       for rid, r in s["robots"].items()},
-            "collisions": s["collisions"], "deaths": s["deaths"], "wall_s": s["wall_s"],
-            "exit_code": s["bench"]["exit_code"], "loadavg_before": s["bench"]["loadavg_before"],
-            "loadavg_after": s["bench"]["loadavg_after"], "logdir": s["logdir"]}
+    run = launch(name, trigger="event", camera_noise=camera_noise, seed=seed, timeout=600)
+    s = run.summary
+    return {"robots": {rid: {"reduction": r.reduction,
+                             "update_reduction": r.update_reduction,
+                             "state_msgs": r.state_msgs, "cmd_msgs": r.cmd_msgs,
+                             "own_state_msgs": r.own_state_msgs,
+                             "own_cmd_msgs": r.own_cmd_msgs, "ticks": r.ticks,
+                             "missed_ticks": r.missed_ticks,
+                             "err_last10_m": r.rms_error_last10pct_m}
+                       for rid, r in s.robots.items()},
+            "collisions": s.collisions, "deaths": s.deaths, "wall_s": s.wall_s,
+            "exit_code": run.bench["exit_code"], "loadavg_before": run.bench["loadavg_before"],
+            "loadavg_after": run.bench["loadavg_after"], "logdir": run.logdir}
 
 
 def agg(runs: list[dict[str, Any]], rid: str, key: str) -> tuple[float, float, float]:

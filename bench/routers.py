@@ -33,6 +33,7 @@ import uuid
 from pathlib import Path
 from typing import Any
 
+import msgspec
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -151,9 +152,9 @@ def main(argv: list[str] | None = None) -> int:
                             "robots": args.robots, "seed": args.seed}
     load0 = loadavg()
     one = launch(path, trigger="event", seed=0, timeout=900)
-    one_run = {"routers": 1, "collisions": one["collisions"], "robots": {
-        rid: {**r, "own_state_msgs": r["own_state_msgs"], "own_cmd_msgs": r["own_cmd_msgs"]}
-        for rid, r in one["robots"].items()}, "exit_code": one["bench"]["exit_code"]}
+    one_run = {"routers": 1, "collisions": one.summary.collisions, "robots": {
+        rid: msgspec.to_builtins(r) for rid, r in one.summary.robots.items()},
+        "exit_code": one.bench["exit_code"]}
     time.sleep(10.0)
     split = split_run(path, args.routers, tmp)
     data["runs"] = [{**one_run, "digest": digest(one_run), "load_before": load0},
