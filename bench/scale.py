@@ -41,11 +41,13 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import msgspec
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import (
     RESULTS,
+    Launched,
     all_summaries,
     build,
     launch,
@@ -59,6 +61,8 @@ from _common import (
     write_results,
     write_temp_yaml,
 )
+
+from swarm.ops.summary import RunSummary
 
 HOLD = 0.01     # largest fraction of skipped control ticks that still counts as real time
 
@@ -81,35 +85,36 @@ def one(n: int, steady_s: float | None, allowance_per_robot: float, seed: int,
                 else min(steady_s + allowance_per_robot * n, sc.duration_s + 59.0))
     path = write_temp_yaml(raw, f"tree{n}")
     try:
-        s = launch(path, trigger="event", duration=duration, seed=seed, timeout=900,
-                   probe=True, extra=extra)
+        run = launch(path, trigger="event", duration=duration, seed=seed, timeout=900,
+                     probe=True, extra=extra)
     finally:
         path.unlink(missing_ok=True)
-    sums = all_summaries(s["logdir"])
-    dur = s["duration_s"]
+    s = run.summary
+    sums = all_summaries(run.logdir)
+    dur = s.duration_s
     scheduled = int(round(dur * sc.tick_hz))
-    robots = s["robots"]
-    missed = sum(r["missed_ticks"] for r in robots.values())
-    executed = sum(r["executed_ticks"] for r in robots.values())
-    procs = s["processes"]
+    robots = s.robots
+    missed = sum(r.missed_ticks for r in robots.values())
+    executed = sum(r.executed_ticks for r in robots.values())
+    procs = s.processes or {}
     epoch = sums.get("physics", {}).get("epoch")
     # A robot that starts late counts the ticks before its start as missed (agents/robot.py);
     # split those (start-up) from the ticks skipped once running (real time).
-    started = [s["robot_logs"].get(rid, {}).get("started_t") or 0.0 for rid in robots]
+    started = [run.robot_logs.get(rid, {}).get("started_t") or 0.0 for rid in robots]
     late = sum(math.ceil(t * sc.tick_hz - 1e-9) for t in started)
     skipped = missed - late
     # Steady state: from 2 s after the last robot started to 1 s before the end (start-up,
     # i.e. imports and session set-up, excluded), from bench's own /proc samples.
     t_from = 2.0 + max(started, default=0.0)
-    steady = steady_usage(s["samples"], epoch + t_from, epoch + dur - 1.0) if epoch else {}
+    steady = steady_usage(run.samples, epoch + t_from, epoch + dur - 1.0) if epoch else {}
     # What the world processes produced, from the probe: physics steps (truth messages)
     # and camera frames (distinct frame instants among the fixes).
-    world: dict[str, Any] = {"probe_error": s.get("probe", {}).get("error")}
-    if epoch and "probe" in s:
-        for name, rows, rate in (("physics", s["probe"]["truth"], sc.physics.rate_hz),
-                                 ("camera", s["probe"]["camera"], sc.camera.rate_hz)):
+    world: dict[str, Any] = {"probe_error": (run.probe or {}).get("error")}
+    if epoch and run.probe is not None:
+        for name, rows, rate in (("physics", run.probe["truth"], sc.physics.rate_hz),
+                                 ("camera", run.probe["camera"], sc.camera.rate_hz)):
             for phase, (a, b) in (("startup", (0.0, t_from)), ("steady", (t_from, dur - 1.0))):
-                w = world_rates(rows, epoch, s["speed"], a, b)
+                w = world_rates(rows, epoch, _speed(s), a, b)
                 w["expected_per_s"] = rate
                 world[f"{name}_{phase}"] = w
 
@@ -128,7 +133,7 @@ def one(n: int, steady_s: float | None, allowance_per_robot: float, seed: int,
     wall_span = max((p.get("wall_s", 0.0) for p in procs.values()), default=math.nan)
     lat_state, lat_frame = [], []
     for rid in robots:
-        L = s["robot_logs"].get(rid, {}).get("latency", {})
+        L = run.robot_logs.get(rid, {}).get("latency", {})
         if L.get("parent_state", {}).get("n"):
             lat_state.append(L["parent_state"])
         if L.get("camera_frame_to_command", {}).get("n"):
@@ -144,22 +149,22 @@ def one(n: int, steady_s: float | None, allowance_per_robot: float, seed: int,
 
     return {
         "n_robots": n, "generator": gen, "tick_hz": sc.tick_hz, "duration_s": dur,
-        "seed": seed, "wall_s": s["wall_s"], "exit_code": s["bench"]["exit_code"],
-        "loadavg_before": s["bench"]["loadavg_before"],
-        "loadavg_after": s["bench"]["loadavg_after"],
-        "deaths": s["deaths"], "collisions": s["collisions"],
+        "seed": seed, "wall_s": s.wall_s, "exit_code": run.bench["exit_code"],
+        "loadavg_before": run.bench["loadavg_before"],
+        "loadavg_after": run.bench["loadavg_after"],
+        "deaths": s.deaths, "collisions": s.collisions,
         "scheduled_ticks_per_robot": scheduled,
         "camera_view_m": [list(c.spec.view_m) for c in sc.cameras],
-        "targets": targets(s, sc, sums, dur),
+        "targets": targets(run, sc, sums, dur),
         "steady_window_s": max(0.0, dur - 1.0 - t_from),
         "missed_ticks": missed, "missed_frac": skipped / (scheduled * n),
         "missed_incl_late_frac": missed / (scheduled * n),
         "late_start_s_max": max(started, default=0.0),
         "late_start_s_mean": float(np.mean(started)) if started else 0.0,
         "lost_frac": 1 - executed / (scheduled * n),
-        "robot_missed_max": max((r["missed_ticks"] for r in robots.values()), default=0),
+        "robot_missed_max": max((r.missed_ticks for r in robots.values()), default=0),
         # ticks a robot ran without a fix or its parent's state yet (start-up, out of view)
-        "waiting_frac": sum(r.get("waiting_ticks", 0) for r in robots.values())
+        "waiting_frac": sum(r.waiting_ticks for r in robots.values())
         / (scheduled * n),
         "other_missed": {k: v.get("missed_ticks") for k, v in sums.items()
                          if not k.startswith("robot") and "missed_ticks" in v},
@@ -190,44 +195,52 @@ def one(n: int, steady_s: float | None, allowance_per_robot: float, seed: int,
                    "total": float(np.nansum([v.get("pss_mb", math.nan)
                                              for v in steady.values()])) if steady else None},
         "steady": steady, "world": world,
-        "wire_bytes_per_s": {k: v["bytes"] / dur for k, v in s["wire"].items()},
-        "wire_msgs_per_s": {k: v["msgs"] / dur for k, v in s["wire"].items()},
+        "wire_bytes_per_s": {k: v["bytes"] / dur for k, v in (s.wire or {}).items()},
+        "wire_msgs_per_s": {k: v["msgs"] / dur for k, v in (s.wire or {}).items()},
         "latency": {"parent_state": lat_agg(lat_state),
                     "camera_frame_to_command": lat_agg(lat_frame)},
-        "reduction_mean": float(np.mean([r["reduction"] for r in robots.values()])),
-        "processes": procs, "logdir": s["logdir"],
+        "reduction_mean": float(np.mean([r.reduction for r in robots.values()])),
+        "processes": procs, "logdir": run.logdir,
     }
 
 
-def targets(s: dict[str, Any], sc: Any, sums: dict[str, Any], dur: float) -> dict[str, Any]:
+def _speed(s: RunSummary) -> float:
+    """The launched run's speed (a launched summary always has it)."""
+    if s.speed is None:
+        raise RuntimeError("a launched summary without its speed")
+    return s.speed
+
+
+def targets(run: Launched, sc: Any, sums: dict[str, Any], dur: float) -> dict[str, Any]:
     """The issue's targets at a size: late starts, missed ticks, frames and steps kept,
     fix lateness, localized / converged robots, RMS error, wire reduction."""
-    robots = s["robots"]
-    started = {rid: (s["robot_logs"].get(rid, {}).get("started_t") or 0.0) for rid in robots}
+    s = run.summary
+    robots = s.robots
+    started = {rid: (run.robot_logs.get(rid, {}).get("started_t") or 0.0) for rid in robots}
     physics = sums.get("physics", {})
     expected_steps = dur * sc.physics.rate_hz
     cams = {}
     for c in sc.cameras:
-        cs = s.get("cameras", {}).get(c.name) or sums.get(c.name, {})
+        cs = (s.cameras or {}).get(c.name) or sums.get(c.name, {})
         expected = dur * c.spec.rate_hz
         handled = (cs.get("frames") or 0) + (cs.get("empty_frames") or 0)
         cams[c.name] = {"frames": cs.get("frames"), "empty_frames": cs.get("empty_frames"),
                         "missed": cs.get("missed_ticks"), "expected": expected,
                         "kept": handled / expected if expected else math.nan,
                         "fixes": cs.get("fixes")}
-    probe = s.get("probe") or {}
+    probe = run.probe or {}
     epoch = physics.get("epoch")
-    lateness = (world_rates(probe.get("camera", []), epoch, s["speed"], 0.0, dur)
+    lateness = (world_rates(probe.get("camera", []), epoch, _speed(s), 0.0, dur)
                 if epoch and probe.get("camera") else {})
-    rms = [r["rms_error_last10pct_m"] for r in robots.values()]
-    red = [r["reduction"] for r in robots.values() if r.get("reduction") is not None]
-    ticks = sum(r["ticks"] for r in robots.values())
+    rms = [r.rms_error_last10pct_m for r in robots.values()]
+    red = [r.reduction for r in robots.values() if r.reduction is not None]
+    ticks = sum(r.ticks for r in robots.values())
     return {
         "late_starts": sum(1 for t in started.values() if t > 0.0),
-        "barrier": s.get("barrier", {}),
-        "missed_ticks": sum(r["missed_ticks"] for r in robots.values()),
-        "executed_frac": sum(r["executed_ticks"] for r in robots.values()) / ticks,
-        "min_executed_frac": min(r["executed_ticks"] / r["ticks"] for r in robots.values()),
+        "barrier": s.barrier or {},
+        "missed_ticks": sum(r.missed_ticks for r in robots.values()),
+        "executed_frac": sum(r.executed_ticks for r in robots.values()) / ticks,
+        "min_executed_frac": min(r.executed_ticks / r.ticks for r in robots.values()),
         "physics_steps_kept": (physics.get("truth_msgs", 0) / expected_steps
                                if expected_steps else math.nan),
         "physics_steps_caught_up": physics.get("steps_caught_up"),
@@ -235,13 +248,13 @@ def targets(s: dict[str, Any], sc: Any, sums: dict[str, Any], dur: float) -> dic
         "camera_frames_kept_min": min((c["kept"] for c in cams.values()), default=math.nan),
         "fix_lateness_ms": {k: lateness.get(k) for k in ("lag_p50_ms", "lag_p99_ms",
                                                          "lag_max_ms")},
-        "localized": sum(1 for r in robots.values() if r.get("localized_t") is not None),
-        "failures": s.get("failures", []),
-        "converged": len(robots) - len({f["robot"] for f in s.get("failures", [])
-                                        if f["robot"] is not None}),   # None: run-level
+        "localized": sum(1 for r in robots.values() if r.localized_t is not None),
+        "failures": msgspec.to_builtins(s.failures),
+        "converged": len(robots) - len({f.robot for f in s.failures
+                                        if f.robot is not None}),   # None: run-level
         "rms_max_m": max(rms), "rms_mean_m": float(np.mean(rms)),
         "wire_reduction_mean": float(np.mean(red)) if red else math.nan,
-        "contacts": s["collisions"], "exit_code": s["bench"]["exit_code"],
+        "contacts": s.collisions, "exit_code": run.bench["exit_code"],
     }
 
 
