@@ -32,7 +32,12 @@ if str(ROOT) not in sys.path:              # `python bench/x.py` from anywhere
     sys.path.insert(0, str(ROOT))
 
 from swarm.config.scenario import Scenario, parse_scenario  # noqa: E402
-from swarm.ops.summary import RunSummary, SummaryError, load_summary  # noqa: E402
+from swarm.ops.summary import (  # noqa: E402
+    RobotSummary,
+    RunSummary,
+    SummaryError,
+    load_summary,
+)
 
 
 # --------------------------------------------------------------------------------------
@@ -502,6 +507,14 @@ def world_rates(rows: list[list[float]], epoch: float, speed: float, t_from: flo
         out.update(robot_fixes_per_s_median=float(np.median(rates)),
                    robot_fixes_per_s_min=float(rates.min()), robots=len(per_robot))
     return out
+
+
+def engine_messages(r: RobotSummary) -> int:
+    """The state and command messages an engine robot sent (``publishes`` +
+    ``commands``, which only an engine summary has: an error for a launched one)."""
+    if r.publishes is None or r.commands is None:
+        raise ValueError("not an engine summary: no publishes/commands per robot")
+    return r.publishes + r.commands
 
 
 @dataclass

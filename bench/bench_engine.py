@@ -44,6 +44,7 @@ from _common import _git, loadavg, machine_info  # noqa: E402
 
 from simulator.engine import Engine  # noqa: E402
 from swarm.config.scenario import Scenario, load_scenario  # noqa: E402
+from swarm.ops.summary import RunSummary, load_summary  # noqa: E402
 
 #: Simulated seconds per tree size (the trees' mission is 42 s; big ones run a stretch).
 TREE_DURATION = {10: 42.0, 100: 20.0, 300: 10.0, 1000: 5.0}
@@ -65,19 +66,21 @@ def measure(name: str, scenario: Scenario, duration: float, repeat: int,
             setup_s: float = 0.0) -> dict[str, Any]:
     """Best-of-``repeat`` timing of ``Engine(scenario).run(duration)``."""
     walls, cpus, builds = [], [], []
-    summary: dict[str, Any] = {}
+    summary: RunSummary | None = None
     for _ in range(repeat):
         t0 = time.perf_counter()
         engine = Engine(scenario, "event")
         builds.append(time.perf_counter() - t0)
         w0, c0 = time.perf_counter(), time.process_time()
-        summary = engine.run(duration).summary
+        summary = load_summary(engine.run(duration).summary)
         walls.append(time.perf_counter() - w0)
         cpus.append(time.process_time() - c0)
     n_robots = len(scenario.robots)
     ticks = int(round(duration * scenario.tick_hz))
     wall = min(walls)
-    robots = summary["robots"].values()
+    if summary is None:
+        raise ValueError(f"repeat must be at least 1, got {repeat}")
+    robots = summary.robots.values()
     return {
         "case": name,
         "robots": n_robots,
@@ -94,10 +97,10 @@ def measure(name: str, scenario: Scenario, duration: float, repeat: int,
         "us_per_robot_tick": wall / (ticks * n_robots) * 1e6,
         "scenario_setup_s": setup_s,
         "engine_build_s": min(builds),
-        "collisions": summary["collisions"],
-        "min_clearance_m": summary["min_clearance_m"],
-        "events": sum(r["events"] for r in robots),
-        "avoidance_ticks": sum(r["avoidance_ticks"] for r in robots),
+        "collisions": summary.collisions,
+        "min_clearance_m": summary.min_clearance_m,
+        "events": sum(r.events for r in robots),
+        "avoidance_ticks": sum(r.avoidance_ticks for r in robots),
     }
 
 

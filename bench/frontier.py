@@ -75,6 +75,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import (
     RESULTS,
     build,
+    engine_messages,
     frontier_scenario,
     machine_info,
     md_table,
@@ -86,6 +87,7 @@ from engine_wire import EngineWire
 from swarm.control.graph import gamma_bound
 from swarm.control.trigger import PredictiveParams, parse_policy
 from swarm.errors import ConfigError
+from swarm.ops.summary import load_summary
 
 SCHEDULES: dict[str, str] = {
     "periodic": "periodic:{period:g}",
@@ -179,18 +181,18 @@ def run_point(task: dict[str, Any]) -> dict[str, Any]:
     t0 = time.perf_counter()
     res = eng.run(task.get("duration"))
     wall = time.perf_counter() - t0
-    s = res.summary
+    s = load_summary(res.summary)
     wire = meter.summary()
-    failures = [f["reason"] for f in s["failures"]] + [
+    failures = [f.reason for f in s.failures] + [
         f"robot {e['robot']}: its {e['kind']} at t={e['t']:.2f} s cannot be encoded "
         f"({e['error']})" for e in meter.errors[:3]]
     if len(meter.errors) > 3:
         failures.append(f"... and {len(meter.errors) - 3} more messages not encodable")
-    robots = s["robots"].values()
+    robots = s.robots.values()
     errs = np.array(eng.err_hist)                      # (ticks, robots)
-    updates = np.array([r["updates"] for r in robots], dtype=float)
-    ticks = np.array([r["ticks"] for r in robots], dtype=float)
-    sc_msgs = np.array([r["publishes"] + r["commands"] for r in robots], dtype=float)
+    updates = np.array([r.updates for r in robots], dtype=float)
+    ticks = np.array([r.ticks for r in robots], dtype=float)
+    sc_msgs = np.array([engine_messages(r) for r in robots], dtype=float)
     return {
         "scenario": task["scenario"], "family": task["family"], "trigger": task["trigger"],
         **task["params"],

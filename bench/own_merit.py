@@ -31,11 +31,12 @@ from typing import Any
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import write_results
+from _common import engine_messages, write_results
 
 from simulator.engine import Engine
 from swarm.config.scenario import load_scenario
 from swarm.net.messages import Command, RobotState
+from swarm.ops.summary import load_summary
 
 PERIODS = (0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0)
 
@@ -64,12 +65,12 @@ def run(scenario: str, trigger: str, noise: bool, overrides: dict[str, Any] | No
     res = eng.run()
     err = np.array(eng.err_hist)
     n, robots = err.shape
-    s = res.summary["robots"]
+    summary = load_summary(res.summary)
     return {"trigger": trigger, "overrides": overrides or {},
-            "messages": sum(r["publishes"] + r["commands"] for r in s.values()) / robots,
+            "messages": sum(engine_messages(r) for r in summary.robots.values()) / robots,
             "bytes": nbytes[0] / robots, "whole_mm": float(err.mean()) * 1e3,
             "last10_mm": float(np.sqrt((err[int(0.9 * n):] ** 2).mean())) * 1e3,
-            "failures": len(res.summary["failures"])}
+            "failures": len(summary.failures)}
 
 
 def bytes_at(grid: list[dict[str, Any]], key: str, err: float) -> float | None:

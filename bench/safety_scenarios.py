@@ -20,6 +20,7 @@ from _common import machine_info, md_table, write_results
 
 from simulator.engine import Engine
 from swarm.config.scenario import load_scenario
+from swarm.ops.summary import load_summary
 
 
 def main() -> None:
@@ -29,23 +30,23 @@ def main() -> None:
         for trigger in ("event", "continuous"):
             for safety in (True, False):
                 for noise in (False, True):
-                    s = Engine(sc if safety else sc.without_safety(), trigger,
-                               noise=noise).run().summary
-                    rs = s["robots"]
-                    clear = [c for c in s["violations"]["min_clearance_m"].values()
+                    s = load_summary(Engine(sc if safety else sc.without_safety(),
+                                            trigger, noise=noise).run().summary)
+                    rs = s.robots
+                    clear = [c for c in s.violations["min_clearance_m"].values()
                              if c is not None]
                     runs.append({
                         "scenario": name, "trigger": trigger, "safety": safety,
                         "noise": noise,
-                        "reduction": 1 - sum(r["updates"] for r in rs.values())
-                        / sum(r["ticks"] for r in rs.values()),
-                        "reduction_per_robot": {k: r["reduction"] for k, r in rs.items()},
-                        "rms_last10pct_m": {k: r["rms_error_last10pct_m"]
+                        "reduction": 1 - sum(r.updates for r in rs.values())
+                        / sum(r.ticks for r in rs.values()),
+                        "reduction_per_robot": {k: r.reduction for k, r in rs.items()},
+                        "rms_last10pct_m": {k: r.rms_error_last10pct_m
                                             for k, r in rs.items()},
-                        "contacts": s["violations"]["contacts"],
+                        "contacts": s.violations["contacts"],
                         "min_clearance_m": min(clear),
-                        "interventions": s["safety"]["interventions"],
-                        "infeasible": s["safety"]["infeasible"],
+                        "interventions": s.safety.interventions,
+                        "infeasible": s.safety.infeasible,
                     })
     write_results("safety_scenarios", {
         "benchmark": "lagoon and crossing, safety on/off",

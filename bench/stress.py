@@ -47,6 +47,7 @@ from swarm.config.generate import LEADER_SPEED, PATH_TIME, generate_tree
 from swarm.config.scenario import Scenario, parse_scenario
 from swarm.control.trigger import parse_policy
 from swarm.errors import ConfigError
+from swarm.ops.summary import load_summary
 
 SPHERES = 3
 RADIUS = 0.2
@@ -102,27 +103,27 @@ def one_run(job: tuple[int, int, str, bool, str]) -> dict[str, Any]:
         sc = sc.without_safety()
     engine = Engine(sc, trigger, seed=seed, noise=condition == "noise")
     t0 = time.perf_counter()
-    s = engine.run().summary
+    s = load_summary(engine.run().summary)
     wall = time.perf_counter() - t0
-    rs = s["robots"].values()
-    v = s["violations"]
+    rs = s.robots.values()
+    v = s.violations
     clear = [c for c in v["min_clearance_m"].values() if c is not None]
     return {
         "robots": n, "seed": seed, "trigger": trigger, "safety": safety,
         "condition": condition,
-        "failures": [f["reason"] for f in s["failures"]],
-        "passed": not s["failures"],
-        "contacts": s["collisions"],
+        "failures": [f.reason for f in s.failures],
+        "passed": not s.failures,
+        "contacts": s.collisions,
         "robot_robot_contacts": sum(1 for c in v["contacts"] if c["b"].startswith("robot")),
         "first_contact": v["contacts"][0] if v["contacts"] else None,
         "min_clearance_m": min(clear) if clear else None,
-        "updates": sum(r["updates"] for r in rs),
-        "commands": sum(engine.ctrl[int(k)].counters.commands for k in s["robots"]),
-        "ticks": sum(r["ticks"] for r in rs),
-        "rms_mean_m": float(np.mean([r["rms_error_last10pct_m"] for r in rs])),
-        "rms_max_m": float(np.max([r["rms_error_last10pct_m"] for r in rs])),
-        "interventions": s["safety"]["interventions"],
-        "infeasible": s["safety"]["infeasible"],
+        "updates": sum(r.updates for r in rs),
+        "commands": sum(engine.ctrl[int(k)].counters.commands for k in s.robots),
+        "ticks": sum(r.ticks for r in rs),
+        "rms_mean_m": float(np.mean([r.rms_error_last10pct_m for r in rs])),
+        "rms_max_m": float(np.max([r.rms_error_last10pct_m for r in rs])),
+        "interventions": s.safety.interventions,
+        "infeasible": s.safety.infeasible,
         "wall_s": wall,
     }
 
