@@ -261,58 +261,73 @@ def load(path: str | Path, scenario: str | None = None) -> RecordingData:
     path = Path(path)
     with RecordingReader(path, allow_truncated=True) as rec:
         data = RecordingData(path, dict(rec.header))
-        states: dict[int, list[tuple[Any, ...]]] = {}
-        tel: dict[int, list[tuple[Any, ...]]] = {}
-        truth_t: list[float] = []
-        truth_p: list[Any] = []
-        arrivals: dict[str, list[float]] = {}
+        rows = _Rows()
         for _t_rel, _key, payload in rec:
             try:
                 msg = decode(payload)
             except MessageError:
                 data.invalid += 1
                 continue
-            if isinstance(msg, RobotState):
-                states.setdefault(msg.id, []).append(
-                    (msg.t, *msg.p, *msg.u, msg.A, msg.B, msg.mode))
-                klass = "state"
-            elif isinstance(msg, Telemetry):
-                tel.setdefault(msg.id, []).append(
-                    (msg.t, msg.mode, msg.err, msg.ticks, msg.events, msg.avoidance_ticks,
-                     msg.updates, *msg.link, *msg.link_d))
-                klass = "telemetry"
-            elif isinstance(msg, Truth):
-                if not data.truth_ids:
-                    data.truth_ids = list(msg.ids)
-                if list(msg.ids) == data.truth_ids:
-                    truth_t.append(msg.t)
-                    truth_p.append(msg.p)
-                klass = "truth"
-            elif isinstance(msg, Command):
-                klass = "cmd"
-            elif isinstance(msg, CameraFix):
-                klass = "camera"
-            else:
-                continue
-            arrivals.setdefault(klass, []).append(msg.t)
+            rows.add(msg, data)
         data.truncated_at = rec.truncated_at
-    if truth_t:
-        order = np.argsort(truth_t, kind="stable")
-        data.truth_t = np.asarray(truth_t)[order]
-        data.truth_p = np.asarray(truth_p, dtype=float)[order]
-    for rid, rows in states.items():
-        a = _stack(sorted(rows, key=lambda r: r[0]))
-        data.states[rid] = {"t": a[:, 0], "p": a[:, 1:4], "u": a[:, 4:7], "A": a[:, 7],
-                            "B": a[:, 8], "mode": a[:, 9].astype(int)}
-    for rid, rows in tel.items():
-        a = _stack(sorted(rows, key=lambda r: r[0]))
-        data.telemetry[rid] = {"t": a[:, 0], "mode": a[:, 1].astype(int), "err": a[:, 2],
-                               "ticks": a[:, 3], "events": a[:, 4],
-                               "avoidance_ticks": a[:, 5], "updates": a[:, 6],
-                               "link": a[:, 7:10], "link_d": a[:, 10:13]}
-    data.arrivals = {k: np.sort(np.asarray(v)) for k, v in arrivals.items()}
+    rows.into(data)
     data.scenario, data.scenario_note = _resolve_scenario(data.header, data, scenario)
     return data
+
+
+class _Rows:
+    """What :func:`load` collects from the decoded messages, before it becomes arrays."""
+
+    def __init__(self) -> None:
+        self.states: dict[int, list[tuple[Any, ...]]] = {}
+        self.tel: dict[int, list[tuple[Any, ...]]] = {}
+        self.truth_t: list[float] = []
+        self.truth_p: list[Any] = []
+        self.arrivals: dict[str, list[float]] = {}
+
+    def add(self, msg: Any, data: RecordingData) -> None:
+        """One decoded message: kept by kind; its time counted under its key class."""
+        if isinstance(msg, RobotState):
+            self.states.setdefault(msg.id, []).append(
+                (msg.t, *msg.p, *msg.u, msg.A, msg.B, msg.mode))
+            klass = "state"
+        elif isinstance(msg, Telemetry):
+            self.tel.setdefault(msg.id, []).append(
+                (msg.t, msg.mode, msg.err, msg.ticks, msg.events, msg.avoidance_ticks,
+                 msg.updates, *msg.link, *msg.link_d))
+            klass = "telemetry"
+        elif isinstance(msg, Truth):
+            if not data.truth_ids:
+                data.truth_ids = list(msg.ids)
+            if list(msg.ids) == data.truth_ids:
+                self.truth_t.append(msg.t)
+                self.truth_p.append(msg.p)
+            klass = "truth"
+        elif isinstance(msg, Command):
+            klass = "cmd"
+        elif isinstance(msg, CameraFix):
+            klass = "camera"
+        else:
+            return
+        self.arrivals.setdefault(klass, []).append(msg.t)
+
+    def into(self, data: RecordingData) -> None:
+        """The rows as ``data``'s arrays, each sorted by time."""
+        if self.truth_t:
+            order = np.argsort(self.truth_t, kind="stable")
+            data.truth_t = np.asarray(self.truth_t)[order]
+            data.truth_p = np.asarray(self.truth_p, dtype=float)[order]
+        for rid, rows in self.states.items():
+            a = _stack(sorted(rows, key=lambda r: r[0]))
+            data.states[rid] = {"t": a[:, 0], "p": a[:, 1:4], "u": a[:, 4:7], "A": a[:, 7],
+                                "B": a[:, 8], "mode": a[:, 9].astype(int)}
+        for rid, rows in self.tel.items():
+            a = _stack(sorted(rows, key=lambda r: r[0]))
+            data.telemetry[rid] = {"t": a[:, 0], "mode": a[:, 1].astype(int),
+                                   "err": a[:, 2], "ticks": a[:, 3], "events": a[:, 4],
+                                   "avoidance_ticks": a[:, 5], "updates": a[:, 6],
+                                   "link": a[:, 7:10], "link_d": a[:, 10:13]}
+        data.arrivals = {k: np.sort(np.asarray(v)) for k, v in self.arrivals.items()}
 
 
 # ---------------------------------------------------------------------------
@@ -390,11 +405,33 @@ def figure_trajectories(data: RecordingData) -> Any:
         ax3 = None
         ax = fig.add_subplot(1, 1, 1)
     _draw_obstacles_xy(ax, data.scenario)
+    _draw_snapshots(ax, ax3, data, p, lead)
+    if lead is not None:
+        ax.plot(lead[:, 0], lead[:, 1], "--", color=LEADER_COLOR, linewidth=1.2,
+                label=f"virtual leader {data.leader_id}")
+        if ax3 is not None:
+            ax3.plot(lead[:, 0], lead[:, 1], lead[:, 2], "--", color=LEADER_COLOR,
+                     linewidth=1.2)
+    _draw_paths(ax, ax3, data, t, p)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    ax.set_title("top view (o start, □ end, grey: formation snapshots)", fontsize=10)
+    if ax3 is not None:
+        _finish_3d(ax3, data.scenario)
+    fig.suptitle(f"Fig. 10 — trajectories; {_title(data)}", fontsize=11)
+    return fig
+
+
+def _draw_snapshots(ax: Any, ax3: Any, data: RecordingData, p: np.ndarray,
+                    lead: np.ndarray | None) -> None:
+    """Formation snapshots: every link parent -> child at a few instants (grey)."""
     ids = data.truth_ids
     pos = {rid: p[:, j] for j, rid in enumerate(ids)}
     if lead is not None and data.leader_id is not None:
         pos[data.leader_id] = lead
-    # formation snapshots: every link parent -> child at a few instants
     for k in _snapshots(data):
         for rid in ids:
             par = data.parent(rid)
@@ -404,14 +441,13 @@ def figure_trajectories(data: RecordingData) -> Any:
             ax.plot([a[0], b[0]], [a[1], b[1]], color="0.6", linewidth=0.8, zorder=1)
             if ax3 is not None:
                 ax3.plot([a[0], b[0]], [a[1], b[1]], [a[2], b[2]], color="0.6", linewidth=0.8)
-    if lead is not None:
-        ax.plot(lead[:, 0], lead[:, 1], "--", color=LEADER_COLOR, linewidth=1.2,
-                label=f"virtual leader {data.leader_id}")
-        if ax3 is not None:
-            ax3.plot(lead[:, 0], lead[:, 1], lead[:, 2], "--", color=LEADER_COLOR,
-                     linewidth=1.2)
+
+
+def _draw_paths(ax: Any, ax3: Any, data: RecordingData, t: np.ndarray,
+                p: np.ndarray) -> None:
+    """Each robot's path (o start, □ end), its stretches in avoidance mode in yellow."""
     avoid_labelled = False
-    for j, rid in enumerate(ids):
+    for j, rid in enumerate(data.truth_ids):
         xy = p[:, j]
         color = _robot_color(j)
         ax.plot(xy[:, 0], xy[:, 1], color=color, linewidth=1.4, label=f"robot {rid}")
@@ -427,24 +463,19 @@ def figure_trajectories(data: RecordingData) -> Any:
             if ax3 is not None:
                 ax3.plot(seg[:, 0], seg[:, 1], seg[:, 2], color=AVOID_COLOR, linewidth=4.0)
             avoid_labelled = True
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
-    ax.set_title("top view (o start, □ end, grey: formation snapshots)", fontsize=10)
-    if ax3 is not None:
-        spheres = [ob for ob in (data.scenario.obstacles if data.scenario else ())
-                   if isinstance(ob, Sphere)]
-        if spheres:  # markers: the axes are not to scale (z is stretched)
-            c = np.array([ob.center for ob in spheres])
-            ax3.scatter(c[:, 0], c[:, 1], c[:, 2], s=80, color="0.35", depthshade=False)
-        ax3.set_xlabel("x (m)")
-        ax3.set_ylabel("y (m)")
-        ax3.set_zlabel("z (m)")
-        ax3.set_title("3-D view (axes not to scale)", fontsize=10)
-    fig.suptitle(f"Fig. 10 — trajectories; {_title(data)}", fontsize=11)
-    return fig
+
+
+def _finish_3d(ax3: Any, scenario: Scenario | None) -> None:
+    """The 3-D view's sphere obstacles (markers: the axes are not to scale), labels."""
+    spheres = [ob for ob in (scenario.obstacles if scenario else ())
+               if isinstance(ob, Sphere)]
+    if spheres:  # markers: the axes are not to scale (z is stretched)
+        c = np.array([ob.center for ob in spheres])
+        ax3.scatter(c[:, 0], c[:, 1], c[:, 2], s=80, color="0.35", depthshade=False)
+    ax3.set_xlabel("x (m)")
+    ax3.set_ylabel("y (m)")
+    ax3.set_zlabel("z (m)")
+    ax3.set_title("3-D view (axes not to scale)", fontsize=10)
 
 
 def _recomputed_error(data: RecordingData, rid: int) -> tuple[np.ndarray, np.ndarray] | None:
@@ -669,8 +700,6 @@ def write_video(data: RecordingData, path: str | Path, *, seed: int = 0,
     Path
         The file written.
     """
-    import cv2
-
     from simulator.camera import CameraModel
 
     sc = data.scenario
@@ -686,25 +715,9 @@ def write_video(data: RecordingData, path: str | Path, *, seed: int = 0,
     frame_times = np.arange(data.truth_t[0], data.truth_t[-1], 1.0 / fps)
     if max_frames is not None:
         frame_times = frame_times[:max_frames]
-    path = Path(path)
-    size = (model.width, model.height)
-    fourcc = "MJPG" if path.suffix.lower() == ".avi" else "mp4v"
-    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*fourcc), fps, size)
-    if not writer.isOpened() and fourcc == "mp4v":
-        path = path.with_suffix(".avi")
-        writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), fps, size)
-    if not writer.isOpened():
-        raise SwarmError(f"{path}: OpenCV cannot write this video format")
-    H = model.H_true
+    path, writer = _video_writer(Path(path), fps, (model.width, model.height))
     circles = [(ob.center[:2], ob.radius) for ob in sc.obstacles if isinstance(ob, Sphere)]
-    ring = np.linspace(0.0, 2.0 * np.pi, 40)
-
-    def to_px(xy: np.ndarray, center: np.ndarray) -> np.ndarray:
-        q = np.c_[xy - center, np.ones(len(xy))] @ H.T
-        return q[:, :2] / q[:, 2:3]
-
-    centred = not spec.follow
-    center = np.array(spec.center, dtype=float)
+    center, centred = np.array(spec.center, dtype=float), not spec.follow
     try:
         for tf in frame_times:
             k = max(0, int(np.searchsorted(data.truth_t, tf, side="right")) - 1)
@@ -715,21 +728,51 @@ def write_video(data: RecordingData, path: str | Path, *, seed: int = 0,
                     center, centred = centroid, True
             grey = model.degrade(model.render({rid: p[j, :2] for j, rid in enumerate(ids)},
                                               center), model.rng)
-            frame = cv2.cvtColor(grey, cv2.COLOR_GRAY2BGR)
-            for c, r in circles:
-                pts = to_px(np.c_[c[0] + r * np.cos(ring), c[1] + r * np.sin(ring)], center)
-                cv2.polylines(frame, [np.round(pts).astype(np.int32)], True, (40, 40, 200), 2)
-            px = to_px(p[:, :2], center)
-            for j, rid in enumerate(ids):
-                u, v = (int(round(x)) for x in px[j])
-                cv2.putText(frame, str(rid), (u + 22, v - 22), cv2.FONT_HERSHEY_SIMPLEX, 0.7,
-                            (0, 160, 255), 2, cv2.LINE_AA)
-            cv2.putText(frame, f"t = {data.truth_t[k]:6.2f} s", (10, 26),
-                        cv2.FONT_HERSHEY_SIMPLEX, 0.7, (255, 255, 255), 2, cv2.LINE_AA)
-            writer.write(frame)
+            writer.write(_overlay(grey, model.H_true, center, circles, ids, p,
+                                  float(data.truth_t[k])))
     finally:
         writer.release()
     return path
+
+
+def _video_writer(path: Path, fps: float, size: tuple[int, int]) -> tuple[Path, Any]:
+    """An open OpenCV writer: ``.avi`` as MJPG, else mp4v, falling back to ``.avi``."""
+    import cv2
+
+    fourcc = "MJPG" if path.suffix.lower() == ".avi" else "mp4v"
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*fourcc), fps, size)
+    if not writer.isOpened() and fourcc == "mp4v":
+        path = path.with_suffix(".avi")
+        writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), fps, size)
+    if not writer.isOpened():
+        raise SwarmError(f"{path}: OpenCV cannot write this video format")
+    return path, writer
+
+
+def _overlay(grey: np.ndarray, H: np.ndarray, center: np.ndarray,
+             circles: list[tuple[Any, float]], ids: list[int], p: np.ndarray,
+             t: float) -> np.ndarray:
+    """The camera's grey frame in colour with the obstacles, the robot ids and the time
+    drawn over it (pool coordinates to pixels through ``H`` about ``center``)."""
+    import cv2
+
+    def to_px(xy: np.ndarray) -> np.ndarray:
+        q = np.c_[xy - center, np.ones(len(xy))] @ H.T
+        return q[:, :2] / q[:, 2:3]
+
+    ring = np.linspace(0.0, 2.0 * np.pi, 40)
+    frame = cv2.cvtColor(grey, cv2.COLOR_GRAY2BGR)
+    for c, r in circles:
+        pts = to_px(np.c_[c[0] + r * np.cos(ring), c[1] + r * np.sin(ring)])
+        cv2.polylines(frame, [np.round(pts).astype(np.int32)], True, (40, 40, 200), 2)
+    px = to_px(p[:, :2])
+    for j, rid in enumerate(ids):
+        u, v = (int(round(x)) for x in px[j])
+        cv2.putText(frame, str(rid), (u + 22, v - 22), cv2.FONT_HERSHEY_SIMPLEX, 0.7,
+                    (0, 160, 255), 2, cv2.LINE_AA)
+    cv2.putText(frame, f"t = {t:6.2f} s", (10, 26),
+                cv2.FONT_HERSHEY_SIMPLEX, 0.7, (255, 255, 255), 2, cv2.LINE_AA)
+    return frame
 
 
 # ---------------------------------------------------------------------------

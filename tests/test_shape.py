@@ -6,7 +6,9 @@ The process shells are those of docs/ARCHITECTURE.md's table ("process shell" co
 firmware (``agents/drivers/link.py``, ``agents/drivers/firmware.py``), the simulator's
 nodes (``simulator/*_node.py``), the video sources and the calibration command
 (``simulator/capture.py``, ``simulator/mjpeg.py``, ``simulator/calibrate_cmd.py``), the
-shells' common run loop (``swarm/net/node.py``) and the command line (``swarm/cli.py``).
+shells' common run loop (``swarm/net/node.py``), the command line (``swarm/cli.py``) and
+the figures (``dashboards/report.py``). Not yet held to it: the dashboard's shells
+``dashboards/live.py`` and ``dashboards/bridge.py`` (their ``main`` is longer).
 A function's length runs from its ``def`` line to its last line, docstring included; a
 nested function counts inside its parent and on its own.
 """
@@ -31,6 +33,7 @@ CHECKED = (
     "simulator/calibrate_cmd.py",
     "swarm/net/node.py",
     "swarm/cli.py",
+    "dashboards/report.py",
 )
 
 
