@@ -73,3 +73,32 @@ def test_counted_wire_gives_reductions_and_no_wire_failure(tmp_path: Path) -> No
     assert s["failures"] == []
     assert s["robots"]["1"]["reduction"] == pytest.approx(1 - 18 / 800)
     assert s["blocked_goals"] == {} and s["tolerate_restarts"] is False
+
+
+def test_compare_table_reads_both_typed_runs(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                             monkeypatch: pytest.MonkeyPatch) -> None:
+    """``swarm launch --compare``'s printout from the two typed summaries: each run's
+    line below the table keeps its ``[trigger]`` tag, and the savings against the
+    continuous run are shown. Mutation killed: the tag printed as rich markup (it
+    vanished, so the two lines could not be told apart), savings read from the wrong
+    run."""
+    from swarm.ops.launch import add_savings
+
+    per = {"state": {"msgs": 10, "bytes": 900}, "cmd": {"msgs": 8, "bytes": 500},
+           "total": {"msgs": 18, "bytes": 1400}, "link_bytes_est": 2000}
+    (tmp_path / "wire.json").write_text(json.dumps({
+        "duration_s": 20.0, "wire": {"state": {"msgs": 20, "bytes": 1800}},
+        "robots": {"1": per, "2": per}}))
+    run = load_summary(_summary(tmp_path))
+    base = load_summary({**_summary(tmp_path), "trigger": "continuous",
+                         "trigger_spec": "continuous"})
+    for r in base.robots.values():
+        r.total_msgs, r.link_bytes_est = 72, 8000
+    add_savings(run, base)
+    assert run.robots["1"].msg_saving == pytest.approx(0.75)     # 1 - 18 / 72
+    assert run.robots["1"].byte_saving == pytest.approx(0.75)    # 1 - 2000 / 8000
+    monkeypatch.setenv("COLUMNS", "200")        # the whole table, no column cut short
+    print_summary(run, base)
+    out = capsys.readouterr().out
+    assert "[continuous] collisions 0" in out and "[event] collisions 0" in out
+    assert out.count("75.0 %") == 4, out        # two robots, messages and bytes

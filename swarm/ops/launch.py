@@ -530,10 +530,10 @@ def _print_notes(console: Any, run_: RunSummary) -> None:
     """Below the table, for one run: its wire totals, deaths, failures (one unwrapped
     line each), refused real-time priorities and late starts."""
     tag = run_.trigger_spec
-    console.print(f"[{tag}] collisions {run_.collisions}, min clearance "
+    console.print(f"[{tag}] collisions {run_.collisions}, min clearance "      # not markup
                   f"{run_.min_clearance_m:.3f} m, wire " + ", ".join(
                       f"{k} {v['msgs']} msgs/{v['bytes']} B"
-                      for k, v in (run_.wire or {}).items() if v.get("msgs")))
+                      for k, v in (run_.wire or {}).items() if v.get("msgs")), markup=False)
     for d in run_.deaths or []:
         console.print(f"[red]{d['name']} (pid {d['pid']}) died with code {d['code']}[/red]")
     console.file.flush()
