@@ -212,7 +212,7 @@ class Localizer:
         self.u_held = np.zeros(3)
         self.localized_t: float | None = None
 
-    def step(self, t: float, inbox: Inbox, current: np.ndarray | None,
+    def step(self, t: float, inbox: Inbox, current: tuple[float, float, float] | None,
              counts: RobotCounts) -> Localization:
         """Predict with the held command, update with the camera's fixes (latency-corrected)."""
         if self.kf is not None:     # ṗ = u + ĉ: the current estimate (docs/SAFETY.md §2)
