@@ -125,6 +125,7 @@ def one(n: int, steady_s: float | None, allowance_per_robot: float, seed: int,
         p = procs.get(name, {})
         return 100 * p["cpu_s"] / p["wall_s"] if p.get("wall_s") else math.nan
 
+    reductions = [r.reduction for r in robots.values() if r.reduction is not None]
     robot_names = [f"robot{rid}" for rid in robots]
     robot_cpu = [cpu_pct(x) for x in robot_names]
     robot_rss = [procs.get(x, {}).get("peak_rss_mb") or math.nan for x in robot_names]
@@ -199,7 +200,9 @@ def one(n: int, steady_s: float | None, allowance_per_robot: float, seed: int,
         "wire_msgs_per_s": {k: v["msgs"] / dur for k, v in (s.wire or {}).items()},
         "latency": {"parent_state": lat_agg(lat_state),
                     "camera_frame_to_command": lat_agg(lat_frame)},
-        "reduction_mean": float(np.mean([r.reduction for r in robots.values()])),
+        # NaN without the wire monitor's counts (the launched run failed on them)
+        "reduction_mean": float(np.mean(reductions)) if len(reductions) == len(robots)
+        else math.nan,
         "processes": procs, "logdir": run.logdir,
     }
 
