@@ -48,6 +48,7 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable
+from contextlib import ExitStack
 from typing import Any, TextIO
 
 import zenoh
@@ -284,6 +285,113 @@ def _t(a: Alert) -> str:
     return "t=–" if a.t is None else f"t={a.t:.1f}"
 
 
+class _Loop:
+    """The dashboard's frame loop: drain the wire into the model, take keys, draw, wait.
+
+    Zenoh's callback thread only queues liveliness changes (docs/ZENOH.md, slow
+    callbacks); the loop's thread does everything else.
+    """
+
+    def __init__(self, model: DashboardModel, clock: Callable[[], float], console: Console,
+                 view: ViewState, size: Callable[[], tuple[int, int] | None] | None,
+                 keys_in: KeyReader | None, plain: PlainPrinter | None,
+                 on_frame: Callable[[DashboardModel], Any] | None) -> None:
+        self.model, self.clock, self.console, self.view = model, clock, console, view
+        self.size, self.keys_in, self.plain, self.on_frame = size, keys_in, plain, on_frame
+        self.feeder = Feeder(model, clock)
+        self.tokens: deque[tuple[str, bool]] = deque()
+        self.sub: Any = None
+
+    def declare(self, session: zenoh.Session, stack: ExitStack, ns: str, ring: int) -> None:
+        """The data subscriber (a ring channel) and the liveliness subscriber."""
+        self.sub = stack.enter_context(session.declare_subscriber(
+            keys.all_keys(ns), zenoh.handlers.RingChannel(ring)))
+        stack.enter_context(session.liveliness().declare_subscriber(
+            f"{keys.PREFIX}/{ns}/alive/**", self.on_token, history=True))
+
+    def on_token(self, sample: zenoh.Sample) -> None:
+        """Zenoh's callback thread: only queue."""
+        self.tokens.append((str(sample.key_expr), sample.kind == zenoh.SampleKind.PUT))
+
+    def run(self, stop: threading.Event, duration: float | None, period: float,
+            refresh_hz: float) -> None:
+        """Frames until ``stop``, ``duration`` or the quit key; the last frame drawn."""
+        self.resize()
+        live = None if self.plain is not None else Live(
+            self.renderable(), console=self.console, screen=False, auto_refresh=False,
+            refresh_per_second=refresh_hz, transient=False, redirect_stdout=False,
+            redirect_stderr=False)
+        start = self.clock()
+        try:
+            if live is not None:
+                live.start(refresh=True)
+            while not stop.is_set() and not self.view.quit:
+                now = self.clock()
+                if duration is not None and now - start >= duration:
+                    break
+                self.drain(now)
+                if self.view.quit:
+                    break
+                self.draw(live, now)
+                self.wait(stop, now, start, period, duration)
+        finally:
+            if live is not None:
+                try:        # the last frame, as the model ended
+                    live.update(self.renderable(), refresh=True)
+                finally:
+                    live.stop()
+            if self.plain is not None:
+                self.plain.close(self.model)
+
+    def drain(self, now: float) -> None:
+        """Samples and liveliness changes into the model; then the keys."""
+        for _ in range(DRAIN_MAX):
+            sample = self.sub.try_recv()
+            if sample is None:
+                break
+            self.feeder.sample(sample, now)
+        while self.tokens:
+            key, alive = self.tokens.popleft()
+            self.feeder.token(key, alive, now)
+        self.feeder.sync_drops()
+        self.model.advance(now)
+        self.resize()
+        if self.keys_in is not None:
+            for key in self.keys_in.read():
+                handle_key(self.view, key, self.model)
+
+    def resize(self) -> None:
+        """Follow the terminal's size, asked every frame."""
+        if self.size is not None and (wh := self.size()) is not None:
+            self.console.size = wh
+
+    def renderable(self) -> Any:
+        """The frame for the console's current size."""
+        width, height = self.console.size
+        return render(self.model, width, height, self.view)
+
+    def draw(self, live: Live | None, now: float) -> None:
+        """One frame: the live screen or the plain lines, then the test hook."""
+        if live is not None:
+            live.update(self.renderable(), refresh=True)
+        if self.plain is not None:
+            self.plain.frame(self.model, now)
+        if self.on_frame is not None:
+            self.on_frame(self.model)
+
+    def wait(self, stop: threading.Event, now: float, start: float, period: float,
+             duration: float | None) -> None:
+        """Until the next frame, the end of ``duration``, ``stop`` or a key."""
+        left = period - (self.clock() - now)
+        if duration is not None:
+            left = min(left, duration - (self.clock() - start))
+        left = max(0.0, min(period, left))
+        if self.keys_in is not None and self.keys_in.fd is not None:
+            self.keys_in.wait(left)       # a key redraws at once
+        else:
+            stop.wait(left)
+
+
 def main(conf: zenoh.Config, ns: str, scenario: Scenario | None = None,
          console: Console | None = None, clock: Callable[[], float] = time.monotonic,
          duration: float | None = None, stop: threading.Event | None = None, *,
@@ -341,80 +449,14 @@ def main(conf: zenoh.Config, ns: str, scenario: Scenario | None = None,
     keys.validate_ns(ns)
     if not 1.0 <= refresh_hz <= 60.0:
         raise ValueError(f"refresh_hz: expected 1..60, got {refresh_hz}")
-    console = console if console is not None else Console()
+    loop = _Loop(DashboardModel(scenario, ns=ns, end_t=end_t, trigger=trigger), clock,
+                 console if console is not None else Console(),
+                 view if view is not None else ViewState(), size, keys_in, plain, on_frame)
     stop = stop if stop is not None else threading.Event()
-    view = view if view is not None else ViewState()
-    model = DashboardModel(scenario, ns=ns, end_t=end_t, trigger=trigger)
-    feeder = Feeder(model, clock)
-    tokens: deque[tuple[str, bool]] = deque()
-
-    def on_token(sample: zenoh.Sample) -> None:
-        # Zenoh's callback thread: only queue (docs/ZENOH.md, slow callbacks).
-        tokens.append((str(sample.key_expr), sample.kind == zenoh.SampleKind.PUT))
-
-    period = 1.0 / refresh_hz
-    with open_session(conf) as session:
-        sub = session.declare_subscriber(keys.all_keys(ns), zenoh.handlers.RingChannel(ring))
-        alive_sub = session.liveliness().declare_subscriber(
-            f"{keys.PREFIX}/{ns}/alive/**", on_token, history=True)
-        if size is not None and (wh := size()) is not None:
-            console.size = wh
-        live = None if plain is not None else Live(
-            render(model, console.width, console.height, view), console=console,
-            screen=False, auto_refresh=False, refresh_per_second=refresh_hz,
-            transient=False, redirect_stdout=False, redirect_stderr=False)
-        start = clock()
-        try:
-            if live is not None:
-                live.start(refresh=True)
-            while not stop.is_set() and not view.quit:
-                now = clock()
-                if duration is not None and now - start >= duration:
-                    break
-                for _ in range(DRAIN_MAX):
-                    sample = sub.try_recv()
-                    if sample is None:
-                        break
-                    feeder.sample(sample, now)
-                while tokens:
-                    key, alive = tokens.popleft()
-                    feeder.token(key, alive, now)
-                feeder.sync_drops()
-                model.advance(now)
-                if size is not None and (wh := size()) is not None:
-                    console.size = wh
-                if keys_in is not None:
-                    for key in keys_in.read():
-                        handle_key(view, key, model)
-                if view.quit:
-                    break
-                if live is not None:
-                    width, height = console.size
-                    live.update(render(model, width, height, view), refresh=True)
-                if plain is not None:
-                    plain.frame(model, now)
-                if on_frame is not None:
-                    on_frame(model)
-                left = period - (clock() - now)
-                if duration is not None:
-                    left = min(left, duration - (clock() - start))
-                left = max(0.0, min(period, left))
-                if keys_in is not None and keys_in.fd is not None:
-                    keys_in.wait(left)       # a key redraws at once
-                else:
-                    stop.wait(left)
-        finally:
-            if live is not None:
-                try:        # the last frame, as the model ended
-                    width, height = console.size
-                    live.update(render(model, width, height, view), refresh=True)
-                finally:
-                    live.stop()
-            if plain is not None:
-                plain.close(model)
-            alive_sub.undeclare()
-            sub.undeclare()
-    return model
+    with open_session(conf) as session, ExitStack() as stack:
+        loop.declare(session, stack, ns, ring)
+        loop.run(stop, duration, 1.0 / refresh_hz, refresh_hz)
+    return loop.model
 
 
 def run(args: argparse.Namespace) -> int:
