@@ -165,48 +165,60 @@ def main(conf: Any, ns: str, *, scenario: Scenario | None = None, trigger: str =
     keys.validate_ns(ns)
     stop = stop if stop is not None else threading.Event()
     context = foxglove.Context()
-    try:    # the SDK server on a private loopback port, the front on the public one
-        server = foxglove.start_server(name=f"swarm {ns}", host="127.0.0.1", port=0,
-                                       context=context)
-    except Exception as exc:  # the SDK raises its own error types
-        raise SwarmError(f"foxglove: cannot start the WebSocket server: {exc}") from None
-    try:
-        front = SubprotocolFront(host, port, server.port)
-    except OSError as exc:
-        server.stop()
-        raise SwarmError(f"foxglove: cannot listen on {host}:{port}: {exc.strerror}") from None
+    server, front = _serve(context, ns, host, port)
     url = f"ws://{host}:{front.port}"
     bridge = Bridge(context, scenario, trigger)
-    start = time.monotonic()
     try:
-        with open_session(conf) as session:
-            sub = session.declare_subscriber(keys.all_keys(ns), zenoh.handlers.RingChannel(ring))
-            try:
-                if on_ready is not None:
-                    on_ready(url)
-                start = time.monotonic()
-                while not stop.is_set():
-                    if duration is not None and time.monotonic() - start >= duration:
-                        break
-                    n = 0
-                    while n < DRAIN_MAX:
-                        sample = sub.try_recv()
-                        if sample is None:
-                            break
-                        if sample.kind == zenoh.SampleKind.PUT:
-                            bridge.feed(sample.payload.to_bytes(), str(sample.key_expr))
-                        n += 1
-                    if n == 0:
-                        stop.wait(POLL_S)
-            finally:
-                sub.undeclare()
+        with open_session(conf) as session, session.declare_subscriber(
+                keys.all_keys(ns), zenoh.handlers.RingChannel(ring)) as sub:
+            if on_ready is not None:
+                on_ready(url)
+            elapsed = _relay(sub, bridge, stop, duration)
     finally:
         front.stop()
         server.stop()
     return {"ns": ns, "url": url, "clients": front.relayed, "legacy_clients": front.renamed,
             "samples": bridge.samples, "invalid": bridge.invalid, "derived": bridge.derived,
             "twinned": bridge.twinned, "scenes": bridge.builder.scenes,
-            "duration_s": time.monotonic() - start}
+            "duration_s": elapsed}
+
+
+def _serve(context: Any, ns: str, host: str, port: int) -> tuple[Any, SubprotocolFront]:
+    """The SDK's server on a private loopback port, the front on the public one."""
+    import foxglove
+
+    try:
+        server = foxglove.start_server(name=f"swarm {ns}", host="127.0.0.1", port=0,
+                                       context=context)
+    except Exception as exc:  # the SDK raises its own error types
+        raise SwarmError(f"foxglove: cannot start the WebSocket server: {exc}") from None
+    try:
+        return server, SubprotocolFront(host, port, server.port)
+    except OSError as exc:
+        server.stop()
+        raise SwarmError(f"foxglove: cannot listen on {host}:{port}: {exc.strerror}") from None
+
+
+def _relay(sub: Any, bridge: Bridge, stop: threading.Event, duration: float | None) -> float:
+    """Feed the subscriber's samples to the bridge until ``stop`` or ``duration``;
+    returns the seconds relayed."""
+    import zenoh
+
+    start = time.monotonic()
+    while not stop.is_set():
+        if duration is not None and time.monotonic() - start >= duration:
+            break
+        n = 0
+        while n < DRAIN_MAX:
+            sample = sub.try_recv()
+            if sample is None:
+                break
+            if sample.kind == zenoh.SampleKind.PUT:
+                bridge.feed(sample.payload.to_bytes(), str(sample.key_expr))
+            n += 1
+        if n == 0:
+            stop.wait(POLL_S)
+    return time.monotonic() - start
 
 
 def run(args: argparse.Namespace) -> int:

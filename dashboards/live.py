@@ -416,24 +416,19 @@ def main(conf: zenoh.Config, ns: str, scenario: Scenario | None = None,
         on stdout. Its size is read at every frame, so the layout follows the window.
     clock : callable
         Monotonic seconds for rates, alert ages and ``duration`` (injected by tests).
-    duration : float, optional
-        Seconds of ``clock`` to run; None until ``stop`` (or SIGINT in the caller).
-    stop : threading.Event, optional
-        Set it to stop.
-    refresh_hz : float
-        Frames per second, >= 1.
-    ring : int
-        Capacity of the ring channel of the data subscriber.
+    duration, stop : float, threading.Event, optional
+        Seconds of ``clock`` to run (None: until ``stop`` is set, or SIGINT).
+    refresh_hz, ring : float, int
+        Frames per second (1–60); capacity of the data subscriber's ring channel.
     size : callable, optional
         Returns the terminal's ``(columns, lines)`` (or None), asked every frame and
         given to the console (:func:`terminal_size` for a real terminal); without it
         the console's own size is used (a fixed-size capture console in tests).
     on_frame : callable, optional
         Called with the model after each frame (tests).
-    end_t : float, optional
-        Simulated second the mission ends (default: the scenario's).
-    trigger : str, optional
-        The swarm's trigger (default: the scenario's ``trigger.policy``).
+    end_t, trigger : float, str, optional
+        Simulated second the mission ends and the swarm's trigger (default: the
+        scenario's end and ``trigger.policy``).
     view : ViewState, optional
         Navigation state (tests may hold it and change it between frames).
     keys_in : KeyReader, optional

@@ -7,8 +7,8 @@ firmware (``agents/drivers/link.py``, ``agents/drivers/firmware.py``), the simul
 nodes (``simulator/*_node.py``), the video sources and the calibration command
 (``simulator/capture.py``, ``simulator/mjpeg.py``, ``simulator/calibrate_cmd.py``), the
 shells' common run loop (``swarm/net/node.py``), the command line (``swarm/cli.py``) and
-the figures (``dashboards/report.py``). Not yet held to it: the dashboard's shells
-``dashboards/live.py`` and ``dashboards/bridge.py`` (their ``main`` is longer).
+the figures (``dashboards/report.py``) and the dashboard's shells (``dashboards/live.py``,
+``dashboards/bridge.py``).
 A function's length runs from its ``def`` line to its last line, docstring included; a
 nested function counts inside its parent and on its own.
 """
@@ -34,6 +34,8 @@ CHECKED = (
     "swarm/net/node.py",
     "swarm/cli.py",
     "dashboards/report.py",
+    "dashboards/live.py",
+    "dashboards/bridge.py",
 )
 
 
