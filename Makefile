@@ -38,12 +38,21 @@ demo: install
 lint: install-test
 	$(BIN)/ruff check .
 
+# The suite runs on $(TEST_WORKERS) pytest-xdist workers (docs/DEVELOPMENT.md): the
+# multi-process tests wait on real time far more than they compute. loadgroup hands out
+# the tests one at a time, except that the tests of one xdist_group (a file whose module
+# fixture is built once) go to one worker. The tests marked `serial` need the machine to
+# themselves: they run afterwards, one at a time.
+TEST_WORKERS ?= 2
+PYTEST = -m pytest -q -p no:cacheprovider
+
 # The checks of `make test`, with the tools of the venv given as $(1).
 define CHECKS
 	$(1)/ruff check .
 	$(1)/mypy
-	$(1)/python -m pytest -q -p no:cacheprovider --doctest-modules swarm simulator agents dashboards
-	$(1)/python -m pytest -q -p no:cacheprovider --durations=15
+	$(1)/python $(PYTEST) --doctest-modules swarm simulator agents dashboards
+	$(1)/python $(PYTEST) -n $(TEST_WORKERS) --dist loadgroup -m "not serial" --durations=15
+	$(1)/python $(PYTEST) -m serial --durations=5
 endef
 
 test: install-test

@@ -13,6 +13,9 @@ import yaml
 from simulator import calibration as calib
 from swarm.cli import main
 
+# its module fixtures are built once: every test of the file on one xdist worker
+pytestmark = pytest.mark.xdist_group("calibrate_cli")
+
 
 @pytest.fixture(scope="module")
 def frames(tmp_path_factory):

@@ -26,6 +26,9 @@ from simulator.emulated import LensCamera, reference_layout
 from simulator.lens import Lens, distort_pixels, render_plane, undistort_pixels
 from swarm.config.camera import CameraSpec
 
+# its module fixtures are built once: every test of the file on one xdist worker
+pytestmark = pytest.mark.xdist_group("calibration")
+
 BOARD = BoardSpec()
 
 

@@ -22,6 +22,9 @@ from swarm.config.scenario import load_scenario
 from swarm.net.clock import SimClock
 from swarm.net.messages import CameraFix, decode
 
+# its module fixtures are built once: every test of the file on one xdist worker
+pytestmark = pytest.mark.xdist_group("capture")
+
 
 def _video(path, n: int, fps: float = 20.0) -> None:
     w = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), fps, (160, 120), False)

@@ -13,6 +13,9 @@ import pytest
 
 import swarm.config.scenario as scenario_mod
 
+# its module fixtures are built once: every test of the file on one xdist worker
+pytestmark = pytest.mark.xdist_group("cli_simulate")
+
 TIMEOUT = 120
 TOP_KEYS = {"scenario", "trigger", "duration_s", "tick_hz", "wall_s", "collisions",
             "min_clearance_m", "obstacles_triggering_avoidance", "robots"}

@@ -34,7 +34,9 @@ import pytest
 
 from swarm.net.node import parse_summary_line
 
-pytestmark = [pytest.mark.docker, pytest.mark.slow]
+# the image build and two whole compose runs: alone on the machine, after the parallel
+# part of `make test` (marker `serial`, docs/DEVELOPMENT.md)
+pytestmark = [pytest.mark.docker, pytest.mark.slow, pytest.mark.serial]
 
 ROOT = Path(__file__).resolve().parents[1]
 COMPOSE_FILE = ROOT / "docker-compose.yml"

@@ -31,6 +31,9 @@ from dashboards.view import ViewState, handle_key, parse_keys, rows
 from swarm.config.generate import generate_tree
 from swarm.net.messages import Command, RobotState, Telemetry, Truth
 
+# its module fixtures are built once: every test of the file on one xdist worker
+pytestmark = pytest.mark.xdist_group("dashboard_swarm")
+
 SIZES = [(80, 24), (200, 60)]
 N = 64
 T = 20.0          # s of simulation at the frame

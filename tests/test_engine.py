@@ -13,6 +13,9 @@ from scipy.linalg import expm
 from simulator.engine import Engine, RunResult
 from swarm.config.scenario import load_scenario, parse_scenario
 
+# its module fixtures are built once: every test of the file on one xdist worker
+pytestmark = pytest.mark.xdist_group("engine")
+
 H = math.sqrt(0.5)
 # Desired edges of the section IV links, by hand (docs/MATH.md §2): 4→1, 1→2, 1→3.
 E_D = np.array([[-H, -H, 0.0], [-H, H, 1.0], [-2 * H, 2 * H, 0.0]])

@@ -373,6 +373,7 @@ def test_random_values_in_every_field_never_escape_as_other_errors():
 
 # --------------------------------------------------------------------------- hot path cost
 
+@pytest.mark.serial     # a wall-clock measurement: alone on the machine (docs/DEVELOPMENT.md)
 def test_encode_decode_cost_is_small():
     kw = {"id": 3, "seq": 12345, "t": 123.456, "p": (1.0, 2.0, 3.0), "u": (0.1, 0.2, 0.0),
           "A": 0.5, "B": -0.1, "mode": 0, "events": 17}

@@ -36,7 +36,8 @@ import pytest
 from swarm.net.node import parse_summary_line
 from swarm.ops.netns import ComposeRun, Topology, load_compose, netns_unavailable
 
-pytestmark = [pytest.mark.zenoh, pytest.mark.slow]
+# its module fixtures are built once: every test of the file on one xdist worker
+pytestmark = [pytest.mark.zenoh, pytest.mark.slow, pytest.mark.xdist_group("netns_zenoh")]
 
 ROOT = Path(__file__).resolve().parents[1]
 COMPOSE_FILE = ROOT / "docker-compose.yml"

@@ -24,6 +24,9 @@ from swarm.cli import main
 from swarm.config.scenario import load_scenario
 from swarm.errors import SwarmError
 
+# its module fixtures are built once: every test of the file on one xdist worker
+pytestmark = pytest.mark.xdist_group("report")
+
 MIN_STD = 15.0          # grey levels: a white page with a frame only is ~20 and has no colour
 MIN_COLOURS = 300       # distinct RGB values
 MIN_COLOURFUL_PX = 2000  # pixels whose channels differ by > 30 (the data lines)

@@ -8,6 +8,9 @@ import pytest
 from simulator.engine import Engine
 from swarm.config.scenario import load_scenario
 
+# its module fixtures are built once: every test of the file on one xdist worker
+pytestmark = pytest.mark.xdist_group("scenarios_engine")
+
 
 @pytest.fixture(scope="module")
 def paper_sim_event() -> dict:

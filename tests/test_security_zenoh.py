@@ -32,7 +32,8 @@ from swarm.net import keys
 from swarm.net.transport import free_tcp_port, load_config
 from swarm.ops import compose
 
-pytestmark = pytest.mark.zenoh
+# its module fixtures are built once: every test of the file on one xdist worker
+pytestmark = [pytest.mark.zenoh, pytest.mark.xdist_group("security_zenoh")]
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPTS = ROOT / "scripts"

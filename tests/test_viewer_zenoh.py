@@ -30,7 +30,8 @@ from swarm.net.node import parse_summary_line
 from swarm.net.transport import free_tcp_port, wait_for_router
 from swarm.ops.recording import RecordingReader, read_recording
 
-pytestmark = pytest.mark.zenoh
+# its module fixtures are built once: every test of the file on one xdist worker
+pytestmark = [pytest.mark.zenoh, pytest.mark.xdist_group("viewer_zenoh")]
 
 NS = "viewer"
 DURATION_S = 10.0   # simulated s of the launched run (speed 1)
