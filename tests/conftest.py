@@ -273,3 +273,17 @@ def start_joined_routers(procs: ProcessGroup) -> tuple[RouterProcess, RouterProc
 def zenoh_router(procs: ProcessGroup, free_port: int) -> RouterProcess:
     """A ``swarm router`` subprocess on a free loopback port, ready for clients."""
     return start_router(procs, free_port)
+
+
+SERIAL_SKIP = "serial: needs the machine to itself; run it with `pytest -m serial` (without -n)"
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """A test marked ``serial`` must not run beside another (docs/DEVELOPMENT.md): on a
+    pytest-xdist worker it would, so there it is skipped with the reason. ``make test``
+    runs the serial tests afterwards, with ``pytest -m serial`` and no workers."""
+    if not os.environ.get("PYTEST_XDIST_WORKER"):
+        return
+    for item in items:
+        if item.get_closest_marker("serial") is not None:
+            item.add_marker(pytest.mark.skip(reason=SERIAL_SKIP))
