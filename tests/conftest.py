@@ -282,7 +282,7 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     """A test marked ``serial`` must not run beside another (docs/DEVELOPMENT.md): on a
     pytest-xdist worker it would, so there it is skipped with the reason. ``make test``
     runs the serial tests afterwards, with ``pytest -m serial`` and no workers."""
-    if not os.environ.get("PYTEST_XDIST_WORKER"):
+    if not hasattr(config, "workerinput"):      # set on an xdist worker only
         return
     for item in items:
         if item.get_closest_marker("serial") is not None:

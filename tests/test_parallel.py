@@ -8,6 +8,7 @@ start no Zenoh process.
 from __future__ import annotations
 
 import ast
+import os
 import re
 import shutil
 import subprocess
@@ -94,11 +95,14 @@ def test_a_serial_test_is_skipped_on_a_worker_and_runs_without(tmp_path: Path) -
     base = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-rs",
             "-W", "ignore::pytest.PytestUnknownMarkWarning", "--rootdir", str(tmp_path),
             str(tmp_path)]
+    # not this run's worker variables (under `make test` this test runs on one)
+    env = {k: v for k, v in os.environ.items() if not k.startswith("PYTEST_")}
     on_workers = subprocess.run([*base, "-n", "1"], capture_output=True, text=True,
-                                cwd=tmp_path, timeout=120)
+                                cwd=tmp_path, env=env, timeout=120)
     assert on_workers.returncode == 0, on_workers.stdout + on_workers.stderr
     assert "1 passed, 1 skipped" in on_workers.stdout, on_workers.stdout
     assert "serial: needs the machine to itself" in on_workers.stdout
-    alone = subprocess.run(base, capture_output=True, text=True, cwd=tmp_path, timeout=120)
+    alone = subprocess.run(base, capture_output=True, text=True, cwd=tmp_path, env=env,
+                           timeout=120)
     assert alone.returncode == 0, alone.stdout + alone.stderr
     assert "2 passed" in alone.stdout and "skipped" not in alone.stdout, alone.stdout
