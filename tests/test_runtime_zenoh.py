@@ -117,6 +117,9 @@ def test_predictive_plans_travel_on_the_wire_and_the_swarm_converges(tmp_path: P
 
 
 @pytest.mark.slow
+# alone on the machine: beside another mission (and a loaded machine) robot 1 passed
+# sphere_b just outside its avoidance range once, in a run where it passed alone
+@pytest.mark.serial
 def test_paper_sim_wire_reduction_with_camera_noise(tmp_path: Path) -> None:
     """The issue's acceptance run: paper_sim, real time, camera noise on."""
     s = _launch(tmp_path, "paper_sim")
