@@ -22,6 +22,8 @@ sys.path.insert(0, str(ROOT / "bench"))
 import report  # noqa: E402
 import report_blocks  # noqa: E402
 
+pytestmark = pytest.mark.xdist_group("bench_report")   # the module fixture built once
+
 
 @pytest.fixture(scope="module")
 def rendered() -> dict[Path, str]:

@@ -19,6 +19,8 @@ from swarm.config.scenario import load_scenario
 from swarm.errors import SwarmError
 from swarm.ops.summary import RunSummary, SummaryError, load_summary, to_data
 
+pytestmark = pytest.mark.xdist_group("summary_load")   # the module fixture built once
+
 
 @pytest.fixture(scope="module")
 def engine_summary() -> dict[str, Any]:
