@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 from conftest import start_router
-from netfaults import finish_swarm, start_swarm, wire_equals_own
+from netfault_swarm import finish_swarm, start_swarm, wire_equals_own
 
 from swarm.ops.tcpproxy import ProxyThread
 

@@ -106,3 +106,14 @@ def test_a_serial_test_is_skipped_on_a_worker_and_runs_without(tmp_path: Path) -
                            timeout=120)
     assert alone.returncode == 0, alone.stdout + alone.stderr
     assert "2 passed" in alone.stdout and "skipped" not in alone.stdout, alone.stdout
+
+
+def test_no_helper_module_of_tests_shadows_a_bench_module() -> None:
+    """tests/ and bench/ are both put on ``sys.path`` (pytest's rootdir-relative imports,
+    ``sys.path.insert`` in the bench tests); a module name in both is imported once per
+    process, so on an xdist worker whichever came first wins and the other's importers
+    get the wrong module (``bench/report_blocks`` got tests' harness for ``netfaults``).
+    Kills: a helper module added under tests/ with a bench script's name."""
+    bench = {p.stem for p in (TESTS.parent / "bench").glob("*.py")}
+    shared = sorted(bench & {p.stem for p in TESTS.glob("*.py")})
+    assert shared == [], f"tests/ and bench/ both define {shared}: rename the one in tests/"

@@ -21,7 +21,7 @@ from pathlib import Path
 import pytest
 import zenoh
 from conftest import start_joined_routers
-from netfaults import finish_swarm, start_swarm
+from netfault_swarm import finish_swarm, start_swarm
 
 from swarm.net.transport import load_config
 

@@ -217,7 +217,7 @@ def test_split_swarm_converges_over_two_secured_routers(procs, tmp_path: Path) -
     the routers authenticated to each other; the swarm converges and the wire on B
     counts exactly what robot 1 sent on A (kills: a policy that drops the routers'
     relayed traffic, a client config that does not reach its host's router)."""
-    from netfaults import finish_swarm, start_swarm
+    from netfault_swarm import finish_swarm, start_swarm
 
     from swarm.net.transport import free_tcp_port
     from swarm.ops.secure import SecureRun, router_pair_configs
