@@ -12,6 +12,8 @@ import pytest
 from swarm.control.trigger import (
     CommTrigger,
     ModeTrigger,
+    PredictiveParams,
+    PredictiveTrigger,
     TriggerParams,
     comm_threshold,
     parse_policy,
@@ -247,3 +249,128 @@ def test_comm_trigger_boundaries() -> None:
     ev.fire(0.5, (0.0, 0.0, 0.0))
     assert ev.due(1.0, (0.5, 0.0, 0.0), 1.0, 0.05) is True       # 0.5 ≥ e^{−1}
     assert ev.due(1.0, (0.3, 0.0, 0.0), 1.0, 0.05) is False
+
+
+# -- the predictive trigger's bias rule (docs/PREDICTIVE.md §14) --------------------------
+_Z = (0.0, 0.0, 0.0)
+
+
+def _biased(budget: float | None, thr: float = 0.25) -> PredictiveTrigger:
+    """A predictive trigger (d = 2 m; floor and pred ``thr``, far above the residuals
+    below) whose first broadcast at t = 0 from the origin holds still with nothing to
+    correct: the model stays at the origin and the plan is done at once (Δê = 0,
+    s* = 0)."""
+    p = PredictiveParams(rho=0.5, floor=thr, pred=thr, heartbeat_s=1000.0, lag_tau=0.0,
+                         settle_s=None, bias_budget=budget)
+    trig = PredictiveTrigger(p, d=2.0)
+    trig.fire(0.0, _Z, _Z, 0.0, 0.0, "first", _Z, _Z)
+    assert trig.s_star == 0.0 and trig.plan_done(0.0)
+    return trig
+
+
+def test_bias_rule_fires_when_the_prediction_errors_integral_reaches_the_budget() -> None:
+    """The robot sits r = (0.75, −1, 0) m (|r| = 1.25 m) off its model, below θ_p =
+    c = 2 m; with bias_budget 0.625 (1.25 m·s at d = 2 m) the integral of 0.25-s ticks
+    (exact in binary) reaches the budget on the 4th tick exactly: due then (``≥``), not
+    before, and the reason is "bias"; the next broadcast starts the integral afresh.
+
+    Kills: the integral scaled by the link's ``c`` or ``θ_p`` instead of ``d``, ``>``
+    for ``≥``, the integrals not reset at a broadcast, and the rule left out of
+    ``cruise_reason``.
+    """
+    trig = _biased(0.625, thr=1.0)
+    r = (0.75, -1.0, 0.0)
+    dt = 0.25
+    reasons = [trig.cruise_reason(dt * k, r, _Z, 0.0, 0.0, dt) for k in range(1, 5)]
+    assert reasons == [None, None, None, "bias"]
+    assert trig.bias_pred == (0.75, -1.0, 0.0)
+    trig.fire(1.0, r, _Z, 0.0, 0.0, "bias", _Z, _Z)
+    assert trig.bias_pred == _Z and trig.bias_link == _Z
+    assert trig.cruise_reason(1.25, r, _Z, 0.0, 0.0, dt) is None
+
+
+def test_bias_rule_integrates_the_vector_so_zero_mean_noise_does_not_fire() -> None:
+    """An error that alternates between (5, 0, 0) mm and (−5, 0, 0) mm every tick has a
+    norm of 5 mm throughout but a mean of zero: its integral stays within one tick's
+    worth (5e-5 m·s) of zero and the rule never fires in 40 s, where a standing 5 mm
+    fires after 4 s (previous test).
+
+    Kills the rule integrating ``‖p̂ − m‖`` (the norm) instead of the vector ``p̂ − m``.
+    """
+    trig = _biased(0.01)
+    dt = 0.01
+    for k in range(1, 4001):
+        e = (0.005 if k % 2 else -0.005, 0.0, 0.0)
+        assert trig.cruise_reason(dt * k, e, _Z, 0.0, 0.0, dt) is None
+    assert math.hypot(*trig.bias_pred) <= 0.005 * dt + 1e-15
+
+
+def test_bias_rule_on_the_link_error_starts_when_the_plan_is_done() -> None:
+    """The robot is where its model says (no prediction error) but its link error
+    stands at (0, 6, 8) mm (10 mm, below c = 0.5 m): the link integral reaches 0.02 m·s
+    after 2 s (200 ticks) and fires. While a plan runs (a cruise event with Δê = (1, 0,
+    0) m, w = (−0.5, 0, 0): s* = 2 s), nothing integrates.
+
+    Kills the link integral ignoring the plan's model (``Δe`` instead of ``Δe − Δe_m``),
+    integrating before the plan is done, or left out of the rule.
+    """
+    trig = _biased(0.01)
+    de = (0.0, 0.006, 0.008)
+    dt = 0.01
+    reasons = [trig.cruise_reason(dt * k, _Z, de, 0.0, 0.0, dt) for k in range(1, 201)]
+    assert reasons[:199] == [None] * 199 and reasons[199] == "bias"
+    assert trig.bias_pred == _Z
+    # a running plan: Δe follows the model, then the link integral starts at t_k + s*
+    trig.fire(10.0, _Z, (-0.5, 0.0, 0.0), 0.0, 0.0, "bias", (1.0, 0.0, 0.0), _Z)
+    assert trig.s_star == 2.0
+    for k in range(1, 200):
+        t = 10.0 + dt * k
+        trig.bias_due(t, _Z, trig.model_error(t), dt)
+        assert trig.bias_link == _Z, t
+    trig.bias_due(12.0, _Z, (0.0, 0.006, 0.008), dt)
+    assert trig.bias_link == pytest.approx((0.0, 0.006 * dt, 0.008 * dt), abs=1e-12)
+
+
+def test_bias_rule_off_by_default_and_its_budget_validated() -> None:
+    """Off (None) by default: a standing 5 mm error integrates nothing and never fires.
+    The budget must be finite and > 0; the error names the field.
+
+    Kills a default other than None (the shipped scenarios' predictive runs would
+    change) and a missing validation (0 would fire every tick, inf never).
+    """
+    assert PredictiveParams().bias_budget is None
+    trig = _biased(None)
+    for k in range(1, 2001):
+        assert trig.cruise_reason(0.01 * k, (0.005, 0.0, 0.0), _Z, 0.0, 0.0, 0.01) is None
+    assert trig.bias_pred == _Z
+    for bad in (0.0, -0.01, math.inf, math.nan):
+        with pytest.raises(ConfigError, match=r"trigger\.predictive\.bias_budget"):
+            PredictiveParams(bias_budget=bad)
+    assert PredictiveParams(bias_budget=0.002).bias_budget == 0.002
+
+
+def test_bias_budget_reaches_the_trigger_from_a_scenario_file() -> None:
+    """``trigger.predictive.bias_budget`` in a scenario mapping becomes the robots'
+    predictive parameter (schema → PredictiveParams → each controller's trigger); a bad
+    value is refused naming the key.
+
+    Kills the field missing from the scenario schema (the key rejected as unknown) or
+    not passed to ``PredictiveParams``.
+    """
+    import copy
+
+    import yaml
+
+    from simulator.engine import Engine
+    from swarm.config.scenario import parse_scenario, scenario_dir
+    raw = yaml.safe_load((scenario_dir() / "paper_sim.yaml").read_text())
+    good = copy.deepcopy(raw)
+    good.setdefault("trigger", {}).setdefault("predictive", {})["bias_budget"] = 0.003
+    sc = parse_scenario(good)
+    assert sc.trigger.predictive.bias_budget == 0.003
+    eng = Engine(sc, "predictive")
+    assert {c.pred.params.bias_budget for c in eng.ctrl.values()} == {0.003}
+    bad = copy.deepcopy(raw)
+    bad.setdefault("trigger", {}).setdefault("predictive", {})["bias_budget"] = -1.0
+    with pytest.raises(ConfigError, match="bias_budget"):
+        parse_scenario(bad)

@@ -246,6 +246,7 @@ class PredictiveSection(_Section, frozen=True, kw_only=True):
     plans: bool = PredictiveParams.plans
     settle_s: Finite | None = PredictiveParams.settle_s
     pred_filter_s: Finite = PredictiveParams.pred_filter_s
+    bias_budget: Finite | None = PredictiveParams.bias_budget
 
 
 class TriggerSection(_Section, frozen=True, kw_only=True):

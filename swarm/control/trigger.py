@@ -274,6 +274,12 @@ class PredictiveParams:
         Time constant of a first-order low-pass filter on the prediction error before
         the prediction rule compares it with ``θ_p``, s (§13; 0 = unfiltered). Noise of
         the position estimate averages out; a real departure from the model persists.
+    bias_budget : float or None
+        Bias rule (§14): an event when the integral of the prediction error's *vector*
+        since the last broadcast, or of the link error's deviation from the plan's model
+        since the plan was done, reaches ``bias_budget · d`` in norm (m·s). A standing
+        residual ``r`` below every threshold is then removed after ``bias_budget · d / r``
+        s; zero-mean noise of the estimate integrates only like a random walk. None: off.
     """
 
     rho: float = 0.5
@@ -289,6 +295,7 @@ class PredictiveParams:
     plans: bool = True
     settle_s: float | None = 1.0
     pred_filter_s: float = 0.0
+    bias_budget: float | None = None
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.drift_gain <= 1.0:
@@ -308,6 +315,10 @@ class PredictiveParams:
         if self.settle_s is not None and not self.settle_s > 0:
             raise ConfigError(f"trigger.predictive.settle_s: expected > 0 or null, "
                               f"got {self.settle_s}")
+        if self.bias_budget is not None and not (self.bias_budget > 0
+                                                 and math.isfinite(self.bias_budget)):
+            raise ConfigError(f"trigger.predictive.bias_budget: expected a finite value > 0 "
+                              f"or null, got {self.bias_budget}")
         for name in ("heartbeat_s", "lam", "theta"):
             v = getattr(self, name)
             if not v > 0:
@@ -357,7 +368,7 @@ class PredictiveTrigger:
         How many broadcasts each rule caused.
     """
 
-    REASONS = ("first", "mode", "prediction", "angles", "link", "settle", "parent",
+    REASONS = ("first", "mode", "prediction", "angles", "link", "settle", "bias", "parent",
                "arrival", "growth", "heartbeat", "command", "period")
 
     def __init__(self, params: PredictiveParams, d: float, child_d: float = 0.0,
@@ -393,6 +404,8 @@ class PredictiveTrigger:
         self.reasons = dict.fromkeys(self.REASONS, 0)
         self._err_f: tuple[float, float, float] = (0.0, 0.0, 0.0)   # filtered error (§13)
         self._err_t = -math.inf                  # its time
+        self.bias_pred: tuple[float, float, float] = (0.0, 0.0, 0.0)  # ∫ (p̂ − m) dt (§14)
+        self.bias_link: tuple[float, float, float] = (0.0, 0.0, 0.0)  # ∫ (Δe − Δe_m) dt
 
     # -- the rules ------------------------------------------------------------------
     def model_position(self, t: float) -> tuple[float, float, float]:
@@ -490,6 +503,31 @@ class PredictiveTrigger:
         self.eta = max(0.0, self.eta + dt * (-self.params.lam * self.eta + m))
         return due
 
+    def bias_due(self, t: float, p: tuple[float, float, float],
+                 delta_e: tuple[float, float, float], dt: float) -> bool:
+        """The bias rule (§14), advancing its two integrals by ``dt``: True when
+        ``‖∫_{t_k}^t (p̂ − m) ds‖`` (the prediction error since the broadcast) or, once
+        the plan is done, ``‖∫ (Δe − Δe_m) ds‖`` (the link error's deviation from the
+        plan's model) reaches ``bias_budget · d``. Off (always False) with
+        ``bias_budget`` None."""
+        budget = self.params.bias_budget
+        if budget is None or self.t_k == -math.inf:
+            return False
+        mx, my, mz = self.model_position(t)
+        bx, by, bz = self.bias_pred
+        bx, by, bz = bx + (p[0] - mx) * dt, by + (p[1] - my) * dt, bz + (p[2] - mz) * dt
+        self.bias_pred = (bx, by, bz)
+        lim = budget * self.d
+        due = _norm3(bx, by, bz) >= lim
+        if self.plan_done(t):
+            ex, ey, ez = self.model_error(t)
+            lx, ly, lz = self.bias_link
+            lx, ly, lz = (lx + (delta_e[0] - ex) * dt, ly + (delta_e[1] - ey) * dt,
+                          lz + (delta_e[2] - ez) * dt)
+            self.bias_link = (lx, ly, lz)
+            due = due or _norm3(lx, ly, lz) >= lim
+        return due
+
     def arrived(self, t: float) -> bool:
         """Arrival rule: the held command has closed the held error (``t − t_k ≥ s*``)
         and that error was larger than ``c`` (§3). Never with plans (§11): the plan ends
@@ -508,9 +546,11 @@ class PredictiveTrigger:
         """Which rule fires this cruise tick (None: stay silent).
 
         Order: first broadcast, prediction error ≥ θ_p (§2), angles (§2), link error
-        (§3–§4), heartbeat (§5). The link rule is evaluated every tick (η integrates).
+        (§3–§4), settle (§11), bias (§14), arrival, growth (§3), heartbeat (§5). The link
+        and bias rules are evaluated every tick (η and the bias integrals integrate).
         """
         link = self.link_due(t, delta_e, dt)
+        bias = self.bias_due(t, p, delta_e, dt)
         if self.t_k == -math.inf:
             return "first"
         if self._rule_prediction_error(t, p) >= self.theta_p:
@@ -521,6 +561,8 @@ class PredictiveTrigger:
             return "link"
         if self.settle_due:
             return "settle"
+        if bias:
+            return "bias"
         if self.arrived(t):
             return "arrival"
         if self.grown(delta_e):
@@ -587,6 +629,7 @@ class PredictiveTrigger:
         self.t_k = t
         self._err_f, self._err_t = (0.0, 0.0, 0.0), t
         self.residual_area, self.settle_due = 0.0, False
+        self.bias_pred = self.bias_link = (0.0, 0.0, 0.0)
         self.p_k = (float(p[0]) + ox, float(p[1]) + oy, float(p[2]) + oz)
         self.lag_k = (-ox, -oy, -oz)
         self.u_k = u_k
