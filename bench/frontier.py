@@ -114,12 +114,12 @@ def available_schedules() -> tuple[str, ...]:
 FAMILIES = ("event", "predictive", *SCHEDULES, "continuous")
 SCENARIOS = ["paper_sim", "tree20", "tree20turn", "chain10", "tree20cross",
              "lake_gusts", "lake_waves", "lake_steered"]
-PRED_KEYS = ("rho", "floor", "pred", "theta", "drift_gain", "plans", "bias_budget")
+PRED_KEYS = ("rho", "floor", "pred", "theta", "drift_gain", "plans", "bias_budget", "rest_s")
 _PD = PredictiveParams()
 DEFAULT_PREDICTIVE = {"rho": _PD.rho, "floor": _PD.floor, "pred": _PD.pred,
                       "theta": None if math.isinf(_PD.theta) else _PD.theta,
                       "drift_gain": _PD.drift_gain, "plans": _PD.plans,
-                      "bias_budget": _PD.bias_budget}
+                      "bias_budget": _PD.bias_budget, "rest_s": _PD.rest_s}
 """The predictive trigger's documented defaults (``theta`` None = the static rule)."""
 
 FULL = {
@@ -135,6 +135,7 @@ FULL = {
     "drift_gain": [0.0, 0.5],
     "plans": [True, False],
     "bias_budget": [None],
+    "rest_s": [None],
 }
 MEDIUM = {**FULL, "sigma": [0.05, 0.1, 1.0], "gamma": [0.1, 0.2], "c0": [0.0, 0.005, 0.02]}
 """FULL with a smaller event grid (18 points, the scenarios' own σ, γ, c0 among them)."""
@@ -150,6 +151,7 @@ QUICK = {
     "drift_gain": [0.0],
     "plans": [True],
     "bias_budget": [None],
+    "rest_s": [None],
 }
 
 

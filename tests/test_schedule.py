@@ -270,3 +270,126 @@ def test_feedforward_plan_takes_the_offset_off_every_axis() -> None:
     now, plan = ctl.schedule._feedforward_plan(parent, 1.0, off)
     assert now == pytest.approx((0.09, 0.18, 0.26), abs=1e-12)
     assert len(plan) == 1 and plan[0] == pytest.approx((2.0, 0.39, 0.48, 0.56), abs=1e-12)
+
+
+# -- the rest rule (docs/PREDICTIVE.md §14) ---------------------------------------------
+def _rest_schedule(rest_s: float | None = 1.0):
+    """A PredictiveSchedule (d = 1 m, plans on, no lag) whose robot broadcast at t = 0
+    holding still with nothing to correct: at rest from then on."""
+    from swarm.control.schedule import PredictiveSchedule
+    from swarm.control.trigger import PredictiveParams, PredictiveTrigger
+    p = PredictiveParams(lag_tau=0.0, heartbeat_s=1000.0, settle_s=None, rest_s=rest_s)
+    trig = PredictiveTrigger(p, d=1.0)
+    z = (0.0, 0.0, 0.0)
+    trig.fire(0.0, z, z, 0.0, 0.0, "first", z, z, z, ())
+    return PredictiveSchedule(trig, feedforward=True)
+
+
+def _view(t: float, parent: NeighbourState, current=(0.0, 0.0, 0.0), in_water=True,
+          dt: float = 0.1):
+    from swarm.control.schedule import TickView
+    z = (0.0, 0.0, 0.0)
+    return TickView(t, z, 0.0, 0.0, z, z, z, parent, in_water, current, False, 0.0, dt,
+                    z, z)
+
+
+def test_rest_rule_fires_once_rest_s_after_the_parents_last_state_and_again_on_a_new_one(
+        ) -> None:
+    """The robot at rest since its broadcast at 0; the parent's last state at 2 s, at
+    rest too. With rest_s = 1 s: nothing at 2.8 s, "rest" at 3.0 s (rest_s after the
+    parent's state, not after the robot's own broadcast), nothing more after that rest
+    broadcast; a new parent state at 5 s (its own rest message) gives one more at 6 s.
+
+    Kills: the delay counted from the robot's own broadcast alone (it would fire at
+    1 s), the rule firing again on the same parent state (a rest message every rest_s),
+    and a new parent state not re-arming it.
+    """
+    sched = _rest_schedule()
+    z = np.zeros(3)
+    parent = NeighbourState(0, 2.0, z, z)
+    sched._planned_on = parent                  # the parent rule has seen this state
+    assert sched.cruise_due(_view(1.0, parent)) is None
+    assert sched.cruise_due(_view(2.8, parent)) is None
+    assert sched.cruise_due(_view(3.0, parent)) == "rest"
+    sched.pred.fire(3.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0, 0.0, "rest",
+                    (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), ())
+    for t in (4.0, 5.0, 9.0):
+        assert sched.cruise_due(_view(t, parent)) is None, t
+    newer = NeighbourState(0, 5.0, z, z)
+    sched._planned_on = newer
+    assert sched.cruise_due(_view(5.5, newer)) is None
+    assert sched.cruise_due(_view(6.0, newer)) == "rest"
+
+
+def test_rest_rule_needs_both_at_rest_and_is_off_by_default() -> None:
+    """No rest event while the parent moves (velocity 1 mm/s), has a planned change
+    ahead, drifts with a current in the robot's model, or while the robot's own plan
+    has a breakpoint ahead; none with ``rest_s`` None (the default).
+
+    Kills ``_rest_due`` ignoring the parent's velocity, its plan, the current, or the
+    robot's own plan (``PredictiveTrigger.at_rest``), and a default other than None.
+    """
+    from swarm.control.trigger import PredictiveParams
+    assert PredictiveParams().rest_s is None
+    z = np.zeros(3)
+    moving = NeighbourState(0, 2.0, z, np.array([0.001, 0.0, 0.0]))
+    planned = NeighbourState(0, 2.0, z, z, plan=((20.0, 0.1, 0.0, 0.0),))
+    still = NeighbourState(0, 2.0, z, z)
+    for parent, current in ((moving, (0.0, 0.0, 0.0)), (planned, (0.0, 0.0, 0.0)),
+                            (still, (0.001, 0.0, 0.0))):
+        sched = _rest_schedule()
+        sched._planned_on = parent
+        if any(current):
+            sched.set_current(current)
+        assert sched.cruise_due(_view(4.0, parent, current)) is None
+    sched = _rest_schedule()
+    sched._planned_on = still
+    sched.pred.plan = ((20.0, 0.1, 0.0, 0.0),)    # its own broadcast moves again at 20 s
+    assert sched.cruise_due(_view(4.0, still)) is None
+    sched = _rest_schedule(None)
+    sched._planned_on = still
+    assert sched.cruise_due(_view(4.0, still)) is None
+
+
+def test_rest_rule_removes_the_standing_residual_on_paper_sim() -> None:
+    """paper_sim (no noise) under the predictive trigger: the leader stops at 56.7 s
+    and the robots come to rest 1.7–1.8 mm off formation (each planned stop falls
+    between two control ticks: ~v·dt/2 at 0.4 m/s and 100 Hz), a residual below every
+    threshold that only the heartbeat would revisit. With rest_s = 1 s every robot sends
+    rest events after the stop and none before it, and the RMS error over the last 10 %
+    falls at least tenfold for at most one more update per robot.
+
+    Kills the rest rule never firing in a run (e.g. the broadcast velocity at rest not
+    recognised as zero), firing while the formation moves, or re-planning without
+    removing the residual.
+    """
+    import copy
+
+    import yaml
+
+    from swarm.config.scenario import parse_scenario, scenario_dir
+    raw = yaml.safe_load((scenario_dir() / "paper_sim.yaml").read_text())
+    out = {}
+    for rest in (None, 1.0):
+        r = copy.deepcopy(raw)
+        r.setdefault("trigger", {}).setdefault("predictive", {})["rest_s"] = rest
+        sc = parse_scenario(r)
+        eng = Engine(sc, "predictive")
+        times: list[float] = []
+        for c in eng.ctrl.values():
+            orig = c.schedule.cruise_due
+
+            def due(view, _orig=orig, _times=times):
+                reason = _orig(view)
+                if reason == "rest":
+                    _times.append(view.t)
+                return reason
+            c.schedule.cruise_due = due            # type: ignore[method-assign]
+        res = eng.run()
+        rows = res.summary["robots"].values()
+        out[rest] = (np.mean([x["rms_error_last10pct_m"] for x in rows]),
+                     np.mean([x["updates"] for x in rows]), times)
+        stop = sc.leader.trajectory().end_time
+    (e0, u0, t0), (e1, u1, t1) = out[None], out[1.0]
+    assert t0 == [] and len(t1) >= 3 and min(t1) > stop
+    assert e1 < e0 / 10 and u1 <= u0 + 1.0

@@ -247,6 +247,7 @@ class PredictiveSection(_Section, frozen=True, kw_only=True):
     settle_s: Finite | None = PredictiveParams.settle_s
     pred_filter_s: Finite = PredictiveParams.pred_filter_s
     bias_budget: Finite | None = PredictiveParams.bias_budget
+    rest_s: Finite | None = PredictiveParams.rest_s
 
 
 class TriggerSection(_Section, frozen=True, kw_only=True):

@@ -246,6 +246,8 @@ class PredictiveSchedule:
             view.t, view.p, view.delta_e, view.A, view.B, view.dt)
         if reason is None and self.plans and self._parent_replanned(view):
             reason = "parent"               # §11: a known change of the parent's plan
+        if reason is None and self.pred.params.rest_s is not None and self._rest_due(view):
+            reason = "rest"                 # §14: the formation has come to rest
         return reason
 
     def cruise_event(self, view: TickView, u: Vec3, reason: str) -> None:
@@ -284,6 +286,26 @@ class PredictiveSchedule:
         ux, uy, uz = parent.velocity_at_xyz(t)
         return (ux - ox, uy - oy, uz - oz), tuple(
             (ti, vx - ox, vy - oy, vz - oz) for ti, vx, vy, vz in parent.plan if ti > t)
+
+    def _rest_due(self, view: TickView) -> bool:
+        """The rest rule (docs/PREDICTIVE.md §14): the robot and its parent at rest (their
+        broadcast plans ended at zero velocity), ``rest_s`` s after the later of the
+        robot's last broadcast and the parent's last state, unless the robot's last
+        broadcast was already a rest event on this parent state."""
+        pred, parent, t = self.pred, view.parent, view.t
+        rest_s = pred.params.rest_s
+        if rest_s is None or not pred.at_rest(t):
+            return False
+        if any(b[0] > t for b in parent.plan):
+            return False
+        vx, vy, vz = parent.velocity_at_xyz(t)
+        if vx * vx + vy * vy + vz * vz > 1e-24:
+            return False
+        if view.parent_in_water and any(view.current):
+            return False                    # the parent drifts in its receivers' model
+        if t - max(pred.t_k, parent.t) < rest_s - 0.5 * view.dt:
+            return False
+        return not (pred.last_reason == "rest" and pred.t_k >= parent.t)
 
     def _parent_replanned(self, view: TickView) -> bool:
         """The parent's new state moves where the robot's plan expects it, by ``c`` or more

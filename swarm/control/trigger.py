@@ -280,6 +280,12 @@ class PredictiveParams:
         since the plan was done, reaches ``bias_budget · d`` in norm (m·s). A standing
         residual ``r`` below every threshold is then removed after ``bias_budget · d / r``
         s; zero-mean noise of the estimate integrates only like a random walk. None: off.
+    rest_s : float or None
+        Rest rule (§14): once the robot and its parent are at rest (both broadcast plans
+        ended at zero velocity, no current in the model), one cruise event ``rest_s`` s
+        after the later of its own last broadcast and its parent's last state, and one
+        more after each new parent state: it re-plans on the residual and re-anchors
+        its state on its position. None: off.
     """
 
     rho: float = 0.5
@@ -296,6 +302,7 @@ class PredictiveParams:
     settle_s: float | None = 1.0
     pred_filter_s: float = 0.0
     bias_budget: float | None = None
+    rest_s: float | None = None
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.drift_gain <= 1.0:
@@ -319,6 +326,9 @@ class PredictiveParams:
                                                  and math.isfinite(self.bias_budget)):
             raise ConfigError(f"trigger.predictive.bias_budget: expected a finite value > 0 "
                               f"or null, got {self.bias_budget}")
+        if self.rest_s is not None and not (self.rest_s > 0 and math.isfinite(self.rest_s)):
+            raise ConfigError(f"trigger.predictive.rest_s: expected a finite value > 0 or "
+                              f"null, got {self.rest_s}")
         for name in ("heartbeat_s", "lam", "theta"):
             v = getattr(self, name)
             if not v > 0:
@@ -368,7 +378,7 @@ class PredictiveTrigger:
         How many broadcasts each rule caused.
     """
 
-    REASONS = ("first", "mode", "prediction", "angles", "link", "settle", "bias", "parent",
+    REASONS = ("first", "mode", "prediction", "angles", "link", "settle", "bias", "rest", "parent",
                "arrival", "growth", "heartbeat", "command", "period")
 
     def __init__(self, params: PredictiveParams, d: float, child_d: float = 0.0,
@@ -406,6 +416,7 @@ class PredictiveTrigger:
         self._err_t = -math.inf                  # its time
         self.bias_pred: tuple[float, float, float] = (0.0, 0.0, 0.0)  # ∫ (p̂ − m) dt (§14)
         self.bias_link: tuple[float, float, float] = (0.0, 0.0, 0.0)  # ∫ (Δe − Δe_m) dt
+        self.last_reason: str | None = None     # the rule of the last broadcast
 
     # -- the rules ------------------------------------------------------------------
     def model_position(self, t: float) -> tuple[float, float, float]:
@@ -527,6 +538,16 @@ class PredictiveTrigger:
             self.bias_link = (lx, ly, lz)
             due = due or _norm3(lx, ly, lz) >= lim
         return due
+
+    def at_rest(self, t: float) -> bool:
+        """The robot's receivers see it at rest from ``t`` on (§14): plans on, the plan
+        done, no breakpoint of its broadcast plan after ``t``, its broadcast velocity
+        then zero and no current in its model."""
+        if not (self.params.plans and self.plan_done(t)):
+            return False
+        if any(b[0] > t for b in self.plan) or any(self.current):
+            return False
+        return _norm3(*velocity_at(self.u_k, self.plan, t)) <= 1e-12
 
     def arrived(self, t: float) -> bool:
         """Arrival rule: the held command has closed the held error (``t − t_k ≥ s*``)
@@ -650,6 +671,7 @@ class PredictiveTrigger:
             if self.params.plans and ff_now is not None:
                 self._plan(t, ff_now, ff_plan)
         self.events += 1
+        self.last_reason = reason
         self.reasons[reason] = self.reasons.get(reason, 0) + 1
 
 
