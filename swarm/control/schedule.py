@@ -214,6 +214,7 @@ class PredictiveSchedule:
         self.plans = pred.params.plans
         self.feedforward_on = feedforward
         self._planned_on: NeighbourState | None = None   # the parent state of the last plan
+        self._rest_since = math.inf          # since when the robot is at rest (§14)
 
     @property
     def delta_e_hat(self) -> np.ndarray:
@@ -288,19 +289,23 @@ class PredictiveSchedule:
             (ti, vx - ox, vy - oy, vz - oz) for ti, vx, vy, vz in parent.plan if ti > t)
 
     def _rest_due(self, view: TickView) -> bool:
-        """The rest rule (docs/PREDICTIVE.md §14): the robot and its parent at rest (their
-        broadcast plans ended at zero velocity), ``rest_s`` s after the later of the
-        robot's last broadcast and the parent's last state, unless the robot's last
-        broadcast was already a rest event on this parent state."""
+        """The rest rule (docs/PREDICTIVE.md §14): the robot at rest (its broadcast plan
+        ended at zero velocity) and its parent at rest too, or its parent's state, sent
+        since the robot came to rest, planned to end at rest (the parent's own rest
+        correction: the robot previews it); ``rest_s`` s after the later of the robot's
+        last broadcast and the parent's last state, unless the robot's last broadcast
+        was already a rest event on this parent state."""
         pred, parent, t = self.pred, view.parent, view.t
         rest_s = pred.params.rest_s
         if rest_s is None or not pred.at_rest(t):
+            self._rest_since = math.inf
             return False
-        if any(b[0] > t for b in parent.plan):
-            return False
-        vx, vy, vz = parent.velocity_at_xyz(t)
+        self._rest_since = min(self._rest_since, t)
+        vx, vy, vz = parent.velocity_at_xyz(math.inf)     # where its plan ends
         if vx * vx + vy * vy + vz * vz > 1e-24:
             return False
+        if any(b[0] > t for b in parent.plan) and parent.t < self._rest_since:
+            return False                    # the parent is still on its way to rest
         if view.parent_in_water and any(view.current):
             return False                    # the parent drifts in its receivers' model
         if t - max(pred.t_k, parent.t) < rest_s - 0.5 * view.dt:
