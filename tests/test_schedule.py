@@ -393,3 +393,31 @@ def test_rest_rule_removes_the_standing_residual_on_paper_sim() -> None:
     (e0, u0, t0), (e1, u1, t1) = out[None], out[1.0]
     assert t0 == [] and len(t1) >= 3 and min(t1) > stop
     assert e1 < e0 / 10 and u1 <= u0 + 1.0
+
+
+def test_rest_rule_previews_a_parents_rest_correction_sent_since_the_robot_rested() -> None:
+    """A parent state whose plan still moves (0.01 m/s until 7 s) but ends at rest counts
+    as at rest when it was sent after the robot came to rest (its own rest correction,
+    which the robot's plan previews): the robot fires rest_s after it, at 6 s, before
+    the parent's correction ends. The same state sent before the robot came to rest (a
+    parent still on its way to the stop) does not count until its plan has ended.
+
+    Kills the rest rule waiting for the parent's correction to end (one plan length more
+    per level of the tree), and one that takes any plan ending at rest for rest (robots
+    would re-plan while the formation still moves towards its stop).
+    """
+    z = np.zeros(3)
+    v = np.array([0.01, 0.0, 0.0])
+    sched = _rest_schedule()
+    still = NeighbourState(0, 0.0, z, z)
+    sched._planned_on = still
+    assert sched.cruise_due(_view(0.5, still)) is None       # the robot at rest from 0.5 s
+    fixing = NeighbourState(0, 5.0, z, v, plan=((7.0, 0.0, 0.0, 0.0),))
+    sched._planned_on = fixing
+    assert sched.cruise_due(_view(5.5, fixing)) is None
+    assert sched.cruise_due(_view(6.0, fixing)) == "rest"
+    early = _rest_schedule()
+    early._planned_on = fixing
+    assert early.cruise_due(_view(6.0, fixing)) is None      # came to rest at 6 s only
+    assert early.cruise_due(_view(6.5, fixing)) is None
+    assert early.cruise_due(_view(7.0, fixing)) == "rest"    # the parent's plan has ended
