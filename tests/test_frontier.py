@@ -199,3 +199,26 @@ def test_targets_table_names_a_shortfall_and_a_cell_with_nothing_compared() -> N
     assert "**not met**" not in tree and "benign" in tree        # median ≥ 1×
     empty = {"scenarios": {"lake_waves": {**sd, "points": trig}}}
     assert "no compared point: **not met**" in frontier.targets_table(empty)
+
+
+def test_grid_keys_of_the_rest_and_bias_rules_reach_the_predictive_runs() -> None:
+    """A grid with ``rest_s`` and ``bias_budget`` runs the predictive trigger with them
+    (its scenario mapping carries them); a grid without them (a recorded command from
+    before they existed) runs them off, and the default point is always among the runs.
+
+    Kills a grid key that never reaches ``trigger.predictive`` (a sweep silently run at
+    the defaults), and an old grid refused or run with the rules on.
+    """
+    raw, _ = frontier.frontier_scenario("paper_sim")
+    grid = frontier.override_grid(frontier.QUICK, '{"rest_s": [1.0], "bias_budget": [0.002]}')
+    tasks = frontier.tasks_for("paper_sim", raw, grid, False, 0, ("predictive",))
+    pred = [t["raw"]["trigger"]["predictive"] for t in tasks]
+    assert any(p["rest_s"] == 1.0 and p["bias_budget"] == 0.002 for p in pred)
+    assert any(p["rest_s"] is None and p["bias_budget"] is None for p in pred)   # default
+    for t in tasks:
+        sc = frontier.build(t["raw"])
+        assert sc.trigger.predictive.rest_s == t["params"]["rest_s"]
+    old = {k: v for k, v in frontier.QUICK.items() if k not in ("rest_s", "bias_budget")}
+    tasks = frontier.tasks_for("paper_sim", raw, {**frontier.FULL, **old}, False, 0,
+                               ("predictive",))
+    assert {t["raw"]["trigger"]["predictive"]["rest_s"] for t in tasks} == {None}
