@@ -114,12 +114,14 @@ def available_schedules() -> tuple[str, ...]:
 FAMILIES = ("event", "predictive", *SCHEDULES, "continuous")
 SCENARIOS = ["paper_sim", "tree20", "tree20turn", "chain10", "tree20cross",
              "lake_gusts", "lake_waves", "lake_steered"]
-PRED_KEYS = ("rho", "floor", "pred", "theta", "drift_gain", "plans", "bias_budget", "rest_s")
+PRED_KEYS = ("rho", "floor", "pred", "theta", "drift_gain", "plans", "bias_budget",
+             "bias_pred", "rest_s")
 _PD = PredictiveParams()
 DEFAULT_PREDICTIVE = {"rho": _PD.rho, "floor": _PD.floor, "pred": _PD.pred,
                       "theta": None if math.isinf(_PD.theta) else _PD.theta,
                       "drift_gain": _PD.drift_gain, "plans": _PD.plans,
-                      "bias_budget": _PD.bias_budget, "rest_s": _PD.rest_s}
+                      "bias_budget": _PD.bias_budget, "bias_pred": _PD.bias_pred,
+                      "rest_s": _PD.rest_s}
 """The predictive trigger's documented defaults (``theta`` None = the static rule)."""
 
 FULL = {
@@ -135,6 +137,7 @@ FULL = {
     "drift_gain": [0.0, 0.5],
     "plans": [True, False],
     "bias_budget": [None],
+    "bias_pred": [True],
     "rest_s": [None],
 }
 MEDIUM = {**FULL, "sigma": [0.05, 0.1, 1.0], "gamma": [0.1, 0.2], "c0": [0.0, 0.005, 0.02]}
@@ -151,6 +154,7 @@ QUICK = {
     "drift_gain": [0.0],
     "plans": [True],
     "bias_budget": [None],
+    "bias_pred": [True],
     "rest_s": [None],
 }
 
@@ -276,9 +280,11 @@ def tasks_for(name: str, raw: dict[str, Any], grid: dict[str, list[Any]], noise:
 
 
 def is_default(p: dict[str, Any], default: dict[str, Any]) -> bool:
-    """Whether a point was run at the given parameters (None matches None)."""
-    return all((p.get(k) is None and v is None) or (
-        p.get(k) is not None and v is not None and abs(p[k] - v) < 1e-12)
+    """Whether a point was run at the given parameters (None matches None; a key the
+    point does not record, from a result file older than the key, matches: it ran at
+    that key's default)."""
+    return all(k not in p or (p[k] is None and v is None) or (
+        p[k] is not None and v is not None and abs(p[k] - v) < 1e-12)
         for k, v in default.items())
 
 

@@ -255,13 +255,14 @@ def test_comm_trigger_boundaries() -> None:
 _Z = (0.0, 0.0, 0.0)
 
 
-def _biased(budget: float | None, thr: float = 0.25) -> PredictiveTrigger:
+def _biased(budget: float | None, thr: float = 0.25,
+            bias_pred: bool = True) -> PredictiveTrigger:
     """A predictive trigger (d = 2 m; floor and pred ``thr``, far above the residuals
     below) whose first broadcast at t = 0 from the origin holds still with nothing to
     correct: the model stays at the origin and the plan is done at once (Δê = 0,
     s* = 0)."""
     p = PredictiveParams(rho=0.5, floor=thr, pred=thr, heartbeat_s=1000.0, lag_tau=0.0,
-                         settle_s=None, bias_budget=budget)
+                         settle_s=None, bias_budget=budget, bias_pred=bias_pred)
     trig = PredictiveTrigger(p, d=2.0)
     trig.fire(0.0, _Z, _Z, 0.0, 0.0, "first", _Z, _Z)
     assert trig.s_star == 0.0 and trig.plan_done(0.0)
@@ -374,3 +375,22 @@ def test_bias_budget_reaches_the_trigger_from_a_scenario_file() -> None:
     bad.setdefault("trigger", {}).setdefault("predictive", {})["bias_budget"] = -1.0
     with pytest.raises(ConfigError, match="bias_budget"):
         parse_scenario(bad)
+
+
+def test_bias_rule_without_the_prediction_integral_fires_on_the_link_residual_alone(
+        ) -> None:
+    """``bias_pred`` False: the robot 1.25 m off its model (the first test's error, due
+    there after 1 s) integrates nothing and never fires; a standing link residual still
+    does, after the same 1.25 m·s.
+
+    Kills ``bias_pred`` ignored (the prediction integral kept) and the flag switching
+    the link integral off with it.
+    """
+    trig = _biased(0.625, thr=1.0, bias_pred=False)
+    r = (0.75, -1.0, 0.0)
+    for k in range(1, 41):
+        assert trig.cruise_reason(0.25 * k, r, _Z, 0.0, 0.0, 0.25) is None
+    assert trig.bias_pred == _Z
+    link = _biased(0.625, thr=1.0, bias_pred=False)
+    reasons = [link.cruise_reason(0.25 * k, _Z, r, 0.0, 0.0, 0.25) for k in range(1, 5)]
+    assert reasons == [None, None, None, "bias"]

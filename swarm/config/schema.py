@@ -247,6 +247,7 @@ class PredictiveSection(_Section, frozen=True, kw_only=True):
     settle_s: Finite | None = PredictiveParams.settle_s
     pred_filter_s: Finite = PredictiveParams.pred_filter_s
     bias_budget: Finite | None = PredictiveParams.bias_budget
+    bias_pred: bool = PredictiveParams.bias_pred
     rest_s: Finite | None = PredictiveParams.rest_s
 
 

@@ -280,6 +280,10 @@ class PredictiveParams:
         since the plan was done, reaches ``bias_budget · d`` in norm (m·s). A standing
         residual ``r`` below every threshold is then removed after ``bias_budget · d / r``
         s; zero-mean noise of the estimate integrates only like a random walk. None: off.
+    bias_pred : bool
+        The bias rule integrates the prediction error too (§14); False: the link
+        residual alone (a drift of the prediction, e.g. a current estimate converging,
+        is then left to the prediction rule).
     rest_s : float or None
         Rest rule (§14): once the robot and its parent are at rest (both broadcast plans
         ended at zero velocity, no current in the model), one cruise event ``rest_s`` s
@@ -302,6 +306,7 @@ class PredictiveParams:
     settle_s: float | None = 1.0
     pred_filter_s: float = 0.0
     bias_budget: float | None = None
+    bias_pred: bool = True
     rest_s: float | None = None
 
     def __post_init__(self) -> None:
@@ -517,19 +522,21 @@ class PredictiveTrigger:
     def bias_due(self, t: float, p: tuple[float, float, float],
                  delta_e: tuple[float, float, float], dt: float) -> bool:
         """The bias rule (§14), advancing its two integrals by ``dt``: True when
-        ``‖∫_{t_k}^t (p̂ − m) ds‖`` (the prediction error since the broadcast) or, once
-        the plan is done, ``‖∫ (Δe − Δe_m) ds‖`` (the link error's deviation from the
-        plan's model) reaches ``bias_budget · d``. Off (always False) with
-        ``bias_budget`` None."""
+        ``‖∫_{t_k}^t (p̂ − m) ds‖`` (the prediction error since the broadcast; not with
+        ``bias_pred`` False) or, once the plan is done, ``‖∫ (Δe − Δe_m) ds‖`` (the
+        link error's deviation from the plan's model) reaches ``bias_budget · d``. Off
+        (always False) with ``bias_budget`` None."""
         budget = self.params.bias_budget
         if budget is None or self.t_k == -math.inf:
             return False
-        mx, my, mz = self.model_position(t)
-        bx, by, bz = self.bias_pred
-        bx, by, bz = bx + (p[0] - mx) * dt, by + (p[1] - my) * dt, bz + (p[2] - mz) * dt
-        self.bias_pred = (bx, by, bz)
         lim = budget * self.d
-        due = _norm3(bx, by, bz) >= lim
+        due = False
+        if self.params.bias_pred:
+            mx, my, mz = self.model_position(t)
+            bx, by, bz = self.bias_pred
+            bx, by, bz = bx + (p[0] - mx) * dt, by + (p[1] - my) * dt, bz + (p[2] - mz) * dt
+            self.bias_pred = (bx, by, bz)
+            due = _norm3(bx, by, bz) >= lim
         if self.plan_done(t):
             ex, ey, ez = self.model_error(t)
             lx, ly, lz = self.bias_link
