@@ -271,7 +271,7 @@ def _biased(budget: float | None, thr: float = 0.25,
 
 def test_bias_rule_fires_when_the_prediction_errors_integral_reaches_the_budget() -> None:
     """The robot sits r = (0.75, −1, 0) m (|r| = 1.25 m) off its model, below θ_p =
-    c = 2 m; with bias_budget 0.625 (1.25 m·s at d = 2 m) the integral of 0.25-s ticks
+    c = 3 m; with bias_budget 0.625 (1.25 m·s at d = 2 m) the integral of 0.25-s ticks
     (exact in binary) reaches the budget on the 4th tick exactly: due then (``≥``), not
     before, and the reason is "bias"; the next broadcast starts the integral afresh.
 
@@ -279,7 +279,7 @@ def test_bias_rule_fires_when_the_prediction_errors_integral_reaches_the_budget(
     for ``≥``, the integrals not reset at a broadcast, and the rule left out of
     ``cruise_reason``.
     """
-    trig = _biased(0.625, thr=1.0)
+    trig = _biased(0.625, thr=1.5)
     r = (0.75, -1.0, 0.0)
     dt = 0.25
     reasons = [trig.cruise_reason(dt * k, r, _Z, 0.0, 0.0, dt) for k in range(1, 5)]
@@ -386,11 +386,11 @@ def test_bias_rule_without_the_prediction_integral_fires_on_the_link_residual_al
     Kills ``bias_pred`` ignored (the prediction integral kept) and the flag switching
     the link integral off with it.
     """
-    trig = _biased(0.625, thr=1.0, bias_pred=False)
+    trig = _biased(0.625, thr=1.5, bias_pred=False)
     r = (0.75, -1.0, 0.0)
     for k in range(1, 41):
         assert trig.cruise_reason(0.25 * k, r, _Z, 0.0, 0.0, 0.25) is None
     assert trig.bias_pred == _Z
-    link = _biased(0.625, thr=1.0, bias_pred=False)
+    link = _biased(0.625, thr=1.5, bias_pred=False)
     reasons = [link.cruise_reason(0.25 * k, _Z, r, 0.0, 0.0, 0.25) for k in range(1, 5)]
     assert reasons == [None, None, None, "bias"]
