@@ -4,6 +4,7 @@ docs/MATH.md §5–6."""
 
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
@@ -12,6 +13,8 @@ import pytest
 from swarm.control.trigger import (
     CommTrigger,
     ModeTrigger,
+    PredictiveParams,
+    PredictiveTrigger,
     TriggerParams,
     comm_threshold,
     parse_policy,
@@ -247,3 +250,112 @@ def test_comm_trigger_boundaries() -> None:
     ev.fire(0.5, (0.0, 0.0, 0.0))
     assert ev.due(1.0, (0.5, 0.0, 0.0), 1.0, 0.05) is True       # 0.5 ≥ e^{−1}
     assert ev.due(1.0, (0.3, 0.0, 0.0), 1.0, 0.05) is False
+
+
+# -- predictive trigger: cost-area rules and heartbeat back-off (docs/PREDICTIVE.md §14) --
+_Z = (0.0, 0.0, 0.0)
+
+
+def _pred(**kw: float | None) -> PredictiveTrigger:
+    """A predictive trigger on a 1 m link (plans off, the static rule), broadcast at t = 0
+    from the origin at rest with Δê = 0: its model stays at the origin, Δe_m = 0."""
+    t = PredictiveTrigger(PredictiveParams(plans=False, **kw), d=1.0)  # type: ignore[arg-type]
+    t.fire(0.0, _Z, _Z, 0.0, 0.0, "first", _Z, _Z)
+    return t
+
+
+def test_area_rule_integrates_the_prediction_error() -> None:
+    """A constant offset below θ_p (the instantaneous rule silent) fires the area rule once
+    ``∫ ‖p̂ − m‖ dt`` reaches ``area_s · θ_p``: 0.005 m against θ_p = 0.02 m, area_s = 0.5 s,
+    after 0.01 / 0.005 = 2 s; twice the offset after half the time; the integral restarts
+    at the broadcast.
+
+    Kills: the rule comparing the instantaneous error (never fires below θ_p), a missing
+    ``dt`` or ``θ_p`` factor (fires after 0.02 or 4 s), the integral not reset by
+    ``fire`` (the second interval would fire at once).
+    """
+    dt = 0.05
+    for off, due in ((0.005, 2.0), (0.01, 1.0)):
+        t = _pred(pred=0.02, floor=1.0, rho=10.0, area_s=0.5, heartbeat_s=100.0)
+        p = (0.0, off, 0.0)
+        fired = next(k * dt for k in range(1, 200)
+                     if t.cruise_reason(k * dt, p, _Z, 0.0, 0.0, dt) is not None)
+        assert fired == pytest.approx(due, abs=dt / 2)
+        assert t.area_pred == pytest.approx(0.5 * 0.02, abs=off * dt)
+        t.fire(fired, p, _Z, 0.0, 0.0, "area", _Z, _Z)
+        assert t.area_pred == 0.0 and t.reasons["area"] == 1
+        # the model now starts where the robot is: nothing to integrate
+        assert all(t.cruise_reason(fired + k * dt, p, _Z, 0.0, 0.0, dt) is None
+                   for k in range(1, 100))
+
+
+def test_area_rule_integrates_the_link_deviation() -> None:
+    """A link error 0.004 m off the plan's model (below the floor c = 0.01 m, the
+    deviation rule silent) fires the area rule after ``area_s · c / 0.004`` = 2.5 s
+    (area_s = 1 s), with ``area`` as the reason; off (area_s None) nothing fires.
+
+    Kills: the link integral missing (only the prediction error integrated), the floor
+    ``c`` not its scale, or the rule on while ``area_s`` is None (the default, which
+    must keep every shipped scenario's predictive runs as they were).
+    """
+    dt = 0.05
+    de = (0.004, 0.0, 0.0)
+    on = _pred(pred=1.0, floor=0.01, rho=0.0, area_s=1.0, heartbeat_s=100.0, settle_s=None)
+    fired = next(k * dt for k in range(1, 200)
+                 if on.cruise_reason(k * dt, _Z, de, 0.0, 0.0, dt) is not None)
+    assert fired == pytest.approx(2.5, abs=dt / 2)
+    assert on.cruise_reason(fired + dt, _Z, de, 0.0, 0.0, dt) == "area"
+    off = _pred(pred=1.0, floor=0.01, rho=0.0, heartbeat_s=100.0, settle_s=None)
+    assert PredictiveParams().area_s is None
+    assert all(off.cruise_reason(k * dt, _Z, de, 0.0, 0.0, dt) is None for k in range(1, 400))
+
+
+def test_heartbeat_backs_off_while_nothing_happens() -> None:
+    """With ``heartbeat_backoff = 2`` the silences between heartbeats are 2, 4, 8, then
+    capped at ``heartbeat_max_s`` = 10 s; any other event resets the bound to
+    ``heartbeat_s``; at the default 1 every silence is ``heartbeat_s``.
+
+    Kills: no growth (2, 2, 2), no cap (16 s), no reset after a real event, or the
+    back-off on by default.
+    """
+    def silences(t: PredictiveTrigger, n: int, start: float = 0.0) -> list[float]:
+        out, last, k = [], start, 0
+        while len(out) < n:
+            k += 1
+            now = start + k * 0.5
+            if t.cruise_reason(now, _Z, _Z, 0.0, 0.0, 0.5) == "heartbeat":
+                out.append(now - last)
+                t.fire(now, _Z, _Z, 0.0, 0.0, "heartbeat", _Z, _Z)
+                last = now
+        return out
+
+    t = _pred(heartbeat_s=2.0, heartbeat_backoff=2.0, heartbeat_max_s=10.0)
+    assert silences(t, 5) == [2.0, 4.0, 8.0, 10.0, 10.0]
+    t.fire(100.0, _Z, _Z, 0.0, 0.0, "link", _Z, _Z)
+    assert silences(t, 2, start=100.0) == [2.0, 4.0]
+    assert silences(_pred(heartbeat_s=2.0), 3) == [2.0, 2.0, 2.0]
+
+
+@pytest.mark.parametrize(("kw", "what"), [
+    ({"area_s": 0.0}, "area_s"), ({"area_s": math.inf}, "area_s"),
+    ({"heartbeat_backoff": 0.5}, "heartbeat_backoff"),
+    ({"heartbeat_backoff": 2.0, "heartbeat_s": 10.0, "heartbeat_max_s": 5.0},
+     "heartbeat_max_s"),
+])
+def test_area_and_backoff_params_are_validated(kw: dict, what: str) -> None:
+    """Kills: a dropped check (area_s = 0 fires every tick; a back-off below 1 shortens
+    the heartbeat to every tick; a cap below the heartbeat would too)."""
+    with pytest.raises(ConfigError, match=what):
+        PredictiveParams(**kw)
+
+
+def test_scenario_block_carries_area_and_backoff() -> None:
+    """Kills: the new keys missing from the scenario schema (a scenario could not set
+    them) or not passed on to the robots' triggers."""
+    from swarm.config.scenario import load_scenario, parse_scenario
+    raw = copy.deepcopy(load_scenario("paper_sim").raw)
+    raw["trigger"]["predictive"] = {"area_s": 0.5, "heartbeat_backoff": 2.0,
+                                    "heartbeat_max_s": 40.0}
+    sc = parse_scenario(raw)
+    used = sc.controller(1, "predictive").pred.params
+    assert (used.area_s, used.heartbeat_backoff, used.heartbeat_max_s) == (0.5, 2.0, 40.0)

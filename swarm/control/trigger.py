@@ -274,6 +274,18 @@ class PredictiveParams:
         Time constant of a first-order low-pass filter on the prediction error before
         the prediction rule compares it with ``θ_p``, s (§13; 0 = unfiltered). Noise of
         the position estimate averages out; a real departure from the model persists.
+    area_s : float or None
+        Cost-area rules (§14): an event when the integral since the last broadcast of
+        the prediction error reaches ``area_s · θ_p``, or that of the link error's
+        deviation from the plan's model reaches ``area_s · c`` (a deviation of the
+        threshold's size tolerated ``area_s`` s, a smaller one longer, a larger one
+        less). None: off (the instantaneous thresholds alone).
+    heartbeat_backoff : float
+        ``≥ 1``: each cruise heartbeat that follows a heartbeat multiplies the next
+        silence allowed by this factor, up to ``heartbeat_max_s``; any other event resets
+        it to ``heartbeat_s`` (§5). 1: a fixed heartbeat.
+    heartbeat_max_s : float
+        Longest silence the back-off reaches, s.
     """
 
     rho: float = 0.5
@@ -289,6 +301,9 @@ class PredictiveParams:
     plans: bool = True
     settle_s: float | None = 1.0
     pred_filter_s: float = 0.0
+    area_s: float | None = None
+    heartbeat_backoff: float = 1.0
+    heartbeat_max_s: float = 60.0
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.drift_gain <= 1.0:
@@ -308,6 +323,15 @@ class PredictiveParams:
         if self.settle_s is not None and not self.settle_s > 0:
             raise ConfigError(f"trigger.predictive.settle_s: expected > 0 or null, "
                               f"got {self.settle_s}")
+        if self.area_s is not None and not (self.area_s > 0 and math.isfinite(self.area_s)):
+            raise ConfigError(f"trigger.predictive.area_s: expected a finite value > 0 or "
+                              f"null, got {self.area_s}")
+        if not (self.heartbeat_backoff >= 1.0 and math.isfinite(self.heartbeat_backoff)):
+            raise ConfigError(f"trigger.predictive.heartbeat_backoff: expected a finite "
+                              f"value >= 1, got {self.heartbeat_backoff}")
+        if self.heartbeat_backoff > 1.0 and not self.heartbeat_max_s >= self.heartbeat_s:
+            raise ConfigError(f"trigger.predictive.heartbeat_max_s: expected >= heartbeat_s "
+                              f"({self.heartbeat_s}), got {self.heartbeat_max_s}")
         for name in ("heartbeat_s", "lam", "theta"):
             v = getattr(self, name)
             if not v > 0:
@@ -357,7 +381,7 @@ class PredictiveTrigger:
         How many broadcasts each rule caused.
     """
 
-    REASONS = ("first", "mode", "prediction", "angles", "link", "settle", "parent",
+    REASONS = ("first", "mode", "prediction", "angles", "link", "area", "settle", "parent",
                "arrival", "growth", "heartbeat", "command", "period")
 
     def __init__(self, params: PredictiveParams, d: float, child_d: float = 0.0,
@@ -393,6 +417,9 @@ class PredictiveTrigger:
         self.reasons = dict.fromkeys(self.REASONS, 0)
         self._err_f: tuple[float, float, float] = (0.0, 0.0, 0.0)   # filtered error (§13)
         self._err_t = -math.inf                  # its time
+        self.area_pred = 0.0                 # ∫ prediction error dt since t_k, m·s (§14)
+        self.area_link = 0.0                 # ∫ ‖Δe − Δe_m‖ dt since t_k, m·s (§14)
+        self.silence_s = params.heartbeat_s  # the heartbeat's current bound (§5)
 
     # -- the rules ------------------------------------------------------------------
     def model_position(self, t: float) -> tuple[float, float, float]:
@@ -521,13 +548,35 @@ class PredictiveTrigger:
             return "link"
         if self.settle_due:
             return "settle"
+        if self.area_due(t, p, delta_e, dt):
+            return "area"
         if self.arrived(t):
             return "arrival"
         if self.grown(delta_e):
             return "growth"
-        if t - self.t_k >= self.params.heartbeat_s:
+        if t - self.t_k >= self.silence_s:
             return "heartbeat"
         return None
+
+    def area_due(self, t: float, p: tuple[float, float, float],
+                 delta_e: tuple[float, float, float], dt: float) -> bool:
+        """The cost-area rules (§14), advancing their integrals by ``dt``.
+
+        ``∫ ‖p̂ − m‖ dt ≥ area_s · θ_p`` (what the receivers' extrapolation of the robot
+        has been off since the broadcast) or ``∫ ‖Δe − Δe_m‖ dt ≥ area_s · c`` (what the
+        link error has been off the plan's model). For a deviation growing at rate
+        ``v`` the rule fires after ``√(2 area_s θ / v)``, at a deviation ``√(2 area_s θ v)``:
+        the interval whose mean deviation plus the price of a message per second is
+        least. Always False with ``area_s`` None.
+        """
+        a = self.params.area_s
+        if a is None or self.t_k == -math.inf:
+            return False
+        mx, my, mz = self.model_position(t)
+        self.area_pred += _norm3(p[0] - mx, p[1] - my, p[2] - mz) * dt
+        ex, ey, ez = self.model_error(t)
+        self.area_link += _norm3(delta_e[0] - ex, delta_e[1] - ey, delta_e[2] - ez) * dt
+        return (self.area_pred >= a * self.theta_p) or (self.area_link >= a * self.c)
 
     def avoidance_reason(self, t: float, p: tuple[float, float, float], A: float, B: float,
                          u_new: tuple[float, float, float],
@@ -587,6 +636,10 @@ class PredictiveTrigger:
         self.t_k = t
         self._err_f, self._err_t = (0.0, 0.0, 0.0), t
         self.residual_area, self.settle_due = 0.0, False
+        self.area_pred = self.area_link = 0.0
+        hb, f = self.params.heartbeat_s, self.params.heartbeat_backoff
+        self.silence_s = (min(self.silence_s * f, self.params.heartbeat_max_s)
+                          if reason == "heartbeat" and f > 1.0 else hb)
         self.p_k = (float(p[0]) + ox, float(p[1]) + oy, float(p[2]) + oz)
         self.lag_k = (-ox, -oy, -oz)
         self.u_k = u_k
