@@ -359,3 +359,28 @@ def test_scenario_block_carries_area_and_backoff() -> None:
     sc = parse_scenario(raw)
     used = sc.controller(1, "predictive").pred.params
     assert (used.area_s, used.heartbeat_backoff, used.heartbeat_max_s) == (0.5, 2.0, 40.0)
+
+
+def test_area_rule_link_budget_is_relative_while_a_plan_corrects() -> None:
+    """While a plan's correction of ``Δê`` = 0.2 m runs (ρ = 0.5, c = 0.01 m, area_s =
+    0.5 s), the link integral's budget is the deviation rule's ``ρ ‖Δê‖ + c`` = 0.11 m: a
+    steady 0.05 m deviation from the plan's model fires after 0.5 · 0.11 / 0.05 = 1.1 s,
+    not after 0.5 · 0.01 / 0.05 = 0.1 s.
+
+    Kills: the absolute budget ``c`` during a correction (a large start transient would
+    re-plan on every few ticks), or the relative one kept after the plan is done.
+    """
+    dt = 0.05
+    t = PredictiveTrigger(PredictiveParams(rho=0.5, floor=0.01, pred=1.0, area_s=0.5,
+                                           heartbeat_s=100.0, lag_tau=0.0), d=1.0)
+    t.fire(0.0, _Z, (-0.1, 0.0, 0.0), 0.0, 0.0, "mode", (0.2, 0.0, 0.0), _Z, _Z, ())
+    assert t.s_star == pytest.approx(2.0)
+
+    def deviated(s: float) -> tuple[float, float, float]:
+        mx, my, mz = t.model_error(s)
+        return (mx, my + 0.05, mz)
+
+    fired, reason = next((k * dt, r) for k in range(1, 200)
+                         if (r := t.cruise_reason(k * dt, t.model_position(k * dt),
+                                                  deviated(k * dt), 0.0, 0.0, dt)))
+    assert (fired, reason) == (pytest.approx(1.1, abs=dt / 2), "area")

@@ -563,8 +563,10 @@ class PredictiveTrigger:
         """The cost-area rules (§14), advancing their integrals by ``dt``.
 
         ``∫ ‖p̂ − m‖ dt ≥ area_s · θ_p`` (what the receivers' extrapolation of the robot
-        has been off since the broadcast) or ``∫ ‖Δe − Δe_m‖ dt ≥ area_s · c`` (what the
-        link error has been off the plan's model). For a deviation growing at rate
+        has been off since the broadcast) or ``∫ ‖Δe − Δe_m‖ dt ≥ area_s · b`` (what the
+        link error has been off the plan's model), ``b`` the deviation rule's budget:
+        ``ρ ‖Δê‖ + c``, or ``c`` once a plan's correction is done (:meth:`link_margin`).
+        For a deviation growing at rate
         ``v`` the rule fires after ``√(2 area_s θ / v)``, at a deviation ``√(2 area_s θ v)``:
         the interval whose mean deviation plus the price of a message per second is
         least. Always False with ``area_s`` None.
@@ -576,7 +578,10 @@ class PredictiveTrigger:
         self.area_pred += _norm3(p[0] - mx, p[1] - my, p[2] - mz) * dt
         ex, ey, ez = self.model_error(t)
         self.area_link += _norm3(delta_e[0] - ex, delta_e[1] - ey, delta_e[2] - ez) * dt
-        return (self.area_pred >= a * self.theta_p) or (self.area_link >= a * self.c)
+        # the link budget is the deviation rule's: ρ‖Δê‖ + c while the correction runs,
+        # c once it is done (§3, §11), so a large transient does not fire on every mm
+        budget = self.c if self.plan_done(t) else self.params.rho * self.held_norm + self.c
+        return self.area_pred >= a * self.theta_p or self.area_link >= a * budget
 
     def avoidance_reason(self, t: float, p: tuple[float, float, float], A: float, B: float,
                          u_new: tuple[float, float, float],
