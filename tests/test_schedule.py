@@ -5,6 +5,7 @@ behaviour of every trigger pinned, and the ``periodic-plans`` baseline (docs/PRE
 
 from __future__ import annotations
 
+import copy
 import hashlib
 import json
 from pathlib import Path
@@ -14,17 +15,23 @@ import pytest
 from test_controller import _predictive_controller  # the same controller as its tests
 
 from simulator.engine import Engine
-from swarm.config.scenario import load_scenario
+from swarm.config.scenario import load_scenario, parse_scenario
 from swarm.control.controller import NeighbourState
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "swarm" / "config" / "scenarios"
 
 
-def _fingerprint(scenario: str, trigger: str, duration: float = 40.0) -> str:
+def _fingerprint(scenario: str, trigger: str, duration: float = 40.0,
+                 predictive: dict | None = None) -> str:
     """A short hash of a run: every tick's events, modes, true and desired positions (to
     1e-9 m), and the summary's counts per robot, the safety interventions and the
-    leader's events."""
-    res = Engine(load_scenario(scenario), trigger, 0, noise=True, trace=True).run(duration)
+    leader's events. ``predictive``: keys of ``trigger.predictive`` set first."""
+    sc = load_scenario(scenario)
+    if predictive:
+        raw = copy.deepcopy(sc.raw)
+        raw["trigger"].setdefault("predictive", {}).update(predictive)
+        sc = parse_scenario(raw)
+    res = Engine(sc, trigger, 0, noise=True, trace=True).run(duration)
     assert res.trace is not None
     a = res.trace.arrays()
     h = hashlib.sha256()
@@ -66,7 +73,25 @@ def test_every_trigger_behaves_as_pinned(scenario: str, trigger: str) -> None:
     to the held command, ``periodic-plans`` counting its period from the last cruise
     event rather than the last broadcast.
     """
-    assert _fingerprint(scenario, trigger) == PINNED[scenario, trigger]
+    assert _fingerprint(scenario, trigger, predictive=_AREA_OFF) == PINNED[scenario, trigger]
+
+
+# The cost-area rules (docs/PREDICTIVE.md §14) are on by default; PINNED is computed with
+# them off (``area_s: 0``, the rules as they were), which still gives every run above
+# bit for bit. The default's own runs, computed when the area rules became the default:
+_AREA_OFF = {"area_s": 0.0}
+PINNED_DEFAULT = {
+    ("lagoon", "predictive"): "a9be7a3eb4c76810",
+    ("paper_sim", "predictive"): "59720f8afbeb6494",
+}
+
+
+@pytest.mark.parametrize("scenario,trigger", list(PINNED_DEFAULT))
+def test_predictive_default_behaves_as_pinned(scenario: str, trigger: str) -> None:
+    """The predictive trigger at its defaults (area rules on), bit for bit as pinned.
+    Kills any unannounced change of the default trigger's behaviour (a default moved, a
+    rule reordered) — the reason for a change must be written where the pin changes."""
+    assert _fingerprint(scenario, trigger) == PINNED_DEFAULT[scenario, trigger]
 
 
 # -- periodic-plans: the predictive family's content on a fixed period -------------------

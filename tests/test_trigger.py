@@ -292,11 +292,11 @@ def test_area_rule_integrates_the_prediction_error() -> None:
 def test_area_rule_integrates_the_link_deviation() -> None:
     """A link error 0.004 m off the plan's model (below the floor c = 0.01 m, the
     deviation rule silent) fires the area rule after ``area_s · c / 0.004`` = 2.5 s
-    (area_s = 1 s), with ``area`` as the reason; off (area_s None) nothing fires.
+    (area_s = 1 s), with ``area`` as the reason; off (area_s 0) nothing fires.
 
     Kills: the link integral missing (only the prediction error integrated), the floor
-    ``c`` not its scale, or the rule on while ``area_s`` is None (the default, which
-    must keep every shipped scenario's predictive runs as they were).
+    ``c`` not its scale, or the rule on while ``area_s`` is 0 (which must give the
+    instantaneous rules alone, as before the area rules).
     """
     dt = 0.05
     de = (0.004, 0.0, 0.0)
@@ -305,8 +305,7 @@ def test_area_rule_integrates_the_link_deviation() -> None:
                  if on.cruise_reason(k * dt, _Z, de, 0.0, 0.0, dt) is not None)
     assert fired == pytest.approx(2.5, abs=dt / 2)
     assert on.cruise_reason(fired + dt, _Z, de, 0.0, 0.0, dt) == "area"
-    off = _pred(pred=1.0, floor=0.01, rho=0.0, heartbeat_s=100.0, settle_s=None)
-    assert PredictiveParams().area_s is None
+    off = _pred(pred=1.0, floor=0.01, rho=0.0, heartbeat_s=100.0, settle_s=None, area_s=0.0)
     assert all(off.cruise_reason(k * dt, _Z, de, 0.0, 0.0, dt) is None for k in range(1, 400))
 
 
@@ -337,13 +336,13 @@ def test_heartbeat_backs_off_while_nothing_happens() -> None:
 
 
 @pytest.mark.parametrize(("kw", "what"), [
-    ({"area_s": 0.0}, "area_s"), ({"area_s": math.inf}, "area_s"),
+    ({"area_s": -0.1}, "area_s"), ({"area_s": math.inf}, "area_s"),
     ({"heartbeat_backoff": 0.5}, "heartbeat_backoff"),
     ({"heartbeat_backoff": 2.0, "heartbeat_s": 10.0, "heartbeat_max_s": 5.0},
      "heartbeat_max_s"),
 ])
 def test_area_and_backoff_params_are_validated(kw: dict, what: str) -> None:
-    """Kills: a dropped check (area_s = 0 fires every tick; a back-off below 1 shortens
+    """Kills: a dropped check (area_s < 0 fires every tick; a back-off below 1 shortens
     the heartbeat to every tick; a cap below the heartbeat would too)."""
     with pytest.raises(ConfigError, match=what):
         PredictiveParams(**kw)

@@ -274,12 +274,12 @@ class PredictiveParams:
         Time constant of a first-order low-pass filter on the prediction error before
         the prediction rule compares it with ``θ_p``, s (§13; 0 = unfiltered). Noise of
         the position estimate averages out; a real departure from the model persists.
-    area_s : float or None
+    area_s : float
         Cost-area rules (§14): an event when the integral since the last broadcast of
         the prediction error reaches ``area_s · θ_p``, or that of the link error's
         deviation from the plan's model reaches ``area_s · c`` (a deviation of the
         threshold's size tolerated ``area_s`` s, a smaller one longer, a larger one
-        less). None: off (the instantaneous thresholds alone).
+        less). 0: off (the instantaneous thresholds alone).
     heartbeat_backoff : float
         ``≥ 1``: each cruise heartbeat that follows a heartbeat multiplies the next
         silence allowed by this factor, up to ``heartbeat_max_s``; any other event resets
@@ -301,7 +301,7 @@ class PredictiveParams:
     plans: bool = True
     settle_s: float | None = 1.0
     pred_filter_s: float = 0.0
-    area_s: float | None = None
+    area_s: float = 0.25
     heartbeat_backoff: float = 1.0
     heartbeat_max_s: float = 60.0
 
@@ -315,7 +315,7 @@ class PredictiveParams:
         if not (self.drift_min_s >= 0 and math.isfinite(self.drift_min_s)):
             raise ConfigError(f"trigger.predictive.drift_min_s: expected a finite value "
                               f">= 0, got {self.drift_min_s}")
-        for name in ("rho", "floor", "pred", "cmd_deadband", "pred_filter_s"):
+        for name in ("rho", "floor", "pred", "cmd_deadband", "pred_filter_s", "area_s"):
             v = getattr(self, name)
             if not (v >= 0 and math.isfinite(v)):
                 raise ConfigError(f"trigger.predictive.{name}: expected a finite value >= 0, "
@@ -323,9 +323,6 @@ class PredictiveParams:
         if self.settle_s is not None and not self.settle_s > 0:
             raise ConfigError(f"trigger.predictive.settle_s: expected > 0 or null, "
                               f"got {self.settle_s}")
-        if self.area_s is not None and not (self.area_s > 0 and math.isfinite(self.area_s)):
-            raise ConfigError(f"trigger.predictive.area_s: expected a finite value > 0 or "
-                              f"null, got {self.area_s}")
         if not (self.heartbeat_backoff >= 1.0 and math.isfinite(self.heartbeat_backoff)):
             raise ConfigError(f"trigger.predictive.heartbeat_backoff: expected a finite "
                               f"value >= 1, got {self.heartbeat_backoff}")
@@ -563,19 +560,19 @@ class PredictiveTrigger:
         """The cost-area rules (§14), advancing their integrals by ``dt``.
 
         ``∫ ‖p̂ − m‖ dt ≥ area_s · θ_p`` (what the receivers' extrapolation of the robot
-        has been off since the broadcast) or ``∫ ‖Δe − Δe_m‖ dt ≥ area_s · b`` (what the
+        has been off since the broadcast; low-passed as the prediction rule's with
+        ``pred_filter_s``) or ``∫ ‖Δe − Δe_m‖ dt ≥ area_s · b`` (what the
         link error has been off the plan's model), ``b`` the deviation rule's budget:
         ``ρ ‖Δê‖ + c``, or ``c`` once a plan's correction is done (:meth:`link_margin`).
         For a deviation growing at rate
         ``v`` the rule fires after ``√(2 area_s θ / v)``, at a deviation ``√(2 area_s θ v)``:
         the interval whose mean deviation plus the price of a message per second is
-        least. Always False with ``area_s`` None.
+        least. Always False with ``area_s`` 0.
         """
         a = self.params.area_s
-        if a is None or self.t_k == -math.inf:
+        if a <= 0.0 or self.t_k == -math.inf:
             return False
-        mx, my, mz = self.model_position(t)
-        self.area_pred += _norm3(p[0] - mx, p[1] - my, p[2] - mz) * dt
+        self.area_pred += self._rule_prediction_error(t, p) * dt   # filtered as the rule's
         ex, ey, ez = self.model_error(t)
         self.area_link += _norm3(delta_e[0] - ex, delta_e[1] - ey, delta_e[2] - ez) * dt
         # the link budget is the deviation rule's: ρ‖Δê‖ + c while the correction runs,
