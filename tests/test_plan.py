@@ -317,7 +317,8 @@ def test_settle_rule_bounds_a_residuals_integral_after_the_plan() -> None:
     heartbeat: the plateau a launched robot 3 of paper_sim sat on, 4 cm on its 2 m link),
     ``>`` for ``>=``, no reset at an event, the rule active while a correction runs.
     """
-    p = PredictiveParams(floor=0.02, pred=1.0, heartbeat_s=100.0, settle_s=1.0, lag_tau=0.0)
+    p = PredictiveParams(floor=0.02, pred=1.0, heartbeat_s=100.0, settle_s=1.0, lag_tau=0.0,
+                         area_s=0.0)             # the settle rule alone (area rules: §14)
     t = PredictiveTrigger(p, d=1.0)
     t.fire(0.0, Z, Z, 0.0, 0.0, "first", Z, Z, Z, ())
     half = (0.01, 0.0, 0.0)                      # c / 2
@@ -339,7 +340,8 @@ def test_settle_rule_bounds_a_residuals_integral_after_the_plan() -> None:
         model = t2.model_error(s)
         assert t2.cruise_reason(s, Z, (model[0] + 0.01, 0.0, 0.0), 0.0, 0.0, dt) is None, s
     off = PredictiveTrigger(PredictiveParams(floor=0.02, pred=1.0, heartbeat_s=100.0,
-                                             settle_s=None, lag_tau=0.0), d=1.0)
+                                             settle_s=None, lag_tau=0.0, area_s=0.0),
+                            d=1.0)
     off.fire(0.0, Z, Z, 0.0, 0.0, "first", Z, Z, Z, ())
     assert all(off.cruise_reason(i * dt, Z, half, 0.0, 0.0, dt) is None
                for i in range(1, 1000))
