@@ -115,12 +115,13 @@ FAMILIES = ("event", "predictive", *SCHEDULES, "continuous")
 SCENARIOS = ["paper_sim", "tree20", "tree20turn", "chain10", "tree20cross",
              "lake_gusts", "lake_waves", "lake_steered"]
 PRED_KEYS = ("rho", "floor", "pred", "theta", "drift_gain", "plans", "area_s",
-             "heartbeat_backoff")
+             "area_deadband", "heartbeat_backoff")
 _PD = PredictiveParams()
 DEFAULT_PREDICTIVE = {"rho": _PD.rho, "floor": _PD.floor, "pred": _PD.pred,
                       "theta": None if math.isinf(_PD.theta) else _PD.theta,
                       "drift_gain": _PD.drift_gain, "plans": _PD.plans,
-                      "area_s": _PD.area_s, "heartbeat_backoff": _PD.heartbeat_backoff}
+                      "area_s": _PD.area_s, "area_deadband": _PD.area_deadband,
+                      "heartbeat_backoff": _PD.heartbeat_backoff}
 """The predictive trigger's documented defaults (``theta`` None = the static rule)."""
 
 FULL = {
@@ -136,6 +137,7 @@ FULL = {
     "drift_gain": [0.0, 0.5],
     "plans": [True, False],
     "area_s": [_PD.area_s],
+    "area_deadband": [_PD.area_deadband],
     "heartbeat_backoff": [_PD.heartbeat_backoff],
 }
 MEDIUM = {**FULL, "sigma": [0.05, 0.1, 1.0], "gamma": [0.1, 0.2], "c0": [0.0, 0.005, 0.02]}
@@ -152,6 +154,7 @@ QUICK = {
     "drift_gain": [0.0],
     "plans": [True],
     "area_s": [_PD.area_s],
+    "area_deadband": [_PD.area_deadband],
     "heartbeat_backoff": [_PD.heartbeat_backoff],
 }
 

@@ -383,3 +383,25 @@ def test_area_rule_link_budget_is_relative_while_a_plan_corrects() -> None:
                          if (r := t.cruise_reason(k * dt, t.model_position(k * dt),
                                                   deviated(k * dt), 0.0, 0.0, dt)))
     assert (fired, reason) == (pytest.approx(1.1, abs=dt / 2), "area")
+
+
+def test_area_deadband_integrates_only_the_excess() -> None:
+    """With ``area_deadband`` q = 0.5 and θ_p = 0.02 m, an offset of 0.009 m (below
+    q θ_p = 0.01 m: the estimate's noise, say) never fires the area rule; one of 0.015 m
+    integrates only its excess 0.005 m and fires after 0.5 · 0.02 / 0.005 = 2 s (without
+    the dead band: 0.67 s).
+
+    Kills: the dead band ignored (noise adds up to an event), applied to the threshold
+    instead of the integrand, or subtracted from the wrong threshold.
+    """
+    dt = 0.05
+    kw = dict(pred=0.02, floor=1.0, rho=10.0, area_s=0.5, area_deadband=0.5, heartbeat_s=100.0)
+    quiet = _pred(**kw)
+    assert all(quiet.cruise_reason(k * dt, (0.0, 0.009, 0.0), _Z, 0.0, 0.0, dt) is None
+               for k in range(1, 400))
+    t = _pred(**kw)
+    fired = next(k * dt for k in range(1, 200)
+                 if t.cruise_reason(k * dt, (0.0, 0.015, 0.0), _Z, 0.0, 0.0, dt) is not None)
+    assert fired == pytest.approx(2.0, abs=dt / 2)
+    with pytest.raises(ConfigError, match="area_deadband"):
+        PredictiveParams(area_deadband=1.0)

@@ -247,6 +247,7 @@ class PredictiveSection(_Section, frozen=True, kw_only=True):
     settle_s: Finite | None = PredictiveParams.settle_s
     pred_filter_s: Finite = PredictiveParams.pred_filter_s
     area_s: Finite = PredictiveParams.area_s
+    area_deadband: Finite = PredictiveParams.area_deadband
     heartbeat_backoff: Finite = PredictiveParams.heartbeat_backoff
     heartbeat_max_s: Finite = PredictiveParams.heartbeat_max_s
 

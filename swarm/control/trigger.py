@@ -280,6 +280,10 @@ class PredictiveParams:
         deviation from the plan's model reaches ``area_s · c`` (a deviation of the
         threshold's size tolerated ``area_s`` s, a smaller one longer, a larger one
         less). 0: off (the instantaneous thresholds alone).
+    area_deadband : float
+        ``q ∈ [0, 1)``: the area rules integrate only the part of each deviation above
+        ``q`` times its threshold (§14), so the position estimate's noise does not add
+        up to an event. 0: the whole deviation.
     heartbeat_backoff : float
         ``≥ 1``: each cruise heartbeat that follows a heartbeat multiplies the next
         silence allowed by this factor, up to ``heartbeat_max_s``; any other event resets
@@ -302,6 +306,7 @@ class PredictiveParams:
     settle_s: float | None = 1.0
     pred_filter_s: float = 0.0
     area_s: float = 0.25
+    area_deadband: float = 0.0
     heartbeat_backoff: float = 1.0
     heartbeat_max_s: float = 60.0
 
@@ -323,6 +328,9 @@ class PredictiveParams:
         if self.settle_s is not None and not self.settle_s > 0:
             raise ConfigError(f"trigger.predictive.settle_s: expected > 0 or null, "
                               f"got {self.settle_s}")
+        if not 0.0 <= self.area_deadband < 1.0:
+            raise ConfigError(f"trigger.predictive.area_deadband: expected in [0, 1), "
+                              f"got {self.area_deadband}")
         if not (self.heartbeat_backoff >= 1.0 and math.isfinite(self.heartbeat_backoff)):
             raise ConfigError(f"trigger.predictive.heartbeat_backoff: expected a finite "
                               f"value >= 1, got {self.heartbeat_backoff}")
@@ -572,12 +580,15 @@ class PredictiveTrigger:
         a = self.params.area_s
         if a <= 0.0 or self.t_k == -math.inf:
             return False
-        self.area_pred += self._rule_prediction_error(t, p) * dt   # filtered as the rule's
-        ex, ey, ez = self.model_error(t)
-        self.area_link += _norm3(delta_e[0] - ex, delta_e[1] - ey, delta_e[2] - ez) * dt
         # the link budget is the deviation rule's: ρ‖Δê‖ + c while the correction runs,
         # c once it is done (§3, §11), so a large transient does not fire on every mm
         budget = self.c if self.plan_done(t) else self.params.rho * self.held_norm + self.c
+        q = self.params.area_deadband       # what is integrated: the part above q·threshold
+        e_p = self._rule_prediction_error(t, p)                    # filtered as the rule's
+        self.area_pred += max(0.0, e_p - q * self.theta_p) * dt
+        ex, ey, ez = self.model_error(t)
+        dev = _norm3(delta_e[0] - ex, delta_e[1] - ey, delta_e[2] - ez)
+        self.area_link += max(0.0, dev - q * budget) * dt
         return self.area_pred >= a * self.theta_p or self.area_link >= a * budget
 
     def avoidance_reason(self, t: float, p: tuple[float, float, float], A: float, B: float,
