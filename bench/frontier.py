@@ -279,10 +279,18 @@ def tasks_for(name: str, raw: dict[str, Any], grid: dict[str, list[Any]], noise:
     return out
 
 
+LEGACY_PREDICTIVE = {"area_s": 0.0, "area_deadband": 0.0, "heartbeat_backoff": 1.0}
+"""What a point recorded before a key of :data:`PRED_KEYS` existed was run at (the rule
+it sets was not there: off)."""
+
+
 def is_default(p: dict[str, Any], default: dict[str, Any]) -> bool:
-    """Whether a point was run at the given parameters (None matches None)."""
-    return all((p.get(k) is None and v is None) or (
-        p.get(k) is not None and v is not None and abs(p[k] - v) < 1e-12)
+    """Whether a point was run at the given parameters (None matches None; a key the
+    point lacks reads as :data:`LEGACY_PREDICTIVE` says)."""
+    def val(k: str) -> Any:
+        return p[k] if k in p else LEGACY_PREDICTIVE.get(k)
+    return all((val(k) is None and v is None) or (
+        val(k) is not None and v is not None and abs(val(k) - v) < 1e-12)
         for k, v in default.items())
 
 
