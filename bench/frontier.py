@@ -117,13 +117,15 @@ FAMILIES = ("event", "predictive", *SCHEDULES, "continuous")
 SCENARIOS = ["paper_sim", "tree20", "tree20turn", "chain10", "tree20cross",
              "lake_gusts", "lake_waves", "lake_steered"]
 PRED_KEYS = ("rho", "floor", "pred", "theta", "drift_gain", "plans", "bias_budget",
-             "bias_pred", "rest_s")
+             "bias_pred", "rest_s", "area_s", "area_deadband", "heartbeat_backoff")
 _PD = PredictiveParams()
 DEFAULT_PREDICTIVE = {"rho": _PD.rho, "floor": _PD.floor, "pred": _PD.pred,
                       "theta": None if math.isinf(_PD.theta) else _PD.theta,
                       "drift_gain": _PD.drift_gain, "plans": _PD.plans,
                       "bias_budget": _PD.bias_budget, "bias_pred": _PD.bias_pred,
-                      "rest_s": _PD.rest_s}
+                      "rest_s": _PD.rest_s,
+                      "area_s": _PD.area_s, "area_deadband": _PD.area_deadband,
+                      "heartbeat_backoff": _PD.heartbeat_backoff}
 """The predictive trigger's documented defaults (``theta`` None = the static rule)."""
 
 FULL = {
@@ -141,6 +143,9 @@ FULL = {
     "bias_budget": [None],
     "bias_pred": [True],
     "rest_s": [None],
+    "area_s": [_PD.area_s],
+    "area_deadband": [_PD.area_deadband],
+    "heartbeat_backoff": [_PD.heartbeat_backoff],
 }
 MEDIUM = {**FULL, "sigma": [0.05, 0.1, 1.0], "gamma": [0.1, 0.2], "c0": [0.0, 0.005, 0.02]}
 """FULL with a smaller event grid (18 points, the scenarios' own σ, γ, c0 among them)."""
@@ -158,6 +163,9 @@ QUICK = {
     "bias_budget": [None],
     "bias_pred": [True],
     "rest_s": [None],
+    "area_s": [_PD.area_s],
+    "area_deadband": [_PD.area_deadband],
+    "heartbeat_backoff": [_PD.heartbeat_backoff],
 }
 
 
@@ -281,12 +289,19 @@ def tasks_for(name: str, raw: dict[str, Any], grid: dict[str, list[Any]], noise:
     return out
 
 
+LEGACY_PREDICTIVE = {"area_s": 0.0, "area_deadband": 0.0, "heartbeat_backoff": 1.0}
+"""What a point recorded before a key of :data:`PRED_KEYS` existed was run at (the rule
+it sets was not there: off)."""
+
+
 def is_default(p: dict[str, Any], default: dict[str, Any]) -> bool:
     """Whether a point was run at the given parameters (None matches None; a key the
-    point does not record, from a result file older than the key, matches: it ran at
-    that key's default)."""
-    return all(k not in p or (p[k] is None and v is None) or (
-        p[k] is not None and v is not None and abs(p[k] - v) < 1e-12)
+    point lacks, from a result file older than the key, reads as
+    :data:`LEGACY_PREDICTIVE` says, or else as that key's default)."""
+    def val(k: str, v: Any) -> Any:
+        return p[k] if k in p else LEGACY_PREDICTIVE.get(k, v)
+    return all((val(k, v) is None and v is None) or (
+        val(k, v) is not None and v is not None and abs(val(k, v) - v) < 1e-12)
         for k, v in default.items())
 
 

@@ -4,6 +4,7 @@ docs/MATH.md §5–6."""
 
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
@@ -260,9 +261,9 @@ def _biased(budget: float | None, thr: float = 0.25,
     """A predictive trigger (d = 2 m; floor and pred ``thr``, far above the residuals
     below) whose first broadcast at t = 0 from the origin holds still with nothing to
     correct: the model stays at the origin and the plan is done at once (Δê = 0,
-    s* = 0)."""
+    s* = 0). The area rules (§15) off: the bias rule alone."""
     p = PredictiveParams(rho=0.5, floor=thr, pred=thr, heartbeat_s=1000.0, lag_tau=0.0,
-                         settle_s=None, bias_budget=budget, bias_pred=bias_pred)
+                         settle_s=None, bias_budget=budget, bias_pred=bias_pred, area_s=0.0)
     trig = PredictiveTrigger(p, d=2.0)
     trig.fire(0.0, _Z, _Z, 0.0, 0.0, "first", _Z, _Z)
     assert trig.s_star == 0.0 and trig.plan_done(0.0)
@@ -394,3 +395,158 @@ def test_bias_rule_without_the_prediction_integral_fires_on_the_link_residual_al
     link = _biased(0.625, thr=1.5, bias_pred=False)
     reasons = [link.cruise_reason(0.25 * k, _Z, r, 0.0, 0.0, 0.25) for k in range(1, 5)]
     assert reasons == [None, None, None, "bias"]
+
+
+# -- predictive trigger: cost-area rules and heartbeat back-off (docs/PREDICTIVE.md §15) --
+_Z = (0.0, 0.0, 0.0)
+
+
+def _pred(**kw: float | None) -> PredictiveTrigger:
+    """A predictive trigger on a 1 m link (plans off, the static rule), broadcast at t = 0
+    from the origin at rest with Δê = 0: its model stays at the origin, Δe_m = 0."""
+    t = PredictiveTrigger(PredictiveParams(plans=False, **kw), d=1.0)  # type: ignore[arg-type]
+    t.fire(0.0, _Z, _Z, 0.0, 0.0, "first", _Z, _Z)
+    return t
+
+
+def test_area_rule_integrates_the_prediction_error() -> None:
+    """A constant offset below θ_p (the instantaneous rule silent) fires the area rule once
+    ``∫ ‖p̂ − m‖ dt`` reaches ``area_s · θ_p``: 0.005 m against θ_p = 0.02 m, area_s = 0.5 s,
+    after 0.01 / 0.005 = 2 s; twice the offset after half the time; the integral restarts
+    at the broadcast.
+
+    Kills: the rule comparing the instantaneous error (never fires below θ_p), a missing
+    ``dt`` or ``θ_p`` factor (fires after 0.02 or 4 s), the integral not reset by
+    ``fire`` (the second interval would fire at once).
+    """
+    dt = 0.05
+    for off, due in ((0.005, 2.0), (0.01, 1.0)):
+        t = _pred(pred=0.02, floor=1.0, rho=10.0, area_s=0.5, heartbeat_s=100.0)
+        p = (0.0, off, 0.0)
+        fired = next(k * dt for k in range(1, 200)
+                     if t.cruise_reason(k * dt, p, _Z, 0.0, 0.0, dt) is not None)
+        assert fired == pytest.approx(due, abs=dt / 2)
+        assert t.area_pred == pytest.approx(0.5 * 0.02, abs=off * dt)
+        t.fire(fired, p, _Z, 0.0, 0.0, "area", _Z, _Z)
+        assert t.area_pred == 0.0 and t.reasons["area"] == 1
+        # the model now starts where the robot is: nothing to integrate
+        assert all(t.cruise_reason(fired + k * dt, p, _Z, 0.0, 0.0, dt) is None
+                   for k in range(1, 100))
+
+
+def test_area_rule_integrates_the_link_deviation() -> None:
+    """A link error 0.004 m off the plan's model (below the floor c = 0.01 m, the
+    deviation rule silent) fires the area rule after ``area_s · c / 0.004`` = 2.5 s
+    (area_s = 1 s), with ``area`` as the reason; off (area_s 0) nothing fires.
+
+    Kills: the link integral missing (only the prediction error integrated), the floor
+    ``c`` not its scale, or the rule on while ``area_s`` is 0 (which must give the
+    instantaneous rules alone, as before the area rules).
+    """
+    dt = 0.05
+    de = (0.004, 0.0, 0.0)
+    on = _pred(pred=1.0, floor=0.01, rho=0.0, area_s=1.0, heartbeat_s=100.0, settle_s=None)
+    fired = next(k * dt for k in range(1, 200)
+                 if on.cruise_reason(k * dt, _Z, de, 0.0, 0.0, dt) is not None)
+    assert fired == pytest.approx(2.5, abs=dt / 2)
+    assert on.cruise_reason(fired + dt, _Z, de, 0.0, 0.0, dt) == "area"
+    off = _pred(pred=1.0, floor=0.01, rho=0.0, heartbeat_s=100.0, settle_s=None, area_s=0.0)
+    assert all(off.cruise_reason(k * dt, _Z, de, 0.0, 0.0, dt) is None for k in range(1, 400))
+
+
+def test_heartbeat_backs_off_while_nothing_happens() -> None:
+    """With ``heartbeat_backoff = 2`` the silences between heartbeats are 2, 4, 8, then
+    capped at ``heartbeat_max_s`` = 10 s; any other event resets the bound to
+    ``heartbeat_s``; at the default 1 every silence is ``heartbeat_s``.
+
+    Kills: no growth (2, 2, 2), no cap (16 s), no reset after a real event, or the
+    back-off on by default.
+    """
+    def silences(t: PredictiveTrigger, n: int, start: float = 0.0) -> list[float]:
+        out, last, k = [], start, 0
+        while len(out) < n:
+            k += 1
+            now = start + k * 0.5
+            if t.cruise_reason(now, _Z, _Z, 0.0, 0.0, 0.5) == "heartbeat":
+                out.append(now - last)
+                t.fire(now, _Z, _Z, 0.0, 0.0, "heartbeat", _Z, _Z)
+                last = now
+        return out
+
+    t = _pred(heartbeat_s=2.0, heartbeat_backoff=2.0, heartbeat_max_s=10.0)
+    assert silences(t, 5) == [2.0, 4.0, 8.0, 10.0, 10.0]
+    t.fire(100.0, _Z, _Z, 0.0, 0.0, "link", _Z, _Z)
+    assert silences(t, 2, start=100.0) == [2.0, 4.0]
+    assert silences(_pred(heartbeat_s=2.0), 3) == [2.0, 2.0, 2.0]
+
+
+@pytest.mark.parametrize(("kw", "what"), [
+    ({"area_s": -0.1}, "area_s"), ({"area_s": math.inf}, "area_s"),
+    ({"heartbeat_backoff": 0.5}, "heartbeat_backoff"),
+    ({"heartbeat_backoff": 2.0, "heartbeat_s": 10.0, "heartbeat_max_s": 5.0},
+     "heartbeat_max_s"),
+])
+def test_area_and_backoff_params_are_validated(kw: dict, what: str) -> None:
+    """Kills: a dropped check (area_s < 0 fires every tick; a back-off below 1 shortens
+    the heartbeat to every tick; a cap below the heartbeat would too)."""
+    with pytest.raises(ConfigError, match=what):
+        PredictiveParams(**kw)
+
+
+def test_scenario_block_carries_area_and_backoff() -> None:
+    """Kills: the new keys missing from the scenario schema (a scenario could not set
+    them) or not passed on to the robots' triggers."""
+    from swarm.config.scenario import load_scenario, parse_scenario
+    raw = copy.deepcopy(load_scenario("paper_sim").raw)
+    raw["trigger"]["predictive"] = {"area_s": 0.5, "heartbeat_backoff": 2.0,
+                                    "heartbeat_max_s": 40.0}
+    sc = parse_scenario(raw)
+    used = sc.controller(1, "predictive").pred.params
+    assert (used.area_s, used.heartbeat_backoff, used.heartbeat_max_s) == (0.5, 2.0, 40.0)
+
+
+def test_area_rule_link_budget_is_relative_while_a_plan_corrects() -> None:
+    """While a plan's correction of ``Δê`` = 0.2 m runs (ρ = 0.5, c = 0.01 m, area_s =
+    0.5 s), the link integral's budget is the deviation rule's ``ρ ‖Δê‖ + c`` = 0.11 m: a
+    steady 0.05 m deviation from the plan's model fires after 0.5 · 0.11 / 0.05 = 1.1 s,
+    not after 0.5 · 0.01 / 0.05 = 0.1 s.
+
+    Kills: the absolute budget ``c`` during a correction (a large start transient would
+    re-plan on every few ticks), or the relative one kept after the plan is done.
+    """
+    dt = 0.05
+    t = PredictiveTrigger(PredictiveParams(rho=0.5, floor=0.01, pred=1.0, area_s=0.5,
+                                           heartbeat_s=100.0, lag_tau=0.0), d=1.0)
+    t.fire(0.0, _Z, (-0.1, 0.0, 0.0), 0.0, 0.0, "mode", (0.2, 0.0, 0.0), _Z, _Z, ())
+    assert t.s_star == pytest.approx(2.0)
+
+    def deviated(s: float) -> tuple[float, float, float]:
+        mx, my, mz = t.model_error(s)
+        return (mx, my + 0.05, mz)
+
+    fired, reason = next((k * dt, r) for k in range(1, 200)
+                         if (r := t.cruise_reason(k * dt, t.model_position(k * dt),
+                                                  deviated(k * dt), 0.0, 0.0, dt)))
+    assert (fired, reason) == (pytest.approx(1.1, abs=dt / 2), "area")
+
+
+def test_area_deadband_integrates_only_the_excess() -> None:
+    """With ``area_deadband`` q = 0.5 and θ_p = 0.02 m, an offset of 0.009 m (below
+    q θ_p = 0.01 m: the estimate's noise, say) never fires the area rule; one of 0.015 m
+    integrates only its excess 0.005 m and fires after 0.5 · 0.02 / 0.005 = 2 s (without
+    the dead band: 0.67 s).
+
+    Kills: the dead band ignored (noise adds up to an event), applied to the threshold
+    instead of the integrand, or subtracted from the wrong threshold.
+    """
+    dt = 0.05
+    kw = dict(pred=0.02, floor=1.0, rho=10.0, area_s=0.5, area_deadband=0.5, heartbeat_s=100.0)
+    quiet = _pred(**kw)
+    assert all(quiet.cruise_reason(k * dt, (0.0, 0.009, 0.0), _Z, 0.0, 0.0, dt) is None
+               for k in range(1, 400))
+    t = _pred(**kw)
+    fired = next(k * dt for k in range(1, 200)
+                 if t.cruise_reason(k * dt, (0.0, 0.015, 0.0), _Z, 0.0, 0.0, dt) is not None)
+    assert fired == pytest.approx(2.0, abs=dt / 2)
+    with pytest.raises(ConfigError, match="area_deadband"):
+        PredictiveParams(area_deadband=1.0)

@@ -249,6 +249,10 @@ class PredictiveSection(_Section, frozen=True, kw_only=True):
     bias_budget: Finite | None = PredictiveParams.bias_budget
     bias_pred: bool = PredictiveParams.bias_pred
     rest_s: Finite | None = PredictiveParams.rest_s
+    area_s: Finite = PredictiveParams.area_s
+    area_deadband: Finite = PredictiveParams.area_deadband
+    heartbeat_backoff: Finite = PredictiveParams.heartbeat_backoff
+    heartbeat_max_s: Finite = PredictiveParams.heartbeat_max_s
 
 
 class TriggerSection(_Section, frozen=True, kw_only=True):

@@ -290,6 +290,22 @@ class PredictiveParams:
         after the later of its own last broadcast and its parent's last state, and one
         more after each new parent state: it re-plans on the residual and re-anchors
         its state on its position. None: off.
+    area_s : float
+        Cost-area rules (§15): an event when the integral since the last broadcast of
+        the prediction error reaches ``area_s · θ_p``, or that of the link error's
+        deviation from the plan's model reaches ``area_s · c`` (a deviation of the
+        threshold's size tolerated ``area_s`` s, a smaller one longer, a larger one
+        less). 0: off (the instantaneous thresholds alone).
+    area_deadband : float
+        ``q ∈ [0, 1)``: the area rules integrate only the part of each deviation above
+        ``q`` times its threshold (§15), so the position estimate's noise does not add
+        up to an event. 0: the whole deviation.
+    heartbeat_backoff : float
+        ``≥ 1``: each cruise heartbeat that follows a heartbeat multiplies the next
+        silence allowed by this factor, up to ``heartbeat_max_s``; any other event resets
+        it to ``heartbeat_s`` (§5). 1: a fixed heartbeat.
+    heartbeat_max_s : float
+        Longest silence the back-off reaches, s.
     """
 
     rho: float = 0.5
@@ -308,6 +324,10 @@ class PredictiveParams:
     bias_budget: float | None = None
     bias_pred: bool = True
     rest_s: float | None = None
+    area_s: float = 0.25
+    area_deadband: float = 0.0
+    heartbeat_backoff: float = 1.0
+    heartbeat_max_s: float = 60.0
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.drift_gain <= 1.0:
@@ -319,7 +339,7 @@ class PredictiveParams:
         if not (self.drift_min_s >= 0 and math.isfinite(self.drift_min_s)):
             raise ConfigError(f"trigger.predictive.drift_min_s: expected a finite value "
                               f">= 0, got {self.drift_min_s}")
-        for name in ("rho", "floor", "pred", "cmd_deadband", "pred_filter_s"):
+        for name in ("rho", "floor", "pred", "cmd_deadband", "pred_filter_s", "area_s"):
             v = getattr(self, name)
             if not (v >= 0 and math.isfinite(v)):
                 raise ConfigError(f"trigger.predictive.{name}: expected a finite value >= 0, "
@@ -334,6 +354,15 @@ class PredictiveParams:
         if self.rest_s is not None and not (self.rest_s > 0 and math.isfinite(self.rest_s)):
             raise ConfigError(f"trigger.predictive.rest_s: expected a finite value > 0 or "
                               f"null, got {self.rest_s}")
+        if not 0.0 <= self.area_deadband < 1.0:
+            raise ConfigError(f"trigger.predictive.area_deadband: expected in [0, 1), "
+                              f"got {self.area_deadband}")
+        if not (self.heartbeat_backoff >= 1.0 and math.isfinite(self.heartbeat_backoff)):
+            raise ConfigError(f"trigger.predictive.heartbeat_backoff: expected a finite "
+                              f"value >= 1, got {self.heartbeat_backoff}")
+        if self.heartbeat_backoff > 1.0 and not self.heartbeat_max_s >= self.heartbeat_s:
+            raise ConfigError(f"trigger.predictive.heartbeat_max_s: expected >= heartbeat_s "
+                              f"({self.heartbeat_s}), got {self.heartbeat_max_s}")
         for name in ("heartbeat_s", "lam", "theta"):
             v = getattr(self, name)
             if not v > 0:
@@ -383,8 +412,8 @@ class PredictiveTrigger:
         How many broadcasts each rule caused.
     """
 
-    REASONS = ("first", "mode", "prediction", "angles", "link", "settle", "bias", "rest", "parent",
-               "arrival", "growth", "heartbeat", "command", "period")
+    REASONS = ("first", "mode", "prediction", "angles", "link", "area", "settle", "bias", "rest",
+               "parent", "arrival", "growth", "heartbeat", "command", "period")
 
     def __init__(self, params: PredictiveParams, d: float, child_d: float = 0.0,
                  max_speed: float = math.inf) -> None:
@@ -422,6 +451,9 @@ class PredictiveTrigger:
         self.bias_pred: tuple[float, float, float] = (0.0, 0.0, 0.0)  # ∫ (p̂ − m) dt (§14)
         self.bias_link: tuple[float, float, float] = (0.0, 0.0, 0.0)  # ∫ (Δe − Δe_m) dt
         self.last_reason: str | None = None     # the rule of the last broadcast
+        self.area_pred = 0.0                 # ∫ prediction error dt since t_k, m·s (§15)
+        self.area_link = 0.0                 # ∫ ‖Δe − Δe_m‖ dt since t_k, m·s (§15)
+        self.silence_s = params.heartbeat_s  # the heartbeat's current bound (§5)
 
     # -- the rules ------------------------------------------------------------------
     def model_position(self, t: float) -> tuple[float, float, float]:
@@ -574,8 +606,9 @@ class PredictiveTrigger:
         """Which rule fires this cruise tick (None: stay silent).
 
         Order: first broadcast, prediction error ≥ θ_p (§2), angles (§2), link error
-        (§3–§4), settle (§11), bias (§14), arrival, growth (§3), heartbeat (§5). The link
-        and bias rules are evaluated every tick (η and the bias integrals integrate).
+        (§3–§4), settle (§11), area (§15), bias (§14), arrival, growth (§3), heartbeat
+        (§5). The link and bias rules are evaluated every tick (η and the bias integrals
+        integrate).
         """
         link = self.link_due(t, delta_e, dt)
         bias = self.bias_due(t, p, delta_e, dt)
@@ -589,15 +622,45 @@ class PredictiveTrigger:
             return "link"
         if self.settle_due:
             return "settle"
+        if self.area_due(t, p, delta_e, dt):
+            return "area"
         if bias:
             return "bias"
         if self.arrived(t):
             return "arrival"
         if self.grown(delta_e):
             return "growth"
-        if t - self.t_k >= self.params.heartbeat_s:
+        if t - self.t_k >= self.silence_s:
             return "heartbeat"
         return None
+
+    def area_due(self, t: float, p: tuple[float, float, float],
+                 delta_e: tuple[float, float, float], dt: float) -> bool:
+        """The cost-area rules (§15), advancing their integrals by ``dt``.
+
+        ``∫ ‖p̂ − m‖ dt ≥ area_s · θ_p`` (what the receivers' extrapolation of the robot
+        has been off since the broadcast; low-passed as the prediction rule's with
+        ``pred_filter_s``) or ``∫ ‖Δe − Δe_m‖ dt ≥ area_s · b`` (what the
+        link error has been off the plan's model), ``b`` the deviation rule's budget:
+        ``ρ ‖Δê‖ + c``, or ``c`` once a plan's correction is done (:meth:`link_margin`).
+        For a deviation growing at rate
+        ``v`` the rule fires after ``√(2 area_s θ / v)``, at a deviation ``√(2 area_s θ v)``:
+        the interval whose mean deviation plus the price of a message per second is
+        least. Always False with ``area_s`` 0.
+        """
+        a = self.params.area_s
+        if a <= 0.0 or self.t_k == -math.inf:
+            return False
+        # the link budget is the deviation rule's: ρ‖Δê‖ + c while the correction runs,
+        # c once it is done (§3, §11), so a large transient does not fire on every mm
+        budget = self.c if self.plan_done(t) else self.params.rho * self.held_norm + self.c
+        q = self.params.area_deadband       # what is integrated: the part above q·threshold
+        e_p = self._rule_prediction_error(t, p)                    # filtered as the rule's
+        self.area_pred += max(0.0, e_p - q * self.theta_p) * dt
+        ex, ey, ez = self.model_error(t)
+        dev = _norm3(delta_e[0] - ex, delta_e[1] - ey, delta_e[2] - ez)
+        self.area_link += max(0.0, dev - q * budget) * dt
+        return self.area_pred >= a * self.theta_p or self.area_link >= a * budget
 
     def avoidance_reason(self, t: float, p: tuple[float, float, float], A: float, B: float,
                          u_new: tuple[float, float, float],
@@ -658,6 +721,10 @@ class PredictiveTrigger:
         self._err_f, self._err_t = (0.0, 0.0, 0.0), t
         self.residual_area, self.settle_due = 0.0, False
         self.bias_pred = self.bias_link = (0.0, 0.0, 0.0)
+        self.area_pred = self.area_link = 0.0
+        hb, f = self.params.heartbeat_s, self.params.heartbeat_backoff
+        self.silence_s = (min(self.silence_s * f, self.params.heartbeat_max_s)
+                          if reason == "heartbeat" and f > 1.0 else hb)
         self.p_k = (float(p[0]) + ox, float(p[1]) + oy, float(p[2]) + oz)
         self.lag_k = (-ox, -oy, -oz)
         self.u_k = u_k
