@@ -552,6 +552,54 @@ def targets_table(data: dict[str, Any], family: str = "predictive") -> str:
         f"{TARGET['disturbed'][1]:g}× minimum; benign ≥ {TARGET['benign'][0]:g}× median.")
 
 
+PLATEAU_TOL = 0.05
+"""How much more error the plateau table lets the schedule have (a fraction)."""
+
+
+def tolerant(points: list[dict[str, Any]], family: str, schedule: str, err_key: str,
+             tol: float = PLATEAU_TOL, cost_key: str = "link_bytes_per_robot",
+             ) -> dict[str, Any]:
+    """Per front point of ``family``, the cheapest *run* of ``schedule`` (no
+    interpolation) whose error is at most ``(1 + tol)`` times the point's, over the
+    point's cost. Where the schedule's error is flat over its periods (a plateau), a
+    ratio at exactly equal error is set by which period happens to be a hair more
+    accurate; allowing it ``tol`` more error asks what the trigger saves over a schedule
+    a user would call as good. Runs that fail their verdict take no part."""
+    fam = pareto(passed([p for p in points if p["family"] == family]), err_key, cost_key)
+    sch = passed([p for p in points if p["family"] == schedule])
+    ratios, none = [], 0
+    for p in fam:
+        ok = [q[cost_key] for q in sch if q[err_key] <= (1.0 + tol) * p[err_key]]
+        if ok:
+            ratios.append(min(ok) / p[cost_key])
+        else:
+            none += 1
+    return {"n_front": len(fam), "n_compared": len(ratios), "n_not_reached": none,
+            "ratio_median": float(np.median(ratios)) if ratios else None,
+            "ratio_min": min(ratios) if ratios else None}
+
+
+def plateau_table(data: dict[str, Any], family: str = "predictive",
+                  tol: float = PLATEAU_TOL) -> str:
+    """:func:`targets_table`'s comparison, each cell also with the schedule allowed
+    ``tol`` more error (:func:`tolerant`): median / minimum (compared of front)."""
+    ref = SAME_CONTENT[family]
+    rows = []
+    for name, sd in data["scenarios"].items():
+        cells: list[Any] = [name, "disturbed" if name in DISTURBED else "benign"]
+        for ek in ERR_KEYS:
+            t = tolerant(sd["points"], family, ref, ek, tol)
+            if not t["n_compared"]:
+                cells.append(f"none within {100 * tol:g} % ({t['n_not_reached']}/{t['n_front']})")
+                continue
+            nr = f"; {t['n_not_reached']} none within" if t["n_not_reached"] else ""
+            cells.append(f"{t['ratio_median']:.2f}× / {t['ratio_min']:.2f}× "
+                         f"({t['n_compared']}/{t['n_front']}{nr})")
+        rows.append(cells)
+    return md_table(["scenario", "kind", f"{family} vs {ref} within +{100 * tol:g} % error, "
+                     "bytes (whole-run mean error)", "… (last-10 % error)"], rows)
+
+
 def _defaults(sd: dict[str, Any]) -> dict[str, dict[str, Any]]:
     return {"event": sd["default_event"],
             "predictive": sd.get("default_predictive", DEFAULT_PREDICTIVE)}

@@ -22,7 +22,7 @@ from typing import Any
 
 from report import Block, ReportError, Results, machine, machine_label, revision
 
-FRONTIER = "frontier_bytes16"
+FRONTIER = "frontier_area_all"
 """The savings-frontier result BENCHMARKS.md §1 and §1b show (``bench/frontier.py --out``)."""
 
 MUTATION = "mutation"
@@ -99,9 +99,34 @@ def _targets(results: Results) -> tuple[str, int, int, int]:
     return table, sum(c.strip().endswith(") met") for c in cells), len(cells), len(body)
 
 
+def frontier_mod() -> Any:
+    import frontier
+
+    return frontier
+
+
+def _plateau_losses(results: Results) -> str:
+    """The scenario × error cells where the trigger's median against the schedule allowed
+    :data:`frontier.PLATEAU_TOL` more error is below 1×, as text."""
+    fr = frontier_mod()
+    lost = []
+    for name, sd in _frontier(results)["scenarios"].items():
+        for ek, label in zip(fr.ERR_KEYS, ("whole-run", "last-10 %"), strict=True):
+            t = fr.tolerant(sd["points"], "predictive", fr.SAME_CONTENT["predictive"], ek)
+            if t["ratio_median"] is not None and t["ratio_median"] < 1.0:
+                lost.append(f"`{name}` ({label})")
+    return f"{len(lost)} cells: " + ", ".join(lost) if lost else "no cell"
+
+
 def frontier_targets(results: Results) -> str:
     table, met, cells, scenarios = _targets(results)
     return f"{table}\n\n**Met in {met} of the {cells} cells** ({scenarios} scenarios × 2 errors)."
+
+
+def frontier_plateau(results: Results) -> str:
+    import frontier
+
+    return frontier.plateau_table(_frontier(results))
 
 
 # --------------------------------------------------------------------------------------
@@ -453,7 +478,9 @@ def headlines(results: Results) -> str:
     _, met, cells, _ = _targets(results)
     out.append(f"- **The predictive trigger (beyond the paper) against the same content on a "
                f"fixed period** (its own merit, link bytes at equal error): its targets met in "
-               f"**{met} of {cells}** scenario × error cells (§1b).")
+               f"**{met} of {cells}** scenario × error cells (§1b); with the schedule "
+               f"allowed {100 * frontier_mod().PLATEAU_TOL:g} % more error, the trigger's median "
+               f"is below 1× (more bytes) on {_plateau_losses(results)} (§1b).")
     errs = [abs(r["est_error"]) for run in _need(results, "link_bytes", "runs")
             for r in run["robots"].values() if r["est_error"] is not None]
     out.append(f"- **The wire monitor's per-robot byte estimate is within "
@@ -548,6 +575,7 @@ BLOCKS: dict[str, Block] = {
     "frontier_savings": Block((), frontier_savings),
     "frontier_split": Block((), frontier_split),
     "frontier_targets": Block((), frontier_targets),
+    "frontier_plateau": Block((), frontier_plateau),
     "paper_compare": Block(("paper_compare",), paper_compare),
     "latency": Block(("latency",), latency),
     "scale": Block(SCALE_RUNS, scale),

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -222,3 +223,25 @@ def test_grid_keys_of_the_rest_and_bias_rules_reach_the_predictive_runs() -> Non
     tasks = frontier.tasks_for("paper_sim", raw, {**frontier.FULL, **old}, False, 0,
                                ("predictive",))
     assert {t["raw"]["trigger"]["predictive"]["rest_s"] for t in tasks} == {None}
+
+
+def test_tolerant_ratio_takes_the_cheapest_run_within_the_tolerance() -> None:
+    """The plateau table's ratio: per trigger front point, the cheapest passing run of
+    the schedule with at most 5 % more error, over the point's bytes. A schedule flat at
+    1.00–1.02 m costs 100 B at 1.00 m and 50 B at 1.02 m: at exactly equal error the
+    trigger (40 B at 1.00 m) saves 2.5×, within 5 % only 1.25×; a failing run at 5 B
+    takes no part, and a trigger point no run comes within 5 % of is "none within".
+    Kills: the tolerance ignored (2.5×), failed runs counted (0.125×), the comparison
+    on the wrong error key, points off the trigger's front counted."""
+    def pt(fam: str, cost: float, err: float, ok: bool = True) -> dict[str, Any]:
+        return {"family": fam, "link_bytes_per_robot": cost, "msgs_per_robot": cost,
+                "err_run_mean_m": err, "err_last10_m": 9.0, "passed": ok}
+    pts = [pt("periodic-plans", 100, 1.00), pt("periodic-plans", 50, 1.02),
+           pt("periodic-plans", 10, 1.5), pt("periodic-plans", 5, 1.0, ok=False),
+           pt("predictive", 40, 1.00), pt("predictive", 45, 1.1),   # off the front
+           pt("predictive", 80, 0.5)]
+    t = frontier.tolerant(pts, "predictive", "periodic-plans", "err_run_mean_m", 0.05)
+    assert t["n_front"] == 2 and t["n_compared"] == 1 and t["n_not_reached"] == 1
+    assert t["ratio_median"] == pytest.approx(1.25) and t["ratio_min"] == pytest.approx(1.25)
+    exact = frontier.tolerant(pts, "predictive", "periodic-plans", "err_run_mean_m", 0.0)
+    assert exact["ratio_median"] == pytest.approx(2.5)
