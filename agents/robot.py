@@ -487,7 +487,7 @@ class RobotProcess(ProcessShell):
         if p_hat is None:       # not localized: hold still (never steer blind)
             d = self.ctrl.step(t, np.array(self.spec.initial), None, children, near)
         else:
-            d = self.ctrl.step(t, p_hat, parent, children, near)
+            d = self.ctrl.step(t, p_hat, parent, children, near, self.loc.uncertainty)
         if stats.rejoined_t is None and not d.waiting and p_hat is not None and (
                 float(np.linalg.norm(d.delta_e)) < REJOIN_M):
             stats.rejoined_t = t

@@ -153,8 +153,9 @@ class EngineWire:
 
         errors = self.errors
 
-        def wrapped(t: float, p: Any, parent: Any, children: Any, near: Any) -> Any:
-            d = step(t, p, parent, children, near)
+        def wrapped(t: float, p: Any, parent: Any, children: Any, near: Any,
+                    sigma: float | None = None) -> Any:
+            d = step(t, p, parent, children, near, sigma)
             if d.publish:                                   # agents/robot.py publish_state
                 fields = (t, d.p_broadcast(p), tuple(d.u_broadcast), d.A, d.B,
                           int(d.avoidance), ctrl.counters.events, d.plan or None)

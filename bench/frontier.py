@@ -117,7 +117,8 @@ FAMILIES = ("event", "predictive", *SCHEDULES, "continuous")
 SCENARIOS = ["paper_sim", "tree20", "tree20turn", "chain10", "tree20cross",
              "lake_gusts", "lake_waves", "lake_steered"]
 PRED_KEYS = ("rho", "floor", "pred", "theta", "drift_gain", "plans", "bias_budget",
-             "bias_pred", "rest_s", "area_s", "area_deadband", "heartbeat_backoff")
+             "bias_pred", "rest_s", "area_s", "area_deadband", "area_sigma_k",
+             "heartbeat_backoff")
 _PD = PredictiveParams()
 DEFAULT_PREDICTIVE = {"rho": _PD.rho, "floor": _PD.floor, "pred": _PD.pred,
                       "theta": None if math.isinf(_PD.theta) else _PD.theta,
@@ -125,6 +126,7 @@ DEFAULT_PREDICTIVE = {"rho": _PD.rho, "floor": _PD.floor, "pred": _PD.pred,
                       "bias_budget": _PD.bias_budget, "bias_pred": _PD.bias_pred,
                       "rest_s": _PD.rest_s,
                       "area_s": _PD.area_s, "area_deadband": _PD.area_deadband,
+                      "area_sigma_k": _PD.area_sigma_k,
                       "heartbeat_backoff": _PD.heartbeat_backoff}
 """The predictive trigger's documented defaults (``theta`` None = the static rule)."""
 
@@ -145,6 +147,7 @@ FULL = {
     "rest_s": [None],
     "area_s": [_PD.area_s],
     "area_deadband": [_PD.area_deadband],
+    "area_sigma_k": [_PD.area_sigma_k],
     "heartbeat_backoff": [_PD.heartbeat_backoff],
 }
 MEDIUM = {**FULL, "sigma": [0.05, 0.1, 1.0], "gamma": [0.1, 0.2], "c0": [0.0, 0.005, 0.02]}
@@ -165,6 +168,7 @@ QUICK = {
     "rest_s": [None],
     "area_s": [_PD.area_s],
     "area_deadband": [_PD.area_deadband],
+    "area_sigma_k": [_PD.area_sigma_k],
     "heartbeat_backoff": [_PD.heartbeat_backoff],
 }
 
@@ -289,7 +293,8 @@ def tasks_for(name: str, raw: dict[str, Any], grid: dict[str, list[Any]], noise:
     return out
 
 
-LEGACY_PREDICTIVE = {"area_s": 0.0, "area_deadband": 0.0, "heartbeat_backoff": 1.0}
+LEGACY_PREDICTIVE = {"area_s": 0.0, "area_deadband": 0.0, "area_sigma_k": 0.0,
+                     "heartbeat_backoff": 1.0}
 """What a point recorded before a key of :data:`PRED_KEYS` existed was run at (the rule
 it sets was not there: off)."""
 

@@ -180,12 +180,15 @@ class Engine:
                 self._fixes[rid] = z
                 self.filters[rid].update(z, self._fix_std)
         truth = self.state.p.tolist()
+        sigmas: list[float | None]
         if self.noise:
             est = [self.filters[r].x.tolist() for r in self.ids]
+            sigmas = [self.filters[r].uncertainty for r in self.ids]   # the filter's σ
             seen_array = np.array([self._fixes[r] for r in self.ids])
             seen = seen_array.tolist()
         else:
             est, seen, seen_array = truth, truth, self.state.p
+            sigmas = [None] * len(self.ids)     # exact positions: no uncertainty known
         perceived = self._perceived(seen, seen_array)
         n = len(self.ids)
         u = np.zeros((n, 3))
@@ -195,7 +198,7 @@ class Engine:
         for rid, row, c, _ in self._plan:
             children = {ch: bus[ch] for ch in c.children if ch in bus}
             p = est[row]
-            d = c.step(t, p, bus.get(c.parent_id), children, perceived[row])
+            d = c.step(t, p, bus.get(c.parent_id), children, perceived[row], sigmas[row])
             if d.waiting:
                 self.waiting[rid] += 1
             if d.publish:

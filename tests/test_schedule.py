@@ -448,3 +448,38 @@ def test_rest_rule_previews_a_parents_rest_correction_sent_since_the_robot_reste
     assert early.cruise_due(_view(6.0, fixing)) is None      # came to rest at 6 s only
     assert early.cruise_due(_view(6.5, fixing)) is None
     assert early.cruise_due(_view(7.0, fixing)) == "rest"    # the parent's plan has ended
+
+
+def test_engine_passes_each_filters_sigma_to_the_trigger() -> None:
+    """With localization noise (lake_gusts: 5 mm fixes with misses, so the robots'
+    filters differ) every robot's trigger sees, in its tick view, the σ its own Kalman
+    filter reports that tick (``PositionKalman.uncertainty``, > 0); without noise
+    (paper_sim) it sees None (the positions are exact: no dead band, today's behaviour).
+
+    Kills: σ not passed from the engine to ``RobotController.step``, dropped between the
+    controller and the schedule (``TickView.sigma`` None), another robot's filter's σ, or
+    one taken after the filter's predict (a tick late).
+    """
+    for name, noise in (("lake_gusts", True), ("paper_sim", False)):
+        eng = Engine(load_scenario(name), "predictive", 0, noise=noise)
+        seen: dict[int, list[tuple[float | None, float | None]]] = {}
+        for rid, c in eng.ctrl.items():
+            sched, log = c.schedule, seen.setdefault(rid, [])
+
+            def due(view, _due=sched.cruise_due, _rid=rid, _log=log):
+                f = eng.filters.get(_rid)
+                _log.append((view.sigma, f.uncertainty if f is not None else None))
+                return _due(view)
+            sched.cruise_due = due              # type: ignore[method-assign]
+        eng.run(3.0)
+        for rid, log in seen.items():
+            assert log, f"robot {rid} never reached the cruise rule"
+            if noise:
+                assert all(s == own and s is not None and s > 0 for s, own in log), rid
+                sigmas = {s for s, _ in log}
+                assert len(sigmas) > 1          # it follows the filter as fixes come
+            else:
+                assert all(s is None for s, _ in log), rid
+        if noise:       # the filters differ: a robot given another's σ would be caught
+            per_robot = [[s for s, _ in log] for log in seen.values()]
+            assert len({tuple(v) for v in per_robot}) > 1

@@ -550,3 +550,61 @@ def test_area_deadband_integrates_only_the_excess() -> None:
     assert fired == pytest.approx(2.0, abs=dt / 2)
     with pytest.raises(ConfigError, match="area_deadband"):
         PredictiveParams(area_deadband=1.0)
+
+
+def test_area_sigma_band_integrates_only_what_exceeds_k_sigma() -> None:
+    """``area_sigma_k`` k = 2 with the estimate's σ = 0.005 m: a band of k σ = 0.01 m on
+    both area integrals. A prediction offset of 0.009 m never fires (with σ unknown it
+    fires after 0.5 · 0.02 / 0.009 ≈ 1.1 s); one of 0.015 m fires after
+    0.5 · 0.02 / 0.005 = 2 s; a link deviation of 0.015 m (budget c = 0.02 m) likewise.
+    With ``area_deadband`` q = 0.25 too (q θ_p = 0.005 m) the larger band applies:
+    σ = 0.001 m (k σ = 0.002 m) leaves 0.01 m of the 0.015 m offset, 1 s.
+
+    Kills: σ ignored or not passed through ``cruise_reason`` (0.009 m fires), the band
+    on the prediction integral only (the link deviation fires after 0.5 s), the two
+    bands added instead of the larger taken (0.015 m would never fire at σ = 0.005 m),
+    or the q band dropped when σ is known (1 s would be 0.77 s).
+    """
+    dt = 0.05
+    kw = dict(pred=0.02, floor=1.0, rho=10.0, area_s=0.5, heartbeat_s=100.0, area_sigma_k=2.0)
+
+    def fired_at(t: PredictiveTrigger, p: tuple, de: tuple, sigma: float | None) -> float | None:
+        return next((k * dt for k in range(1, 400)
+                     if t.cruise_reason(k * dt, p, de, 0.0, 0.0, dt, sigma) is not None), None)
+
+    assert fired_at(_pred(**kw), (0.0, 0.009, 0.0), _Z, 0.005) is None
+    assert fired_at(_pred(**kw), (0.0, 0.009, 0.0), _Z, None) == pytest.approx(0.01 / 0.009,
+                                                                           abs=dt)
+    assert fired_at(_pred(**kw), (0.0, 0.015, 0.0), _Z, 0.005) == pytest.approx(2.0, abs=dt / 2)
+    link_kw = dict(kw, pred=1.0, floor=0.02, rho=0.0, settle_s=None)
+    assert fired_at(_pred(**link_kw), _Z, (0.015, 0.0, 0.0), 0.005) == pytest.approx(
+        2.0, abs=dt / 2)
+    both = dict(kw, area_deadband=0.25)
+    assert fired_at(_pred(**both), (0.0, 0.015, 0.0), _Z, 0.005) == pytest.approx(
+        2.0, abs=dt / 2)
+    assert fired_at(_pred(**both), (0.0, 0.015, 0.0), _Z, 0.001) == pytest.approx(
+        1.0, abs=1.5 * dt)    # the first tick past 1 s (rounding of the sum)
+
+
+def test_area_sigma_band_off_by_default_and_validated() -> None:
+    """At the default k = 0 a known σ changes nothing (the integrals equal those with σ
+    unknown, tick for tick); k < 0 or non-finite is a ConfigError naming the field; a
+    negative or NaN σ is a ValueError.
+
+    Kills: the band on by default (noise-free and noisy runs would change without the
+    key), a dropped check on ``area_sigma_k``, or a broken filter's σ silently used.
+    """
+    dt = 0.05
+    a, b = _pred(area_s=0.5), _pred(area_s=0.5)
+    for k in range(1, 60):
+        p, de = (0.0, 0.001 * (k % 7), 0.0), (0.002 * (k % 5), 0.0, 0.0)
+        assert a.cruise_reason(k * dt, p, de, 0.0, 0.0, dt, 0.05) == b.cruise_reason(
+            k * dt, p, de, 0.0, 0.0, dt, None)
+        assert (a.area_pred, a.area_link) == (b.area_pred, b.area_link)
+    for bad in (-0.5, math.inf, math.nan):
+        with pytest.raises(ConfigError, match="area_sigma_k"):
+            PredictiveParams(area_sigma_k=bad)
+    t = _pred(area_s=0.5, area_sigma_k=1.0)
+    for sigma in (-0.001, math.nan):
+        with pytest.raises(ValueError, match="sigma"):
+            t.area_due(0.05, _Z, _Z, dt, sigma)

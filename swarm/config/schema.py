@@ -251,6 +251,7 @@ class PredictiveSection(_Section, frozen=True, kw_only=True):
     rest_s: Finite | None = PredictiveParams.rest_s
     area_s: Finite = PredictiveParams.area_s
     area_deadband: Finite = PredictiveParams.area_deadband
+    area_sigma_k: Finite = PredictiveParams.area_sigma_k
     heartbeat_backoff: Finite = PredictiveParams.heartbeat_backoff
     heartbeat_max_s: Finite = PredictiveParams.heartbeat_max_s
 

@@ -389,6 +389,7 @@ class RobotController:
         parent: NeighbourState | None,
         children: Mapping[int, NeighbourState],
         neighbours: Sequence[tuple[str, np.ndarray, float]] = (),
+        sigma: float | None = None,
     ) -> Decision:
         """Run one control tick: estimate → mode → trigger → law → safety.
 
@@ -404,13 +405,16 @@ class RobotController:
             Children's last broadcasts (those received so far).
         neighbours : sequence of (name, position (3,), radius)
             Other robots perceived within the sensing radius.
+        sigma : float or None
+            The position estimate's standard deviation, m (its Kalman filter's
+            ``uncertainty``; None: unknown), for the schedule (docs/PREDICTIVE.md §15).
         """
         self.counters.ticks += 1
         if parent is None:
             return self._wait(t, p)
         pos, current = self._estimate(p)                # p and ĉ (docs/SAFETY.md §2)
         mode = self._mode(t, pos, neighbours)           # (7)-(9)
-        view = self._link(t, pos, current, parent, mode)   # (15)-(16), Δe_l, v_ff
+        view = self._link(t, pos, current, parent, mode, sigma)   # (15)-(16), Δe_l, v_ff
         if mode.avoid:                                  # trigger and law (13)-(14)
             publish, event = self._avoid(view, children, mode), False
         else:                                           # trigger (10)-(11), law (12)
@@ -453,10 +457,10 @@ class RobotController:
                      self.mode.switches != switches)
 
     def _link(self, t: float, pos: Vec3, current: Vec3, parent: NeighbourState,
-              mode: _Mode) -> TickView:
+              mode: _Mode, sigma: float | None = None) -> TickView:
         """Adapt the incoming link (15)–(16), then the link error ``Δe_l = e_l − e_l^d``
         (docs/MATH.md §3) against the parent's extrapolated position and the law's
-        feedforward."""
+        feedforward (``sigma``, the estimate's standard deviation, passed on in the view)."""
         # Re-attached to an ancestor: the desired edges of the lost links come first.
         A0, B0 = parent.A, parent.B
         vx = vy = vz = 0.0
@@ -497,7 +501,7 @@ class RobotController:
         # positional: this runs every tick (TickView's field order)
         return TickView(t, pos, A, B, delta_e, v_ff, (ax, ay, az), parent, in_water, current,
                         mode.to_cruise, self.mode.t_cruise, self.tick, e,
-                        (ppx + edx, ppy + edy, ppz + edz))
+                        (ppx + edx, ppy + edy, ppz + edz), sigma)
 
     def _avoid(self, view: TickView, children: Mapping[int, NeighbourState],
                mode: _Mode) -> bool:

@@ -79,6 +79,9 @@ class TickView(NamedTuple):
         Link vector ``e_l = p − p_parent`` (the parent extrapolated), m.
     p_des : tuple of 3 float
         Desired position ``p_parent + e_l^d``, m.
+    sigma : float or None
+        The position estimate's standard deviation, m (the Kalman filter's
+        ``sqrt(trace P)``; None: unknown, e.g. noise-free fixes).
     """
 
     t: float
@@ -96,6 +99,7 @@ class TickView(NamedTuple):
     dt: float
     e: Vec3
     p_des: Vec3
+    sigma: float | None = None
 
 
 class Schedule(Protocol):
@@ -244,7 +248,7 @@ class PredictiveSchedule:
     def cruise_due(self, view: TickView) -> str | None:
         # docs/PREDICTIVE.md §2-§5
         reason = "mode" if view.to_cruise else self.pred.cruise_reason(
-            view.t, view.p, view.delta_e, view.A, view.B, view.dt)
+            view.t, view.p, view.delta_e, view.A, view.B, view.dt, view.sigma)
         if reason is None and self.plans and self._parent_replanned(view):
             reason = "parent"               # §11: a known change of the parent's plan
         if reason is None and self.pred.params.rest_s is not None and self._rest_due(view):

@@ -300,6 +300,12 @@ class PredictiveParams:
         ``q ∈ [0, 1)``: the area rules integrate only the part of each deviation above
         ``q`` times its threshold (§15), so the position estimate's noise does not add
         up to an event. 0: the whole deviation.
+    area_sigma_k : float
+        ``k ≥ 0``: a dead band sized from the position estimate's own uncertainty: the
+        area rules integrate only the part of each deviation above ``k σ``, ``σ`` the
+        standard deviation the robot's Kalman filter reports (``sqrt(trace P)``, passed
+        each tick; §15). With ``area_deadband`` too, the larger band applies. 0, or
+        ``σ`` unknown (None: noise-free fixes): no such band.
     heartbeat_backoff : float
         ``≥ 1``: each cruise heartbeat that follows a heartbeat multiplies the next
         silence allowed by this factor, up to ``heartbeat_max_s``; any other event resets
@@ -326,6 +332,7 @@ class PredictiveParams:
     rest_s: float | None = None
     area_s: float = 0.25
     area_deadband: float = 0.0
+    area_sigma_k: float = 0.0
     heartbeat_backoff: float = 1.0
     heartbeat_max_s: float = 60.0
 
@@ -339,7 +346,8 @@ class PredictiveParams:
         if not (self.drift_min_s >= 0 and math.isfinite(self.drift_min_s)):
             raise ConfigError(f"trigger.predictive.drift_min_s: expected a finite value "
                               f">= 0, got {self.drift_min_s}")
-        for name in ("rho", "floor", "pred", "cmd_deadband", "pred_filter_s", "area_s"):
+        for name in ("rho", "floor", "pred", "cmd_deadband", "pred_filter_s", "area_s",
+                     "area_sigma_k"):
             v = getattr(self, name)
             if not (v >= 0 and math.isfinite(v)):
                 raise ConfigError(f"trigger.predictive.{name}: expected a finite value >= 0, "
@@ -602,8 +610,11 @@ class PredictiveTrigger:
 
     def cruise_reason(self, t: float, p: tuple[float, float, float],
                       delta_e: tuple[float, float, float], A: float, B: float,
-                      dt: float) -> str | None:
+                      dt: float, sigma: float | None = None) -> str | None:
         """Which rule fires this cruise tick (None: stay silent).
+
+        ``sigma``: the position estimate's standard deviation, m (None: unknown), for
+        the area rules' dead band (:meth:`area_due`).
 
         Order: first broadcast, prediction error ≥ θ_p (§2), angles (§2), link error
         (§3–§4), settle (§11), area (§15), bias (§14), arrival, growth (§3), heartbeat
@@ -622,7 +633,7 @@ class PredictiveTrigger:
             return "link"
         if self.settle_due:
             return "settle"
-        if self.area_due(t, p, delta_e, dt):
+        if self.area_due(t, p, delta_e, dt, sigma):
             return "area"
         if bias:
             return "bias"
@@ -635,7 +646,8 @@ class PredictiveTrigger:
         return None
 
     def area_due(self, t: float, p: tuple[float, float, float],
-                 delta_e: tuple[float, float, float], dt: float) -> bool:
+                 delta_e: tuple[float, float, float], dt: float,
+                 sigma: float | None = None) -> bool:
         """The cost-area rules (§15), advancing their integrals by ``dt``.
 
         ``∫ ‖p̂ − m‖ dt ≥ area_s · θ_p`` (what the receivers' extrapolation of the robot
@@ -647,6 +659,10 @@ class PredictiveTrigger:
         ``v`` the rule fires after ``√(2 area_s θ / v)``, at a deviation ``√(2 area_s θ v)``:
         the interval whose mean deviation plus the price of a message per second is
         least. Always False with ``area_s`` 0.
+
+        Each deviation is integrated above a dead band: ``area_deadband`` times its
+        threshold, or ``area_sigma_k · sigma`` if larger (:meth:`_noise_band`), so the
+        estimate's noise does not add up to an event.
         """
         a = self.params.area_s
         if a <= 0.0 or self.t_k == -math.inf:
@@ -655,12 +671,25 @@ class PredictiveTrigger:
         # c once it is done (§3, §11), so a large transient does not fire on every mm
         budget = self.c if self.plan_done(t) else self.params.rho * self.held_norm + self.c
         q = self.params.area_deadband       # what is integrated: the part above q·threshold
+        band = self._noise_band(sigma)      # ... or above k·σ, the estimate's noise
         e_p = self._rule_prediction_error(t, p)                    # filtered as the rule's
-        self.area_pred += max(0.0, e_p - q * self.theta_p) * dt
+        self.area_pred += max(0.0, e_p - max(q * self.theta_p, band)) * dt
         ex, ey, ez = self.model_error(t)
         dev = _norm3(delta_e[0] - ex, delta_e[1] - ey, delta_e[2] - ez)
-        self.area_link += max(0.0, dev - q * budget) * dt
+        self.area_link += max(0.0, dev - max(q * budget, band)) * dt
         return self.area_pred >= a * self.theta_p or self.area_link >= a * budget
+
+    def _noise_band(self, sigma: float | None) -> float:
+        """The area rules' uncertainty dead band ``area_sigma_k · σ``, m (§15): 0 when
+        ``σ`` is unknown (None) or the rule is off; a negative or non-finite ``σ`` is a
+        ValueError (a broken filter, not a reason to integrate nothing or everything)."""
+        k = self.params.area_sigma_k
+        if sigma is None or k == 0.0:
+            return 0.0
+        if not (sigma >= 0.0 and math.isfinite(sigma)):
+            raise ValueError(f"area rules: the estimate's sigma must be finite and >= 0, "
+                             f"got {sigma}")
+        return k * sigma
 
     def avoidance_reason(self, t: float, p: tuple[float, float, float], A: float, B: float,
                          u_new: tuple[float, float, float],
