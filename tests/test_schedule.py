@@ -465,9 +465,10 @@ def test_engine_passes_each_filters_sigma_to_the_trigger() -> None:
         seen: dict[int, list[tuple[float | None, float | None]]] = {}
         for rid, c in eng.ctrl.items():
             sched, log = c.schedule, seen.setdefault(rid, [])
+            own = eng.filters.get(rid)
 
-            def due(view, _due=sched.cruise_due, _rid=rid, _log=log):
-                f = eng.filters.get(_rid)
+            def due(view, _due=sched.cruise_due, _f=own, _log=log):
+                f = _f
                 _log.append((view.sigma, f.uncertainty if f is not None else None))
                 return _due(view)
             sched.cruise_due = due              # type: ignore[method-assign]
