@@ -78,17 +78,36 @@ def test_every_trigger_behaves_as_pinned(scenario: str, trigger: str) -> None:
 
 # The cost-area rules (docs/PREDICTIVE.md §15) are on by default; PINNED is computed with
 # them off (``area_s: 0``, the rules as they were), which still gives every run above
-# bit for bit. The default's own runs, computed when the area rules became the default:
+# bit for bit. The area rules without their uncertainty dead band (``area_sigma_k: 0``),
+# computed when the area rules became the default; and the default's own runs (the
+# band at k = 1, §15: these runs have noisy fixes, so the band changes them), computed
+# when it became the default:
 _AREA_OFF = {"area_s": 0.0}
-PINNED_DEFAULT = {
+_NO_SIGMA_BAND = {"area_sigma_k": 0.0}
+PINNED_AREA = {
     ("lagoon", "predictive"): "a9be7a3eb4c76810",
     ("paper_sim", "predictive"): "59720f8afbeb6494",
 }
+PINNED_DEFAULT = {
+    ("lagoon", "predictive"): "c2f9c6f8ce8ca210",
+    ("paper_sim", "predictive"): "e6794cdb702ade5e",
+}
+
+
+@pytest.mark.parametrize("scenario,trigger", list(PINNED_AREA))
+def test_predictive_area_rules_without_the_sigma_band_behave_as_pinned(
+        scenario: str, trigger: str) -> None:
+    """The area rules with ``area_sigma_k: 0``, bit for bit as before the band existed.
+    Kills a band that is not off at k = 0 (e.g. a ``max`` against a band of a wrong
+    default), or σ changing anything else on its way to the trigger."""
+    assert _fingerprint(scenario, trigger, predictive=_NO_SIGMA_BAND) == PINNED_AREA[
+        scenario, trigger]
 
 
 @pytest.mark.parametrize("scenario,trigger", list(PINNED_DEFAULT))
 def test_predictive_default_behaves_as_pinned(scenario: str, trigger: str) -> None:
-    """The predictive trigger at its defaults (area rules on), bit for bit as pinned.
+    """The predictive trigger at its defaults (area rules on, their σ band at k = 1),
+    bit for bit as pinned.
     Kills any unannounced change of the default trigger's behaviour (a default moved, a
     rule reordered) — the reason for a change must be written where the pin changes."""
     assert _fingerprint(scenario, trigger) == PINNED_DEFAULT[scenario, trigger]

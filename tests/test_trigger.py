@@ -586,21 +586,24 @@ def test_area_sigma_band_integrates_only_what_exceeds_k_sigma() -> None:
         1.0, abs=1.5 * dt)    # the first tick past 1 s (rounding of the sum)
 
 
-def test_area_sigma_band_off_by_default_and_validated() -> None:
-    """At the default k = 0 a known σ changes nothing (the integrals equal those with σ
-    unknown, tick for tick); k < 0 or non-finite is a ConfigError naming the field; a
-    negative or NaN σ is a ValueError.
+def test_area_sigma_band_off_at_zero_and_validated() -> None:
+    """At k = 0 a known σ changes nothing (the integrals equal those with σ unknown,
+    tick for tick), and σ unknown (None, noise-free fixes) changes nothing at the
+    default k = 1; k < 0 or non-finite is a ConfigError naming the field; a negative or
+    NaN σ is a ValueError.
 
-    Kills: the band on by default (noise-free and noisy runs would change without the
-    key), a dropped check on ``area_sigma_k``, or a broken filter's σ silently used.
+    Kills: the band applied at k = 0 or without a σ (noise-free runs would change), a
+    dropped check on ``area_sigma_k``, or a broken filter's σ silently used.
     """
     dt = 0.05
-    a, b = _pred(area_s=0.5), _pred(area_s=0.5)
-    for k in range(1, 60):
-        p, de = (0.0, 0.001 * (k % 7), 0.0), (0.002 * (k % 5), 0.0, 0.0)
-        assert a.cruise_reason(k * dt, p, de, 0.0, 0.0, dt, 0.05) == b.cruise_reason(
-            k * dt, p, de, 0.0, 0.0, dt, None)
-        assert (a.area_pred, a.area_link) == (b.area_pred, b.area_link)
+    assert PredictiveParams().area_sigma_k == 1.0
+    for kw, sigma in (({"area_sigma_k": 0.0}, 0.05), ({}, None)):
+        a, b = _pred(area_s=0.5, **kw), _pred(area_s=0.5, area_sigma_k=0.0)
+        for k in range(1, 60):
+            p, de = (0.0, 0.001 * (k % 7), 0.0), (0.002 * (k % 5), 0.0, 0.0)
+            assert a.cruise_reason(k * dt, p, de, 0.0, 0.0, dt, sigma) == b.cruise_reason(
+                k * dt, p, de, 0.0, 0.0, dt, None)
+            assert (a.area_pred, a.area_link) == (b.area_pred, b.area_link)
     for bad in (-0.5, math.inf, math.nan):
         with pytest.raises(ConfigError, match="area_sigma_k"):
             PredictiveParams(area_sigma_k=bad)

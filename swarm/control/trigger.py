@@ -305,7 +305,7 @@ class PredictiveParams:
         area rules integrate only the part of each deviation above ``k σ``, ``σ`` the
         standard deviation the robot's Kalman filter reports (``sqrt(trace P)``, passed
         each tick; §15). With ``area_deadband`` too, the larger band applies. 0, or
-        ``σ`` unknown (None: noise-free fixes): no such band.
+        ``σ`` unknown (None: noise-free fixes): no such band. Default 1.
     heartbeat_backoff : float
         ``≥ 1``: each cruise heartbeat that follows a heartbeat multiplies the next
         silence allowed by this factor, up to ``heartbeat_max_s``; any other event resets
@@ -332,7 +332,7 @@ class PredictiveParams:
     rest_s: float | None = None
     area_s: float = 0.25
     area_deadband: float = 0.0
-    area_sigma_k: float = 0.0
+    area_sigma_k: float = 1.0
     heartbeat_backoff: float = 1.0
     heartbeat_max_s: float = 60.0
 
