@@ -611,3 +611,14 @@ def test_area_sigma_band_off_at_zero_and_validated() -> None:
     for sigma in (-0.001, math.nan):
         with pytest.raises(ValueError, match="sigma"):
             t.area_due(0.05, _Z, _Z, dt, sigma)
+
+
+def test_scenario_block_carries_area_sigma_k() -> None:
+    """Kills: ``area_sigma_k`` missing from the scenario schema (a scenario could not set
+    it, e.g. 0 for the area rules without the band) or not passed on to the triggers."""
+    from swarm.config.scenario import load_scenario, parse_scenario
+    raw = copy.deepcopy(load_scenario("lake_gusts").raw)
+    raw["trigger"].setdefault("predictive", {})["area_sigma_k"] = 0.0
+    used = parse_scenario(raw).controller(1, "predictive").pred.params
+    assert used.area_sigma_k == 0.0
+    assert load_scenario("lake_gusts").controller(1, "predictive").pred.params.area_sigma_k == 1.0
