@@ -78,17 +78,36 @@ def test_every_trigger_behaves_as_pinned(scenario: str, trigger: str) -> None:
 
 # The cost-area rules (docs/PREDICTIVE.md §15) are on by default; PINNED is computed with
 # them off (``area_s: 0``, the rules as they were), which still gives every run above
-# bit for bit. The default's own runs, computed when the area rules became the default:
+# bit for bit. The area rules without their uncertainty dead band (``area_sigma_k: 0``),
+# computed when the area rules became the default; and the default's own runs (the
+# band at k = 1, §15: these runs have noisy fixes, so the band changes them), computed
+# when it became the default:
 _AREA_OFF = {"area_s": 0.0}
-PINNED_DEFAULT = {
+_NO_SIGMA_BAND = {"area_sigma_k": 0.0}
+PINNED_AREA = {
     ("lagoon", "predictive"): "a9be7a3eb4c76810",
     ("paper_sim", "predictive"): "59720f8afbeb6494",
 }
+PINNED_DEFAULT = {
+    ("lagoon", "predictive"): "c2f9c6f8ce8ca210",
+    ("paper_sim", "predictive"): "e6794cdb702ade5e",
+}
+
+
+@pytest.mark.parametrize("scenario,trigger", list(PINNED_AREA))
+def test_predictive_area_rules_without_the_sigma_band_behave_as_pinned(
+        scenario: str, trigger: str) -> None:
+    """The area rules with ``area_sigma_k: 0``, bit for bit as before the band existed.
+    Kills a band that is not off at k = 0 (e.g. a ``max`` against a band of a wrong
+    default), or σ changing anything else on its way to the trigger."""
+    assert _fingerprint(scenario, trigger, predictive=_NO_SIGMA_BAND) == PINNED_AREA[
+        scenario, trigger]
 
 
 @pytest.mark.parametrize("scenario,trigger", list(PINNED_DEFAULT))
 def test_predictive_default_behaves_as_pinned(scenario: str, trigger: str) -> None:
-    """The predictive trigger at its defaults (area rules on), bit for bit as pinned.
+    """The predictive trigger at its defaults (area rules on, their σ band at k = 1),
+    bit for bit as pinned.
     Kills any unannounced change of the default trigger's behaviour (a default moved, a
     rule reordered) — the reason for a change must be written where the pin changes."""
     assert _fingerprint(scenario, trigger) == PINNED_DEFAULT[scenario, trigger]
@@ -448,3 +467,39 @@ def test_rest_rule_previews_a_parents_rest_correction_sent_since_the_robot_reste
     assert early.cruise_due(_view(6.0, fixing)) is None      # came to rest at 6 s only
     assert early.cruise_due(_view(6.5, fixing)) is None
     assert early.cruise_due(_view(7.0, fixing)) == "rest"    # the parent's plan has ended
+
+
+def test_engine_passes_each_filters_sigma_to_the_trigger() -> None:
+    """With localization noise (lake_gusts: 5 mm fixes with misses, so the robots'
+    filters differ) every robot's trigger sees, in its tick view, the σ its own Kalman
+    filter reports that tick (``PositionKalman.uncertainty``, > 0); without noise
+    (paper_sim) it sees None (the positions are exact: no dead band, today's behaviour).
+
+    Kills: σ not passed from the engine to ``RobotController.step``, dropped between the
+    controller and the schedule (``TickView.sigma`` None), another robot's filter's σ, or
+    one taken after the filter's predict (a tick late).
+    """
+    for name, noise in (("lake_gusts", True), ("paper_sim", False)):
+        eng = Engine(load_scenario(name), "predictive", 0, noise=noise)
+        seen: dict[int, list[tuple[float | None, float | None]]] = {}
+        for rid, c in eng.ctrl.items():
+            sched, log = c.schedule, seen.setdefault(rid, [])
+            own = eng.filters.get(rid)
+
+            def due(view, _due=sched.cruise_due, _f=own, _log=log):
+                f = _f
+                _log.append((view.sigma, f.uncertainty if f is not None else None))
+                return _due(view)
+            sched.cruise_due = due              # type: ignore[method-assign]
+        eng.run(3.0)
+        for rid, log in seen.items():
+            assert log, f"robot {rid} never reached the cruise rule"
+            if noise:
+                assert all(s == own and s is not None and s > 0 for s, own in log), rid
+                sigmas = {s for s, _ in log}
+                assert len(sigmas) > 1          # it follows the filter as fixes come
+            else:
+                assert all(s is None for s, _ in log), rid
+        if noise:       # the filters differ: a robot given another's σ would be caught
+            per_robot = [[s for s, _ in log] for log in seen.values()]
+            assert len({tuple(v) for v in per_robot}) > 1
