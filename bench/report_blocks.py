@@ -22,7 +22,7 @@ from typing import Any
 
 from report import Block, ReportError, Results, machine, machine_label, revision
 
-FRONTIER = "frontier_area_all"
+FRONTIER = "frontier_sigma_all"
 """The savings-frontier result BENCHMARKS.md §1 and §1b show (``bench/frontier.py --out``)."""
 
 MUTATION = "mutation"
