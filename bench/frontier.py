@@ -130,6 +130,11 @@ DEFAULT_PREDICTIVE = {"rho": _PD.rho, "floor": _PD.floor, "pred": _PD.pred,
                       "heartbeat_backoff": _PD.heartbeat_backoff}
 """The predictive trigger's documented defaults (``theta`` None = the static rule)."""
 
+RULES_AT_DEFAULT = {k: [DEFAULT_PREDICTIVE[k]] for k in (
+    "bias_budget", "bias_pred", "rest_s", "area_s", "area_deadband", "area_sigma_k",
+    "heartbeat_backoff")}
+"""The optional rules of the predictive trigger, each at its default, in every grid."""
+
 FULL = {
     "sigma": [0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0],
     "gamma": [0.05, 0.1, 0.2, 0.5],
@@ -142,13 +147,7 @@ FULL = {
     "theta": [None, 1.0],
     "drift_gain": [0.0, 0.5],
     "plans": [True, False],
-    "bias_budget": [None],
-    "bias_pred": [True],
-    "rest_s": [None],
-    "area_s": [_PD.area_s],
-    "area_deadband": [_PD.area_deadband],
-    "area_sigma_k": [_PD.area_sigma_k],
-    "heartbeat_backoff": [_PD.heartbeat_backoff],
+    **RULES_AT_DEFAULT,
 }
 MEDIUM = {**FULL, "sigma": [0.05, 0.1, 1.0], "gamma": [0.1, 0.2], "c0": [0.0, 0.005, 0.02]}
 """FULL with a smaller event grid (18 points, the scenarios' own σ, γ, c0 among them)."""
@@ -163,13 +162,7 @@ QUICK = {
     "theta": [None],
     "drift_gain": [0.0],
     "plans": [True],
-    "bias_budget": [None],
-    "bias_pred": [True],
-    "rest_s": [None],
-    "area_s": [_PD.area_s],
-    "area_deadband": [_PD.area_deadband],
-    "area_sigma_k": [_PD.area_sigma_k],
-    "heartbeat_backoff": [_PD.heartbeat_backoff],
+    **RULES_AT_DEFAULT,
 }
 
 
