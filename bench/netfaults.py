@@ -165,16 +165,23 @@ def delay_run(delay_ms: float, jitter: float, trigger: str) -> dict[str, Any]:
 
 
 def broke(run: dict[str, Any]) -> bool:
+    """A run that did not finish, had a contact, or left a robot 5 cm off (an error not
+    measured — None or NaN — counts as broken)."""
     rms = run["rms_last10pct_m"].values()
-    return "error" in run or run["contacts"] > 0 or any(not (v < 0.05) for v in rms)
+    return "error" in run or run["contacts"] > 0 or any(
+        v is None or not (v < 0.05) for v in rms)
+
+
+def _pair(values: dict[str, Any]) -> str:
+    """Robots 1 and 2's values in metres, "—" for one not measured."""
+    return " / ".join("—" if values.get(k) is None else f"{values[k]:.3f}" for k in ("1", "2"))
 
 
 def delay_report(data: dict[str, Any]) -> None:
     rows = []
     for r in data["runs"]:
         rows.append([r["trigger"], f"{r['delay_ms']:g} ± {r['jitter_ms']:g}",
-                     " / ".join(f"{r['rms_last10pct_m'][k]:.3f}" for k in ("1", "2")),
-                     " / ".join(f"{r['final_error_m'][k]:.3f}" for k in ("1", "2")),
+                     _pair(r["rms_last10pct_m"]), _pair(r["final_error_m"]),
                      r["contacts"],
                      " / ".join(str(r["state_msgs"][k] + r["cmd_msgs"][k]) for k in ("1", "2")),
                      f"{r['parent_state_latency_p50_ms']:.0f}" if r.get(

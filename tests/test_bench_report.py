@@ -225,3 +225,22 @@ def test_write_results_records_the_command_line(tmp_path: Path,
     assert data["command"] == "python bench/x.py --sizes 64 '1 6'"
     _common.write_results("y", {"argv": ["--quick"], "machine": {}})
     assert "command" not in json.loads((tmp_path / "y.json").read_text())
+
+
+def test_netfaults_delay_report_renders_runs_that_did_not_start(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    """``bench/netfaults.py --report``'s delay table, on the committed sweep whose runs at
+    the longest delays never started (their errors recorded as null): a row per run,
+    "—" for the errors not measured, and those runs judged broken. Kills: formatting a
+    null error (a TypeError, the report unusable on its own results), a run without
+    errors judged fine."""
+    import netfaults
+
+    data = json.loads((ROOT / "bench" / "results" / "netfaults_delay.json").read_text())
+    unmeasured = [r for r in data["runs"] if None in r["rms_last10pct_m"].values()]
+    assert unmeasured, "the committed sweep no longer has a run that did not start"
+    assert all(netfaults.broke(r) for r in unmeasured)
+    netfaults.delay_report(data)
+    rows = [ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("| ")][2:]
+    assert len(rows) == len(data["runs"])
+    assert sum("— / —" in ln for ln in rows) >= len(unmeasured)
