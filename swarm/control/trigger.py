@@ -526,13 +526,21 @@ class PredictiveTrigger:
             return hx + wx * g, hy + wy * g, hz + wz * g
         return hx + wx * s, hy + wy * s, hz + wz * s
 
+    def link_budget(self, t: float) -> float:
+        """Deviation rule's budget ``ρ ‖Δê‖ + c``, or only the floor ``c`` once the plan
+        is done (§3, §11), m."""
+        if self.plan_done(t):
+            return self.c
+        return self.params.rho * self.held_norm + self.c
+
+    def link_deviation(self, t: float, delta_e: tuple[float, float, float]) -> float:
+        """``‖Δe − Δe_m(t)‖``: the link error's deviation from the held command's model, m."""
+        mx, my, mz = self.model_error(t)
+        return _norm3(delta_e[0] - mx, delta_e[1] - my, delta_e[2] - mz)
+
     def link_margin(self, t: float, delta_e: tuple[float, float, float]) -> float:
         """Deviation rule's margin ``ρ ‖Δê‖ + c − ‖Δe − Δe_m(t)‖`` (< 0: violated), m (§3)."""
-        mx, my, mz = self.model_error(t)
-        dev = _norm3(delta_e[0] - mx, delta_e[1] - my, delta_e[2] - mz)
-        if self.plan_done(t):
-            return self.c - dev                 # §11: the plan is done; only the floor
-        return self.params.rho * self.held_norm + self.c - dev
+        return self.link_budget(t) - self.link_deviation(t, delta_e)
 
     def plan_done(self, t: float) -> bool:
         """With plans, the correction of the last cruise event is over, its lag transient
@@ -654,7 +662,7 @@ class PredictiveTrigger:
         has been off since the broadcast; low-passed as the prediction rule's with
         ``pred_filter_s``) or ``∫ ‖Δe − Δe_m‖ dt ≥ area_s · b`` (what the
         link error has been off the plan's model), ``b`` the deviation rule's budget:
-        ``ρ ‖Δê‖ + c``, or ``c`` once a plan's correction is done (:meth:`link_margin`).
+        ``ρ ‖Δê‖ + c``, or ``c`` once a plan's correction is done (:meth:`link_budget`).
         For a deviation growing at rate
         ``v`` the rule fires after ``√(2 area_s θ / v)``, at a deviation ``√(2 area_s θ v)``:
         the interval whose mean deviation plus the price of a message per second is
@@ -667,15 +675,14 @@ class PredictiveTrigger:
         a = self.params.area_s
         if a <= 0.0 or self.t_k == -math.inf:
             return False
-        # the link budget is the deviation rule's: ρ‖Δê‖ + c while the correction runs,
-        # c once it is done (§3, §11), so a large transient does not fire on every mm
-        budget = self.c if self.plan_done(t) else self.params.rho * self.held_norm + self.c
+        # the link budget is the deviation rule's, so a large transient does not fire on
+        # every mm
+        budget = self.link_budget(t)
         q = self.params.area_deadband       # what is integrated: the part above q·threshold
         band = self._noise_band(sigma)      # ... or above k·σ, the estimate's noise
         e_p = self._rule_prediction_error(t, p)                    # filtered as the rule's
         self.area_pred += max(0.0, e_p - max(q * self.theta_p, band)) * dt
-        ex, ey, ez = self.model_error(t)
-        dev = _norm3(delta_e[0] - ex, delta_e[1] - ey, delta_e[2] - ez)
+        dev = self.link_deviation(t, delta_e)
         self.area_link += max(0.0, dev - max(q * budget, band)) * dt
         return self.area_pred >= a * self.theta_p or self.area_link >= a * budget
 
