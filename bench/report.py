@@ -220,12 +220,23 @@ DOCUMENTS = {ROOT / "BENCHMARKS.md": BENCH / "BENCHMARKS.template.md",
 """Each generated document and its template."""
 
 
-def commands(results: Results | None = None,
-             blocks: Mapping[str, Block] | None = None) -> str:
-    """A shell script re-measuring every result the documents show, with the recorded
-    commands (``--commands``): run it to bring them to one revision, then render. A command
-    that is not a ``python bench/…`` line (a launch by hand, a recorded temporary path) is
-    written as a comment to adapt."""
+@dataclass(frozen=True)
+class Run:
+    """One named run the documents show: the result ``name``, and the ``argv`` of the
+    ``bench/`` script that re-measures it (relative to the repository), or None with the
+    recorded ``command`` when it is not one (a launch by hand, a run in an old checkout,
+    a recorded temporary path): then a person adapts it."""
+
+    name: str
+    command: str
+    argv: tuple[str, ...] | None
+
+
+def runs(results: Results | None = None,
+         blocks: Mapping[str, Block] | None = None) -> list[Run]:
+    """Every result the documents show, in the order they show them, with the command
+    that re-measures it (:class:`Run`): what ``--commands`` writes and
+    ``bench/run_all.py`` runs."""
     if blocks is None:
         from report_blocks import BLOCKS
         blocks = BLOCKS
@@ -234,13 +245,25 @@ def commands(results: Results | None = None,
     for tpl in DOCUMENTS.values():
         for block in BLOCK.findall(tpl.read_text(encoding="utf-8")):
             names.update(dict.fromkeys(blocks[block].results))
-    out = ["#!/bin/sh", "# Re-measure what BENCHMARKS.md and docs/MUTATION.md show "
-           "(bench/report.py --commands), then: make bench-report", "set -e"]
+    out = []
     for name in names:
         cmd = command(results, name)
         runnable = cmd.startswith("python bench/") and not any(
             mark in cmd for mark in ("/tmp/", "("))
-        out.append(f".venv/bin/{cmd}" if runnable else f"# {name}: {cmd}")
+        out.append(Run(name, cmd, tuple(shlex.split(cmd)[1:]) if runnable else None))
+    return out
+
+
+def commands(results: Results | None = None,
+             blocks: Mapping[str, Block] | None = None) -> str:
+    """A shell script re-measuring every result the documents show, with the recorded
+    commands (``--commands``; :func:`runs`): run it to bring them to one revision, then
+    render. A command that is not a ``python bench/…`` line is written as a comment to
+    adapt."""
+    out = ["#!/bin/sh", "# Re-measure what BENCHMARKS.md and docs/MUTATION.md show "
+           "(bench/report.py --commands), then: make bench-report", "set -e"]
+    for run in runs(results, blocks):
+        out.append(f".venv/bin/{run.command}" if run.argv else f"# {run.name}: {run.command}")
     return "\n".join(out) + "\n"
 
 

@@ -103,6 +103,30 @@ def test_the_remeasure_script_runs_the_recorded_command_of_every_result_shown() 
     assert any(ln.startswith("# safety_cost: ") for ln in lines)
 
 
+def test_run_all_runs_every_runnable_result_the_documents_show_and_lists_the_rest(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    """Kills: `bench/run_all.py` running its own list instead of the documents' runs (a
+    table then never re-measured by `make bench`), dropping a run, hiding a result it
+    cannot re-measure, or accepting an unknown `--only` name (a run silently skipped)."""
+    import run_all
+
+    all_runs = report.runs()
+    assert run_all.main(["--list"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == len(all_runs)
+    for run, line in zip(all_runs, lines):
+        if run.argv:
+            assert line == f"{run.name}: python {' '.join(run_all.as_documented(run.argv))}"
+            assert (ROOT / run.argv[0]).is_file(), line
+        else:
+            assert line == f"{run.name}: not re-measured here: {run.command}"
+    assert {r.name for r in all_runs if not r.argv} >= {"safety_cost", "mutation"}
+    assert "--no-plot" not in run_all.as_documented(
+        ("bench/frontier.py", "--no-plot", "--out", "x"))
+    assert run_all.main(["--only", "no_such_result"]) == 2
+    assert "no_such_result" in capsys.readouterr().err
+
+
 def test_a_rerun_keeps_each_survivors_classification_and_flags_a_new_one() -> None:
     """Kills: `make mutate` dropping the classes of the survivors it finds again (the
     reasons lost on every run), a class carried over to a mutant whose line changed, and a
