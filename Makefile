@@ -77,7 +77,7 @@ test-latest:
 	@echo "newest versions within pyproject's ranges: $(LATEST)/freeze.txt"
 	$(call CHECKS,$(LATEST)/bin)
 
-# make bench        : every benchmark in turn (~30 min), then the report step
+# make bench        : every result the documents show, re-measured in turn (~75 min), then the report step
 # make bench-report : BENCHMARKS.md and docs/MUTATION.md rendered again from their templates
 #                     (bench/*.template.md) and bench/results/*.json; runs nothing
 bench: install-test

@@ -1,6 +1,6 @@
 """Cost of the wire schemas per message kind: construct (validation), encode, decode.
 
-Each figure is the best of ``--repeat`` runs of ``--number`` calls, in microseconds per
+Each figure is the best and the median of ``--repeat`` runs of ``--number`` calls, µs per
 call, for one representative message of each kind (a :class:`Truth` and a
 :class:`CameraFix` of 30 robots, as a 30-robot swarm sends them). Writes
 ``bench/results/<name>.json`` (``--name``, default ``messages``) with the machine block.
@@ -13,6 +13,7 @@ Usage (from the repository root)::
 from __future__ import annotations
 
 import argparse
+import statistics
 import sys
 import timeit
 from pathlib import Path
@@ -50,8 +51,23 @@ def builders() -> dict[str, Any]:
     }
 
 
-def best_us(func: Any, number: int, repeat: int) -> float:
-    return min(timeit.repeat(func, number=number, repeat=repeat)) / number * 1e6
+def timed_us(func: Any, number: int, repeat: int) -> tuple[float, float]:
+    """(best, median) µs per call over ``repeat`` runs of ``number`` calls."""
+    runs = timeit.repeat(func, number=number, repeat=repeat)
+    return min(runs) / number * 1e6, statistics.median(runs) / number * 1e6
+
+
+def table(rows: dict[str, dict[str, Any]]) -> str:
+    """Per kind: bytes, and best / median µs of construct, encode and decode (a result
+    recorded before medians were, best only)."""
+    def cell(r: dict[str, Any], k: str) -> str:
+        med = r.get(k.replace("_us", "_median_us"))
+        return f"{r[k]:.2f}" + (f" / {med:.2f}" if med is not None else "")
+
+    return md_table(["kind", "bytes", "construct µs (best / median)", "`encode()` µs",
+                     "`decode()` µs"],
+                    [[k, r["bytes"], cell(r, "construct_us"), cell(r, "encode_us"),
+                      cell(r, "decode_us")] for k, r in rows.items()])
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -66,19 +82,15 @@ def main(argv: list[str] | None = None) -> int:
         msg = build()
         data = msg.encode()
         number = max(1, args.number // (10 if kind == "truth" else 1))
-        rows[kind] = {
-            "bytes": len(data),
-            "construct_us": round(best_us(build, number, args.repeat), 3),
-            "encode_us": round(best_us(msg.encode, number, args.repeat), 3),
-            "decode_us": round(best_us(lambda d=data, k=kind: m.decode(d, k), number,
-                                       args.repeat), 3),
-            "number": number,
-        }
+        rows[kind] = {"bytes": len(data), "number": number}
+        for key, func in (("construct", build), ("encode", msg.encode),
+                          ("decode", lambda d=data, k=kind: m.decode(d, k))):
+            best, med = timed_us(func, number, args.repeat)
+            rows[kind][f"{key}_us"] = round(best, 3)
+            rows[kind][f"{key}_median_us"] = round(med, 3)
     path = write_results(args.name, {"machine": machine, "repeat": args.repeat,
                                      "kinds": rows})
-    print(md_table(["kind", "bytes", "construct µs", "encode µs", "decode µs"],
-                   [[k, r["bytes"], r["construct_us"], r["encode_us"], r["decode_us"]]
-                    for k, r in rows.items()]))
+    print(table(rows))
     print(f"wrote {path}")
     return 0
 

@@ -248,19 +248,9 @@ def engine(results: Results) -> str:
 
 
 def messages(results: Results) -> str:
-    before = _need(results, "messages_before", "kinds")
-    after = _need(results, "messages", "kinds")
-    rows = []
-    for kind, a in after.items():
-        b = before.get(kind, {})
+    import messages as msgs
 
-        def cell(k: str, a: dict[str, Any] = a, b: dict[str, Any] = b) -> str:
-            return f"{b[k]:.1f} → {a[k]:.1f}" if k in b else f"{a[k]:.1f}"
-
-        rows.append([kind, a["bytes"], cell("construct_us"), cell("encode_us"),
-                     cell("decode_us")])
-    return md_table(["kind", "bytes", "construct µs (before → after)", "`encode()` µs",
-                     "`decode()` µs"], rows)
+    return msgs.table(_need(results, "messages", "kinds"))
 
 
 def link_bytes(results: Results) -> str:
@@ -304,25 +294,16 @@ def safety_scenarios(results: Results) -> str:
 
 
 def safety_launch(results: Results) -> str:
-    rows = []
-    for k, run in enumerate(_need(results, "safety_launch_lagoon_r3", "runs"), 1):
-        s, robots = run["summary"], run["robots"]
-        rows.append([k, s["collisions"], f"{s['min_clearance_m']:.3f}",
-                     " / ".join(f"{r['rms_error_last10pct_m']:.3f}" for r in robots.values()),
-                     " / ".join(str(r["missed_ticks"]) for r in robots.values()),
-                     " → ".join(f"{x:g}" for x in run.get("loadavg_1min_start_end", []))])
-    return md_table(["run", "contacts", "min clearance (m)", "RMS last 10 % per robot (m)",
-                     "missed ticks per robot", "load (1 min)"], rows)
+    import safety_launch as sl
+
+    return sl.report({"runs": _need(results, "safety_launch_lagoon", "runs")})
 
 
 def safety_cost(results: Results) -> str:
-    best = _need(results, "safety_cost", "best_us")
-    rows = [[case, f"{best['before'][case]:.1f}", f"{best['safety off'][case]:.1f}",
-             f"{best['safety on'][case]:.1f}",
-             f"{100 * (best['safety on'][case] / best['before'][case] - 1):+.0f} %"]
-            for case in best["safety on"]]
-    return md_table(["case", "before (µs/robot-tick)", "safety off", "safety on",
-                     "on vs before"], rows)
+    import safety_cost as sc
+
+    _need(results, "safety_cost", "best_us")
+    return sc.table(results["safety_cost"])
 
 
 def safety_solver(results: Results) -> str:
@@ -531,13 +512,13 @@ QUESTIONS: list[tuple[str, str, tuple[str, ...]]] = [
      ("camera_windows",)),
     ("several joined routers", "4.2", ("routers",)),
     ("in-process engine speed", "5", ("engine",)),
-    ("wire schemas: cost per message kind", "6", ("messages", "messages_before")),
+    ("wire schemas: cost per message kind", "6", ("messages",)),
     ("bytes on each robot's link, proxy against wire monitor", "7", ("link_bytes",)),
     ("launched on a lake: predictive against the same content on a period", "7b",
      ("link_bytes_lake",)),
     ("safety filter under stress", "8", ("stress_verdict",)),
     ("safety filter on lagoon and crossing, launched lagoon; engine cost; the QP", "8",
-     ("safety_scenarios", "safety_launch_lagoon_r3", "safety_cost", "safety_solver")),
+     ("safety_scenarios", "safety_launch_lagoon", "safety_cost", "safety_solver")),
     ("network faults: delay, partitions", "9",
      ("netfaults_delay", "netfaults_delay_fine", "netfaults_partition")),
 ]
@@ -552,6 +533,24 @@ def index(results: Results) -> str:
                      ", ".join(dict.fromkeys(f"`{g}`" for g, _ in revs)),
                      ", ".join(dict.fromkeys(d for _, d in revs))])
     return md_table(["question", "§", "result (bench/results/)", "revision", "measured"], rows)
+
+
+def revisions(results: Results) -> str:
+    """One sentence: the revision(s) the results of this document were measured at, each
+    with the results measured there, the most common first (so a table re-measured alone,
+    or not re-measured, stands out)."""
+    at: dict[str, list[str]] = {}
+    for n in dict.fromkeys(n for _, _, names in QUESTIONS for n in names):
+        git, date = revision(results, n)
+        at.setdefault(f"`{git}` ({date})", []).append(n)
+    if len(at) == 1:
+        (rev, names), = at.items()
+        return f"All {len(names)} results below were measured at revision {rev}."
+    ranked = sorted(at.items(), key=lambda kv: -len(kv[1]))
+    (rev, names), rest = ranked[0], ranked[1:]
+    others = "; ".join(f"{', '.join(f'`{n}`' for n in ns)} at {r}" for r, ns in rest)
+    return (f"{len(names)} of {sum(len(v) for v in at.values())} results below were "
+            f"measured at revision {rev}; {others}.")
 
 
 def machines(results: Results) -> str:
@@ -571,6 +570,7 @@ BLOCKS: dict[str, Block] = {
     "index": Block((), index),
     "headlines": Block((), headlines),
     "machines": Block((), machines),
+    "revisions": Block((), revisions),
     "frontier_run": Block((FRONTIER,), frontier_run),
     "frontier_savings": Block((), frontier_savings),
     "frontier_split": Block((), frontier_split),
@@ -582,12 +582,12 @@ BLOCKS: dict[str, Block] = {
     "camera_windows": Block(("camera_windows",), camera_windows),
     "routers": Block(("routers",), routers),
     "engine": Block(("engine",), engine),
-    "messages": Block(("messages", "messages_before"), messages),
+    "messages": Block(("messages",), messages),
     "link_bytes": Block(("link_bytes",), link_bytes),
     "link_bytes_lake": Block(("link_bytes_lake",), link_bytes_lake),
     "stress": Block(("stress_verdict",), stress),
     "safety_scenarios": Block(("safety_scenarios",), safety_scenarios),
-    "safety_launch": Block(("safety_launch_lagoon_r3",), safety_launch),
+    "safety_launch": Block(("safety_launch_lagoon",), safety_launch),
     "safety_cost": Block(("safety_cost",), safety_cost),
     "safety_solver": Block(("safety_solver",), safety_solver),
     "netfaults_delay": Block(("netfaults_delay", "netfaults_delay_fine"), netfaults_delay),

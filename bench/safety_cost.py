@@ -6,13 +6,14 @@ and of a generated 10-robot tree (20 Hz), for three variants, in one run and
 interleaved (round-robin, best of ``--rounds``), so the load of a shared machine hits
 all three alike:
 
-* ``before``: the source tree given with ``--before`` (the revision before the safety
-  work), imported through ``PYTHONPATH``;
 * ``safety off``: this tree with ``--no-safety`` semantics (``Scenario.without_safety``);
-* ``safety on``: this tree, the default.
+* ``safety on``: this tree, the default;
+* ``before`` (only with ``--before DIR``): another source tree, e.g. the revision before
+  a change, imported through ``PYTHONPATH``.
 
+    .venv/bin/python bench/safety_cost.py                     # safety off / on
     git archive ae7d018 | (mkdir -p /tmp/before && tar -x -C /tmp/before)
-    .venv/bin/python bench/safety_cost.py --before /tmp/before
+    .venv/bin/python bench/safety_cost.py --before /tmp/before  # and that tree
 
 Writes ``bench/results/safety_cost.json`` and prints a markdown table.
 """
@@ -22,9 +23,11 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import statistics
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 from _common import ROOT, loadavg, machine_info, md_table, write_results
 
@@ -49,9 +52,10 @@ print(json.dumps(out))
 """
 
 
-def one(variant: str, before: Path) -> dict[str, float]:
+def one(variant: str, before: Path | None) -> dict[str, float]:
     env = dict(os.environ)
     if variant == "before":
+        assert before is not None
         env["PYTHONPATH"] = str(before)
         arg = "on"
     else:
@@ -62,13 +66,33 @@ def one(variant: str, before: Path) -> dict[str, float]:
     return json.loads(out.strip().splitlines()[-1])
 
 
+def table(data: dict[str, Any]) -> str:
+    """The markdown table of a recorded result: per case and variant, the best and the
+    median µs per robot-tick over the rounds, and what the filter and the observer add
+    (safety on against off; against ``before`` too when it was run)."""
+    samples, best = data["samples_us"], data["best_us"]
+    variants = [v for v in ("before", "safety off", "safety on") if v in best]
+    rows = []
+    for case in best["safety on"]:
+        cells = [case]
+        for v in variants:
+            med = statistics.median(s[case] for s in samples[v])
+            cells.append(f"{best[v][case]:.1f} / {med:.1f}")
+        cells.append(f"{100 * (best['safety on'][case] / best['safety off'][case] - 1):+.0f} %")
+        if "before" in best:
+            cells.append(f"{100 * (best['safety on'][case] / best['before'][case] - 1):+.0f} %")
+        rows.append(cells)
+    head = ["case", *(f"{v} (µs/robot-tick, best / median)" for v in variants), "on vs off"]
+    return md_table(head + (["on vs before"] if "before" in best else []), rows)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--before", type=Path, required=True,
-                    help="source tree of the revision before the safety filter")
+    ap.add_argument("--before", type=Path, default=None,
+                    help="another source tree to time beside this one (optional)")
     ap.add_argument("--rounds", type=int, default=5)
     args = ap.parse_args()
-    variants = ["before", "safety off", "safety on"]
+    variants = (["before"] if args.before else []) + ["safety off", "safety on"]
     load0 = loadavg()
     samples: dict[str, list[dict[str, float]]] = {v: [] for v in variants}
     for _ in range(args.rounds):
@@ -77,20 +101,12 @@ def main() -> None:
     best = {v: {c: min(s[c] for s in samples[v]) for c in samples[v][0]} for v in variants}
     info = machine_info()
     info["loadavg_start"], info["loadavg_end"] = load0, loadavg()
-    write_results("safety_cost", {
-        "benchmark": "engine µs per robot-tick: before / safety off / safety on",
-        "command": f"python bench/safety_cost.py --before {args.before} --rounds "
-                   f"{args.rounds}",
-        "machine": info, "samples_us": samples, "best_us": best})
-    cases = list(best["before"])
-    rows = []
-    for c in cases:
-        b = best["before"][c]
-        rows.append([c, f"{b:.1f}", f"{best['safety off'][c]:.1f}",
-                     f"{best['safety on'][c]:.1f}",
-                     f"{100 * (best['safety on'][c] / b - 1):+.0f} %"])
-    print(md_table(["case", "before (µs/robot-tick)", "safety off", "safety on",
-                    "on vs before"], rows))
+    before = f" --before {args.before}" if args.before else ""
+    data = {"benchmark": f"engine µs per robot-tick: {' / '.join(variants)}",
+            "command": f"python bench/safety_cost.py{before} --rounds {args.rounds}",
+            "machine": info, "samples_us": samples, "best_us": best}
+    write_results("safety_cost", data)
+    print(table(data))
 
 
 if __name__ == "__main__":

@@ -171,15 +171,18 @@ def test_a_result_without_its_revision_fails_naming_the_file_and_field(tmp_path:
         report.render_block("scale", report.Results(root), report_blocks.BLOCKS)
 
 
-def test_a_result_without_a_command_fails_unless_the_registry_gives_one(tmp_path: Path) -> None:
+def test_a_result_without_a_command_fails_unless_the_registry_gives_one(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """Kills: a block rendered with no command under it (the provenance made optional),
     and a registry entry ignored for a result recorded before commands were."""
-    root = _copy_results(tmp_path, "safety_solver", "messages", "messages_before")
+    root = _copy_results(tmp_path, "safety_solver", "messages")
     _edit(root / "safety_solver.json", lambda d: d.pop("command"))
+    _edit(root / "messages.json", lambda d: d.pop("command", None))
     with pytest.raises(report.ReportError, match=r"safety_solver\.json: no field 'command'"):
         report.render_block("safety_solver", report.Results(root), report_blocks.BLOCKS)
+    monkeypatch.setitem(report.REGISTRY, "messages", {"command": "python bench/messages.py"})
     out = report.render_block("messages", report.Results(root), report_blocks.BLOCKS)
-    assert f"`{report.REGISTRY['messages']['command']}` → `bench/results/messages.json`" in out
+    assert "`python bench/messages.py` → `bench/results/messages.json`" in out
 
 
 def test_a_result_without_the_field_a_table_needs_fails_naming_it(tmp_path: Path) -> None:
@@ -268,3 +271,29 @@ def test_netfaults_delay_report_renders_runs_that_did_not_start(
     rows = [ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("| ")][2:]
     assert len(rows) == len(data["runs"])
     assert sum("— / —" in ln for ln in rows) >= len(unmeasured)
+
+
+def test_the_revisions_line_names_every_result_not_at_the_common_revision(
+        tmp_path: Path) -> None:
+    """Kills: BENCHMARKS.md saying its tables are at one revision when one was measured
+    at another (the odd result dropped from the sentence, or the count of all taken for
+    the count at the common revision)."""
+    names = list(dict.fromkeys(n for _, _, ns in report_blocks.QUESTIONS for n in ns))
+    root = _copy_results(tmp_path, *names)
+    assert all(isinstance(report.Results(root)[n].get("machine"), dict) for n in names)
+
+    def at(rev: str) -> Callable[[dict[str, Any]], None]:
+        def edit(d: dict[str, Any]) -> None:
+            d["machine"]["git"], d["machine"]["date"] = rev, "2026-12-24"
+        return edit
+
+    for n in names:
+        _edit(root / f"{n}.json", at("aaaaaaa"))
+    line = report_blocks.revisions(report.Results(root))
+    assert line == (f"All {len(names)} results below were measured at revision "
+                    "`aaaaaaa` (2026-12-24).")
+    _edit(root / f"{names[-1]}.json", at("bbbbbbb"))
+    line = report_blocks.revisions(report.Results(root))
+    assert line == (f"{len(names) - 1} of {len(names)} results below were measured at "
+                    f"revision `aaaaaaa` (2026-12-24); `{names[-1]}` at `bbbbbbb` "
+                    "(2026-12-24).")
