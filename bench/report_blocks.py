@@ -123,6 +123,13 @@ def frontier_targets(results: Results) -> str:
     return f"{table}\n\n**Met in {met} of the {cells} cells** ({scenarios} scenarios × 2 errors)."
 
 
+def error_floor(results: Results) -> str:
+    import error_floor as ef
+
+    _need(results, "error_floor", "runs")
+    return ef.report(results["error_floor"])
+
+
 def frontier_plateau(results: Results) -> str:
     import frontier
 
@@ -505,6 +512,8 @@ def headlines(results: Results) -> str:
 QUESTIONS: list[tuple[str, str, tuple[str, ...]]] = [
     ("savings frontier: each trigger against a fixed period at equal error", "1, 1b",
      (FRONTIER,)),
+    ("what the disturbed scenarios' error is made of: each disturbance taken out", "1c",
+     ("error_floor",)),
     ("the paper's reductions beside this project's", "2", ("paper_compare",)),
     ("latency on the embedded router; CPU per process", "3", ("latency",)),
     ("scale: robot processes on one machine", "4.1d", SCALE_RUNS),
@@ -576,6 +585,7 @@ BLOCKS: dict[str, Block] = {
     "frontier_split": Block((), frontier_split),
     "frontier_targets": Block((), frontier_targets),
     "frontier_plateau": Block((), frontier_plateau),
+    "error_floor": Block(("error_floor",), error_floor),
     "paper_compare": Block(("paper_compare",), paper_compare),
     "latency": Block(("latency",), latency),
     "scale": Block(SCALE_RUNS, scale),

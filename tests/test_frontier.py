@@ -245,3 +245,30 @@ def test_tolerant_ratio_takes_the_cheapest_run_within_the_tolerance() -> None:
     assert t["ratio_median"] == pytest.approx(1.25) and t["ratio_min"] == pytest.approx(1.25)
     exact = frontier.tolerant(pts, "predictive", "periodic-plans", "err_run_mean_m", 0.0)
     assert exact["ratio_median"] == pytest.approx(2.5)
+
+
+def test_the_error_floor_variants_take_out_exactly_their_disturbance() -> None:
+    """Kills (bench/error_floor.py): a "no obstacles" variant that keeps the rocks drawn
+    on the paths (only ``obstacles`` removed), a "no current" variant that keeps the
+    gusts, a variant that changes something else, and a row run for a disturbance the
+    scenario does not have (it would repeat "as shipped" under another name)."""
+    import error_floor
+    from _common import frontier_scenario
+
+    raw, _ = frontier_scenario("lake_gusts")
+    assert raw.get("obstacles_on_paths") and raw["physics"].get("current")
+    rocks = error_floor.without(raw, "no obstacles")
+    still = error_floor.without(raw, "no current")
+    both = error_floor.without(raw, "neither")
+    assert rocks is not None and still is not None and both is not None
+    assert "obstacles_on_paths" not in rocks and "obstacles" not in rocks
+    assert rocks["physics"]["current"] == raw["physics"]["current"]
+    assert "current" not in still["physics"] and still["obstacles_on_paths"]
+    assert "current" not in both["physics"] and "obstacles_on_paths" not in both
+    for v in (rocks, still, both):
+        assert {k: x for k, x in v.items() if k not in ("obstacles_on_paths", "physics")} \
+            == {k: x for k, x in raw.items() if k not in ("obstacles_on_paths", "physics")}
+    assert "obstacles_on_paths" in raw and "current" in raw["physics"]   # not mutated
+    plain, _ = frontier_scenario("tree20")
+    assert error_floor.without(plain, "no current") is None
+    assert error_floor.without(plain, "neither") is None
