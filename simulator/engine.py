@@ -35,8 +35,8 @@ from swarm.control.controller import NeighbourState, RobotController
 from swarm.control.estimator import PositionKalman
 from swarm.control.linkage import desired_edge_xyz, link_state, wrap
 from swarm.control.trigger import parse_policy
-from swarm.ops.summary import normalize
-from swarm.ops.verdict import blocked_goals, failures, fmt_reduction, reduction
+from swarm.ops.summary import to_data
+from swarm.ops.verdict import blocked_goals, fmt_reduction, judged, reduction
 
 __all__ = ["Engine", "RunResult", "run"]
 
@@ -293,7 +293,8 @@ class Engine:
         ``localized_t`` (0: the engine localizes every robot from the start), the
         reduction over the executed ticks only; ``failures`` lists every robot that did
         not fly (never ran control on 90 % of its ticks, or ended above the scenario's
-        ``tolerance_m``).
+        ``tolerance_m``), judged on the typed summary (:func:`swarm.ops.verdict.judged`:
+        a misspelt or mistyped key here is an error naming the field).
         """
         errs = np.array(self.err_hist) if self.err_hist else np.zeros((0, len(self.ids)))
         safety: dict[str, Any] = {}
@@ -349,8 +350,8 @@ class Engine:
             "violations": ph.violations(),
             "blocked_goals": blocked_goals(self.sc),
         }
-        out["failures"] = failures(out, tolerance_m=self.sc.tolerance_m)
-        return normalize(out)       # the one layout of both summaries (swarm/ops/summary.py)
+        # typed first, then judged (swarm/ops/verdict.py); the one layout of both summaries
+        return to_data(judged(out, tolerance_m=self.sc.tolerance_m, name="engine summary"))
 
 
 def _finite(x: float) -> float | None:

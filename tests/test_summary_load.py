@@ -109,23 +109,33 @@ def _write_text(path: Path, text: str) -> Path:
     return path
 
 
-def test_the_verdict_does_not_default_what_it_judges_on() -> None:
-    """The verdict (swarm/ops/verdict.py) reads the builder's draft: without
-    ``duration_s``, ``robots`` or a robot's ``ticks``/``executed_ticks`` it raises
-    instead of judging. Mutation killed: ``summary.get("robots", {})`` (no robots, no
-    failures: a run that reported nothing passes) or ``r.get("ticks", 0)`` (a robot
-    without ticks escapes the 90 % rule)."""
-    from swarm.ops.verdict import failures, robot_failures
+def test_the_verdict_judges_the_typed_summary_never_a_defaulted_draft(
+        engine_summary: dict[str, Any]) -> None:
+    """The builders' drafts reach the verdict (swarm/ops/verdict.py) only through
+    :func:`~swarm.ops.verdict.judged`, which types them first: without ``duration_s``,
+    ``robots`` or a robot's ``ticks``/``executed_ticks``, or with a misspelt key, it
+    raises a :class:`SummaryError` naming the field instead of judging; a whole draft
+    is judged to the same failures and the same file. Mutation killed: a default for
+    what the verdict judges on (``ticks: int = 0`` in RobotSummary: a robot without
+    ticks escapes the 90 % rule; ``robots`` defaulting to ``{}``: a run that reported
+    nothing passes), or judging the untyped draft, where ``unjudged_tick`` (misspelt)
+    read as absent."""
+    from swarm.ops.verdict import failures, judged
 
-    good = {"ticks": 840, "executed_ticks": 835, "waiting_ticks": 5, "missed_ticks": 0,
-            "localized_t": 0.1, "final_error_m": 0.01}
-    viol = {"contacts_total": 0, "contacts": [], "boundary_breaches": 0, "boundaries": []}
-    assert failures({"duration_s": 1.0, "robots": {"1": good}, "violations": viol}) == []
-    for key in ("ticks", "executed_ticks"):
-        with pytest.raises(KeyError, match=key):
-            robot_failures(1, {k: v for k, v in good.items() if k != key}, duration_s=1.0)
+    draft = {k: v for k, v in engine_summary.items() if k != "failures"}
+    typed = judged(draft, tolerance_m=engine_summary["tolerance_m"])
+    assert json.dumps(to_data(typed)) == json.dumps(engine_summary)
+    assert failures(typed) == typed.failures
+    for key in ("ticks", "executed_ticks", "unjudged_tick"):
+        bad = copy.deepcopy(draft)
+        row = bad["robots"]["2"]
+        if key in row:
+            del row[key]
+        else:
+            row[key] = 0
+        with pytest.raises(SummaryError, match=rf"^the draft: .*{key}.*robots\['2'\]"):
+            judged(bad, tolerance_m=0.1, name="the draft")
     for key in ("duration_s", "robots"):
-        draft = {"duration_s": 1.0, "robots": {"1": good}, "violations": viol}
-        del draft[key]
-        with pytest.raises(KeyError, match=key):
-            failures(draft)
+        bad = {k: v for k, v in draft.items() if k != key}
+        with pytest.raises(SummaryError, match=f"`{key}`"):
+            judged(bad, tolerance_m=0.1)

@@ -4,15 +4,19 @@ from __future__ import annotations
 
 import copy
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
+import msgspec
 import pytest
 import yaml
 
 from simulator.engine import Engine
 from swarm.config.scenario import load_scenario, parse_scenario
+from swarm.ops.summary import RobotSummary, RunSummary
 from swarm.ops.verdict import (
     WIRE_COUNTED,
     WIRE_EMPTY,
@@ -28,10 +32,33 @@ from swarm.ops.verdict import (
 
 GOOD = {"ticks": 840, "executed_ticks": 835, "waiting_ticks": 5, "missed_ticks": 0,
         "localized_t": 0.1, "final_error_m": 0.01}
+# The other required fields of a robot's row, which no rule reads.
+_UNJUDGED_ROW = {"events": 0, "avoidance_ticks": 0, "updates": 0, "reduction": None,
+                 "rms_error_last10pct_m": 0.01}
+
+
+def _row(r: dict[str, Any]) -> RobotSummary:
+    """The typed row the verdict reads (swarm/ops/summary.py), from the fields a test
+    sets."""
+    return msgspec.convert({**_UNJUDGED_ROW, **r}, RobotSummary)
+
+
+def _run(**fields: Any) -> RunSummary:
+    """A typed summary around ``fields`` (``robots`` as dicts of :func:`_row`); what a
+    test leaves out is as a builder without it writes it: ``violations`` empty (physics
+    left none), no blocked goal, and no wire, deaths or restarts (the engine)."""
+    robots = {rid: {**_UNJUDGED_ROW, **r} for rid, r in fields.pop("robots").items()}
+    base = {"scenario": "test", "trigger": "event", "trigger_spec": "event",
+            "duration_s": 1.0, "tick_hz": 20.0, "wall_s": 0.0, "collisions": 0,
+            "min_clearance_m": 1.0, "obstacles_triggering_avoidance": [], "leader": {},
+            "tolerance_m": 0.1, "violations": {}, "blocked_goals": {}, "failures": [],
+            "safety": {"enabled": False, "filter": False, "current_rejection": False,
+                       "interventions": 0, "infeasible": 0, "robots": {}}}
+    return msgspec.convert({**base, **fields, "robots": robots}, RunSummary)
 
 
 def test_a_robot_that_flew_has_no_failure() -> None:
-    assert robot_failures(3, GOOD, duration_s=42.0) == []
+    assert robot_failures(3, _row(GOOD), duration_s=42.0) == []
 
 
 def test_never_localized_is_one_line_naming_the_robot_and_why() -> None:
@@ -39,7 +66,7 @@ def test_never_localized_is_one_line_naming_the_robot_and_why() -> None:
     line per consequence instead of the cause."""
     r = {**GOOD, "localized_t": None, "executed_ticks": 0, "waiting_ticks": 840,
          "final_error_m": 9.0}
-    assert robot_failures(7, r, duration_s=42.0) == [
+    assert robot_failures(7, _row(r), duration_s=42.0) == [
         "robot 7 never localized: no camera fix in 42 s"]
 
 
@@ -47,21 +74,23 @@ def test_too_few_executed_ticks_and_no_convergence_are_reported() -> None:
     """Kills: the 90 % rule off by the waiting or missed ticks, a tolerance compared the
     wrong way round."""
     r = {**GOOD, "executed_ticks": 700, "waiting_ticks": 40, "missed_ticks": 100}
-    (line,) = robot_failures(2, r, duration_s=42.0)
+    (line,) = robot_failures(2, _row(r), duration_s=42.0)
     assert line.startswith("robot 2 ran control on 83 % of its ticks (700 of 840;")
     assert "40 waiting" in line and "100 missed" in line
-    assert robot_failures(2, {**GOOD, "executed_ticks": 756}, duration_s=42.0) == []
-    lines = robot_failures(2, {**GOOD, "final_error_m": 0.3}, duration_s=42.0,
+    assert robot_failures(2, _row({**GOOD, "executed_ticks": 756}), duration_s=42.0) == []
+    lines = robot_failures(2, _row({**GOOD, "final_error_m": 0.3}), duration_s=42.0,
                            tolerance_m=0.2)
     assert lines == ["robot 2 did not converge: final error 0.300 m > tolerance 0.2 m"]
-    assert robot_failures(2, {**GOOD, "final_error_m": 0.15}, duration_s=42.0,
+    assert robot_failures(2, _row({**GOOD, "final_error_m": 0.15}), duration_s=42.0,
                           tolerance_m=0.2) == []
-    assert "left no summary" in robot_failures(4, {"summary_missing": True},
-                                               duration_s=1.0)[0]
+    # as the launcher writes a robot whose process left no SUMMARY line
+    missing = {**GOOD, "summary_missing": True, "localized_t": None, "executed_ticks": 0,
+               "waiting_ticks": 0, "final_error_m": math.nan}
+    assert "left no summary" in robot_failures(4, _row(missing), duration_s=1.0)[0]
     # restarted at tick 100: judged over its last process' 740 ticks (700 run: 95 %)
     restarted = {**GOOD, "executed_ticks": 700, "missed_ticks": 100, "unjudged_ticks": 100,
                  "waiting_ticks": 40}
-    assert robot_failures(2, restarted, duration_s=42.0) == []
+    assert robot_failures(2, _row(restarted), duration_s=42.0) == []
 
 
 def test_reduction_counts_only_ticks_that_ran_control() -> None:
@@ -78,7 +107,7 @@ NO_CONTACTS = {"contacts_total": 0, "contacts": [], "boundary_breaches": 0}
 def test_failures_of_a_summary_in_robot_order() -> None:
     summary = {"duration_s": 10.0, "violations": NO_CONTACTS, "robots": {
         "1": GOOD, "2": {**GOOD, "localized_t": None}, "3": {**GOOD, "final_error_m": 1.0}}}
-    assert [f["robot"] for f in failures(summary)] == [2, 3]
+    assert [f.robot for f in failures(_run(**summary))] == [2, 3]
 
 
 def test_a_contact_fails_the_robots_that_touched_even_when_they_converged() -> None:
@@ -94,7 +123,7 @@ def test_a_contact_fails_the_robots_that_touched_even_when_they_converged() -> N
         {"t": 7.25, "a": "robot2", "b": "wall_x+"}]}
     summary = {"duration_s": 10.0, "violations": viol,
                "robots": {"1": GOOD, "2": GOOD, "3": GOOD}}
-    got = [(f["robot"], f["reason"]) for f in failures(summary)]
+    got = [(f.robot, f.reason) for f in failures(_run(**summary))]
     assert got == [
         (3, "robot 3 touched robot 1 at t=2.50 s (2 contacts in all: robot 1, pier)"),
         (1, "robot 1 touched robot 3 at t=2.50 s (1 contact in all: robot 3)"),
@@ -104,14 +133,15 @@ def test_a_contact_fails_the_robots_that_touched_even_when_they_converged() -> N
 
 def test_contacts_beyond_the_log_and_an_uncounted_run_are_failures() -> None:
     """Kills: a full contact log hiding later contacts, and a summary without the
-    referee's accounting (physics died) read as "no contacts"."""
+    referee's accounting (physics died: ``violations`` empty, as the launcher writes it
+    then, or without ``contacts_total``) read as "no contacts"."""
     viol = {"contacts_total": 5, "contacts": [{"t": 1.0, "a": "robot1", "b": "s"}]}
     lines = contact_failures(viol)
     assert lines[-1] == (None, "4 more contacts after the 1 logged (the referee's contact "
                                "log is full)")
-    for missing in ({}, {"violations": {}}):
-        (f,) = failures({"duration_s": 1.0, "robots": {"1": GOOD}, **missing})
-        assert f["robot"] is None and "contacts not counted" in f["reason"]
+    for missing in ({}, {"boundary_breaches": 0}):
+        (f,) = failures(_run(duration_s=1.0, robots={"1": GOOD}, violations=missing))
+        assert f.robot is None and "contacts not counted" in f.reason
 
 
 def test_crossing_without_safety_fails_on_its_contacts(tmp_path: Path) -> None:
@@ -161,11 +191,11 @@ def test_missing_or_empty_wire_accounting_fails_the_run() -> None:
     assert wire_accounting({"wire": {"state": {"msgs": 0, "bytes": 0}}}) == WIRE_EMPTY
     assert wire_accounting({"wire": {"truth": {"msgs": 3, "bytes": 9}}}) == WIRE_COUNTED
     base = {"duration_s": 1.0, "robots": {"1": GOOD}, "violations": NO_CONTACTS}
-    assert failures(base) == []                                  # the engine: no wire
-    assert failures({**base, "wire_accounting": WIRE_COUNTED}) == []
+    assert failures(_run(**base)) == []                      # the engine: no wire
+    assert failures(_run(**{**base, "wire_accounting": WIRE_COUNTED})) == []
     for acc in (WIRE_MISSING, WIRE_EMPTY):
-        (f,) = failures({**base, "wire_accounting": acc})
-        assert f["robot"] is None and f["reason"].startswith(f"wire accounting {acc}")
+        (f,) = failures(_run(**{**base, "wire_accounting": acc}))
+        assert f.robot is None and f.reason.startswith(f"wire accounting {acc}")
 
 
 def test_a_recovered_death_fails_unless_restarts_are_tolerated() -> None:
@@ -176,16 +206,17 @@ def test_a_recovered_death_fails_unless_restarts_are_tolerated() -> None:
     later, earlier = {"name": "robot1", "pid": 42, "at": 10.6}, {"name": "robot1", "at": 5.0}
     base = {"duration_s": 1.0, "robots": {"1": GOOD}, "violations": NO_CONTACTS,
             "deaths": [death]}
-    (f,) = failures({**base, "restarts": [later]})
-    assert f["robot"] == 1
-    assert f["reason"].startswith("robot1 (pid 41) died with exit code -9 and was restarted")
-    assert failures({**base, "restarts": [later], "tolerate_restarts": True}) == []
+    (f,) = failures(_run(**{**base, "restarts": [later]}))
+    assert f.robot == 1
+    assert f.reason.startswith("robot1 (pid 41) died with exit code -9 and was restarted")
+    assert failures(_run(**{**base, "restarts": [later], "tolerate_restarts": True})) == []
     for restarts in ([], [earlier]):
         for tolerate in (False, True):
-            (f,) = failures({**base, "restarts": restarts, "tolerate_restarts": tolerate})
-            assert f["reason"].endswith("and was not restarted"), f
-    (f,) = failures({**base, "deaths": [{**death, "name": "router"}], "restarts": []})
-    assert f["robot"] is None
+            (f,) = failures(_run(**{**base, "restarts": restarts,
+                                    "tolerate_restarts": tolerate}))
+            assert f.reason.endswith("and was not restarted"), f
+    (f,) = failures(_run(**{**base, "deaths": [{**death, "name": "router"}], "restarts": []}))
+    assert f.robot is None
 
 
 def _blocked_pool(tmp_path: Path) -> tuple[Path, dict]:
@@ -214,7 +245,7 @@ def test_a_blocked_goal_is_named_at_load_and_in_the_fail_line(tmp_path: Path) ->
     r = {**GOOD, "final_error_m": 0.4}
     summary = {"duration_s": 1.0, "robots": {"1": r, "2": r}, "violations": NO_CONTACTS,
                "blocked_goals": blocked}
-    lines = {f["robot"]: f["reason"] for f in failures(summary)}
+    lines = {f.robot: f.reason for f in failures(_run(**summary))}
     assert lines[1].startswith("robot 1 did not converge (goal blocked: its place (")
     assert lines[2].startswith("robot 2 did not converge: final error")
     proc = subprocess.run([sys.executable, "-m", "swarm", "simulate", str(path), "--quiet",

@@ -71,8 +71,8 @@ from swarm.ops.supervisor import (
 from swarm.ops.verdict import (
     WIRE_COUNTED,
     blocked_goals,
-    failures,
     fmt_reduction,
+    judged,
     reduction,
     wire_accounting,
 )
@@ -336,7 +336,8 @@ def build_summary(scenario: Scenario, trigger: str, duration: float, speed: floa
                   wall: float, sup: Supervisor, logdir: Path, camera_noise: bool,
                   interrupted: bool = False, safety: bool = True,
                   tolerate_restarts: bool = False) -> dict[str, Any]:
-    """Merge the children's summaries and the wire counts into the run summary.
+    """The run summary from the children's summaries and the wire counts, typed, then
+    judged (:func:`swarm.ops.verdict.judged`); ``barrier`` None till :func:`launch`.
 
     Without the wire monitor's counts (``<logdir>/wire.json`` absent, unreadable, or
     counting nothing) the robots' ``state_msgs``, ``cmd_msgs`` and ``reduction`` are None
@@ -390,8 +391,7 @@ def build_summary(scenario: Scenario, trigger: str, duration: float, speed: floa
         "interrupted": interrupted,
         "logdir": str(logdir),
     }
-    out["failures"] = failures(out, tolerance_m=scenario.tolerance_m)
-    return out
+    return to_data(judged(out, tolerance_m=scenario.tolerance_m, name="launch summary"))
 
 
 def _safety_summary(scenario: Scenario, safety: bool,

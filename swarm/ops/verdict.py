@@ -36,7 +36,11 @@ off it, so their "did not converge" line says the goal was blocked.
 :func:`contact_failures` turns the contacts into one line per robot that touched,
 :func:`failures` does both for a whole summary, and :func:`reduction` is the communication reduction
 computed over the ticks that ran control only (None for a robot that never ran, shown
-as "—"). Pure: no I/O, no clock.
+as "—"). The rules read the typed summary (:class:`~swarm.ops.summary.RunSummary` and
+its :class:`~swarm.ops.summary.RobotSummary` rows), never the builders' dicts: a
+builder passes its draft to :func:`judged`, which types it first (a misspelt or
+mistyped key is an error naming the field, not a value read as absent) and then puts
+the failures in. Pure: no I/O, no clock.
 """
 
 from __future__ import annotations
@@ -45,8 +49,11 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+import msgspec
+
 from swarm.config.scenario import DEFAULT_TOLERANCE_M as _DEFAULT_TOLERANCE_M
 from swarm.config.scenario import Scenario
+from swarm.ops.summary import Failure, RobotSummary, RunSummary, load_summary
 
 __all__ = [
     "DEFAULT_TOLERANCE_M",
@@ -59,6 +66,7 @@ __all__ = [
     "death_failures",
     "failures",
     "fmt_reduction",
+    "judged",
     "reduction",
     "robot_failures",
     "wire_accounting",
@@ -97,7 +105,7 @@ def fmt_reduction(value: float | None) -> str:
     return "—" if value is None or not math.isfinite(value) else f"{100 * value:.1f} %"
 
 
-def robot_failures(robot_id: int | str, r: Mapping[str, Any], *, duration_s: float,
+def robot_failures(robot_id: int | str, r: RobotSummary, *, duration_s: float,
                    tolerance_m: float = DEFAULT_TOLERANCE_M,
                    min_executed: float = MIN_EXECUTED_FRAC,
                    blocked: str | None = None) -> list[str]:
@@ -106,11 +114,11 @@ def robot_failures(robot_id: int | str, r: Mapping[str, Any], *, duration_s: flo
     Parameters
     ----------
     robot_id : int or str
-    r : Mapping
-        The robot's summary: ``ticks``, ``executed_ticks``, ``waiting_ticks``,
-        ``missed_ticks`` (optional), ``localized_t`` (optional: absent means localized,
-        as in an engine run without a camera), ``final_error_m``; ``unjudged_ticks``
-        (optional): ticks before the start of a restarted robot's last process.
+    r : RobotSummary
+        The robot's typed row: ``ticks``, ``executed_ticks``, ``waiting_ticks``,
+        ``missed_ticks``, ``localized_t`` (None: never localized), ``final_error_m``,
+        ``summary_missing`` and ``unjudged_ticks`` (launcher only: ticks before the
+        start of a restarted robot's last process).
     duration_s : float
         Simulated length of the run, s (for "no camera fix in 42 s").
     tolerance_m : float
@@ -129,19 +137,19 @@ def robot_failures(robot_id: int | str, r: Mapping[str, Any], *, duration_s: flo
         from it).
     """
     name = f"robot {robot_id}"
-    if r.get("summary_missing"):
+    if r.summary_missing:
         return [f"{name} left no summary: its process died or never started"]
-    if "localized_t" in r and r["localized_t"] is None:
+    if r.localized_t is None:
         return [f"{name} never localized: no camera fix in {duration_s:.0f} s"]
     out = []
     # A robot the supervisor restarted is judged over its last process' ticks: the killed
     # one left no counts (its death and restart are in the summary, and printed).
-    unjudged = int(r.get("unjudged_ticks") or 0)      # None: not applicable (engine)
-    ticks = int(r["ticks"]) - unjudged      # required (swarm/ops/summary.py): no default
-    executed = int(r["executed_ticks"])
+    unjudged = r.unjudged_ticks or 0        # None: not applicable (engine)
+    ticks = r.ticks - unjudged
+    executed = r.executed_ticks
     if ticks > 0 and executed < min_executed * ticks:
-        waiting = int(r.get("waiting_ticks", 0))
-        missed = int(r.get("missed_ticks", max(0, ticks - executed - waiting))) - unjudged
+        waiting = r.waiting_ticks
+        missed = r.missed_ticks - unjudged
         why = []
         if waiting:
             why.append(f"{waiting} waiting for a fix or its parent's state")
@@ -149,12 +157,12 @@ def robot_failures(robot_id: int | str, r: Mapping[str, Any], *, duration_s: flo
             why.append(f"{missed} missed (late start or behind its tick rate)")
         out.append(f"{name} ran control on {100 * executed / ticks:.0f} % of its ticks "
                    f"({executed} of {ticks}; {', '.join(why) or 'no reason recorded'})")
-    err = r.get("final_error_m")
-    if err is None or not math.isfinite(float(err)):
+    err = r.final_error_m
+    if not math.isfinite(err):
         out.append(f"{name} has no final error: the referee never measured it")
-    elif float(err) > tolerance_m:
+    elif err > tolerance_m:
         cause = f" (goal blocked: {blocked})" if blocked else ""
-        out.append(f"{name} did not converge{cause}: final error {float(err):.3f} m > "
+        out.append(f"{name} did not converge{cause}: final error {err:.3f} m > "
                    f"tolerance {tolerance_m:g} m")
     return out
 
@@ -295,43 +303,56 @@ def contact_failures(violations: Mapping[str, Any]) -> list[tuple[int | None, st
     return out
 
 
-def failures(summary: Mapping[str, Any], *, tolerance_m: float = DEFAULT_TOLERANCE_M,
-             min_executed: float = MIN_EXECUTED_FRAC) -> list[dict[str, Any]]:
-    """Every failure of a run summary: ``[{"robot": id, "reason": line}, ...]``.
+def failures(summary: RunSummary, *, tolerance_m: float = DEFAULT_TOLERANCE_M,
+             min_executed: float = MIN_EXECUTED_FRAC) -> list[Failure]:
+    """Every failure of a run summary, as the summary's :class:`Failure` lines.
 
-    ``summary`` is the summary as its builder (the engine, the launcher) assembles it,
-    before :func:`swarm.ops.summary.normalize` types it: ``duration_s``, ``robots`` and
-    each robot's ``ticks`` and ``executed_ticks`` are required (a KeyError, never a
-    default that would judge a robot on no ticks).
+    ``summary`` is the typed :class:`~swarm.ops.summary.RunSummary` (its builder's draft
+    converted by :func:`judged`, which puts these failures in; its own ``failures`` are
+    not read): ``duration_s``, ``robots`` and each robot's ``ticks`` and
+    ``executed_ticks`` are required fields of the type, so a draft without them never
+    reaches the verdict — no default judges a robot on no ticks.
 
     Robots in the summary's order (:func:`robot_failures`, a blocked goal from
-    ``summary["blocked_goals"]`` said in its line), then the contacts
-    (:func:`contact_failures` on ``summary["violations"]``). A summary whose referee
-    counted no contacts (``violations`` absent or without ``contacts_total``: physics
+    ``summary.blocked_goals`` said in its line), then the contacts
+    (:func:`contact_failures` on ``summary.violations``). A summary whose referee
+    counted no contacts (``violations`` empty or without ``contacts_total``: physics
     left no summary) gets a line with robot None, since nobody can say the robots never
     touched. Then, for a launched run, missing or empty wire accounting
     (``wire_accounting``, :func:`wire_failure`) and the deaths (:func:`death_failures`
     on ``deaths``, ``restarts``, ``tolerate_restarts``).
     """
     out = []
-    duration = float(summary["duration_s"])
-    blocked = summary.get("blocked_goals") or {}
-    for rid, r in summary["robots"].items():    # required: no robots is no verdict
-        for line in robot_failures(rid, r, duration_s=duration, tolerance_m=tolerance_m,
-                                   min_executed=min_executed, blocked=blocked.get(str(rid))):
-            out.append({"robot": int(rid) if str(rid).isdigit() else rid, "reason": line})
-    violations = summary.get("violations")
+    for rid, r in summary.robots.items():
+        for line in robot_failures(rid, r, duration_s=summary.duration_s,
+                                   tolerance_m=tolerance_m, min_executed=min_executed,
+                                   blocked=summary.blocked_goals.get(str(rid))):
+            out.append(Failure(robot=int(rid) if str(rid).isdigit() else rid, reason=line))
+    violations = summary.violations
     if not violations or "contacts_total" not in violations:
-        out.append({"robot": None, "reason": "contacts not counted: the referee (physics) "
-                                             "left no violation accounting"})
+        out.append(Failure(robot=None, reason="contacts not counted: the referee (physics) "
+                                              "left no violation accounting"))
     else:
         for rid_, line in contact_failures(violations):
-            out.append({"robot": rid_, "reason": line})
-    wire_line = wire_failure(summary.get("wire_accounting"))
+            out.append(Failure(robot=rid_, reason=line))
+    wire_line = wire_failure(summary.wire_accounting)
     if wire_line is not None:
-        out.append({"robot": None, "reason": wire_line})
-    for rid_, line in death_failures(summary.get("deaths") or [],
-                                     summary.get("restarts") or [],
-                                     tolerate_restarts=bool(summary.get("tolerate_restarts"))):
-        out.append({"robot": rid_, "reason": line})
+        out.append(Failure(robot=None, reason=wire_line))
+    for rid_, line in death_failures(summary.deaths or [], summary.restarts or [],
+                                     tolerate_restarts=bool(summary.tolerate_restarts)):
+        out.append(Failure(robot=rid_, reason=line))
     return out
+
+
+def judged(draft: Mapping[str, Any], *, tolerance_m: float,
+           name: str = "run summary") -> RunSummary:
+    """A builder's draft summary (the engine's, the launcher's) typed, then judged.
+
+    The draft is converted to :class:`~swarm.ops.summary.RunSummary` first (with no
+    failures; :func:`swarm.ops.summary.load_summary`: a missing, mistyped or undeclared
+    key is a :class:`~swarm.ops.summary.SummaryError` naming ``name`` and the field),
+    then :func:`failures` reads the typed value and its lines are put in. So the verdict
+    never judges an untyped draft, where a misspelt key would read as absent.
+    """
+    typed = load_summary({**draft, "failures": []}, name=name)
+    return msgspec.structs.replace(typed, failures=failures(typed, tolerance_m=tolerance_m))
