@@ -2,14 +2,15 @@
 --summary-json`` write.
 
 Both commands build their summary from their own sources (the in-process engine's
-counters; the children's ``SUMMARY`` lines, physics' referee and the wire monitor) and
-pass it through :func:`normalize`, which converts it to :class:`RunSummary` — checking
-every field's type and refusing a key the type does not declare — and back to plain
-data. So both files have the same keys, in the same order, with the same types: a field
-one of them cannot know is ``null`` there (the engine has no wire, no processes, no
-start-up barrier; the launcher has no ``max_deflection_rad`` and no per-robot barrier
-minimum). ``version`` counts incompatible changes of this layout; a new optional field
-does not change it.
+counters; the children's ``SUMMARY`` lines, physics' referee and the wire monitor) as a
+draft, convert it to :class:`RunSummary` — checking every field's type and refusing a
+key the type does not declare — judge the typed value (its ``failures``: ``judged`` in
+swarm/ops/verdict.py) and write it as plain data (:func:`to_data`; :func:`normalize`
+converts and back in one step). So both files have the same keys, in the same order,
+with the same types: a field one of them cannot know is ``null`` there (the engine has
+no wire, no processes, no start-up barrier; the launcher has no
+``max_deflection_rad`` and no per-robot barrier minimum). ``version`` counts
+incompatible changes of this layout; a new optional field does not change it.
 
 Whoever reads a summary back — the launcher's table and ``--compare``, the benchmarks
 reading ``--summary-json`` or ``simulate --json`` — reads it with :func:`load_summary`
