@@ -36,6 +36,8 @@ import numpy as np
 from _common import RESULTS, build, finish, frontier_scenario, machine_info, md_table
 from engine_wire import EngineWire
 
+from swarm.ops.summary import load_summary
+
 DISTURBED = ("tree20cross", "lake_gusts", "lake_waves", "lake_steered")
 """The frontier's disturbed scenarios (bench/frontier.py ``DISTURBED``)."""
 
@@ -80,7 +82,7 @@ def run_one(task: dict[str, Any]) -> dict[str, Any]:
             "err_run_mean_others_m": float(errs[:, ~first].mean()) if (~first).any() else None,
             "err_last10_m": float(np.mean(np.sqrt(np.mean(errs[-tail:] ** 2, axis=0)))),
             "link_bytes_per_robot": meter.summary()["link_bytes_per_robot"],
-            "failures": [f["reason"] for f in res.summary["failures"]],
+            "failures": [f.reason for f in load_summary(res.summary).failures],
             "wall_s": time.perf_counter() - t0}
 
 

@@ -35,7 +35,7 @@ from swarm.control.controller import NeighbourState, RobotController
 from swarm.control.estimator import PositionKalman
 from swarm.control.linkage import desired_edge_xyz, link_state, wrap
 from swarm.control.trigger import parse_policy
-from swarm.ops.summary import to_data
+from swarm.ops.summary import RunSummary, load_summary, to_data
 from swarm.ops.verdict import blocked_goals, fmt_reduction, judged, reduction
 
 __all__ = ["Engine", "RunResult", "run"]
@@ -359,39 +359,38 @@ def _finite(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
 
-def print_summary(summary: dict[str, Any]) -> None:
-    """A rich table of a run summary."""
+def print_summary(summary: RunSummary) -> None:
+    """A rich table of a run summary (read as the type, swarm/ops/summary.py)."""
     from rich.console import Console
     from rich.table import Table
 
-    table = Table(title=f"{summary['scenario']} — trigger {summary['trigger_spec']}, "
-                        f"{summary['duration_s']:.1f} s at {summary['tick_hz']:g} Hz")
+    table = Table(title=f"{summary.scenario} — trigger {summary.trigger_spec}, "
+                        f"{summary.duration_s:.1f} s at {summary.tick_hz:g} Hz")
     for col in ("robot", "ticks run", "events", "avoid ticks", "updates", "reduction",
                 "final err (m)", "rms err last 10% (m)"):
         table.add_column(col, justify="right")
-    failing = {f["robot"] for f in summary.get("failures", [])}
-    for rid, r in summary["robots"].items():
-        table.add_row(rid, f"{r['executed_ticks']}/{r['ticks']}", str(r["events"]),
-                      str(r["avoidance_ticks"]), str(r["updates"]),
-                      fmt_reduction(r["reduction"]), f"{r['final_error_m']:.4f}",
-                      f"{r['rms_error_last10pct_m']:.4f}",
+    failing = {f.robot for f in summary.failures}
+    for rid, r in summary.robots.items():
+        table.add_row(rid, f"{r.executed_ticks}/{r.ticks}", str(r.events),
+                      str(r.avoidance_ticks), str(r.updates), fmt_reduction(r.reduction),
+                      f"{r.final_error_m:.4f}", f"{r.rms_error_last10pct_m:.4f}",
                       style="red" if int(rid) in failing else None)
     console = Console()
     console.print(table)
-    viol, safe = summary["violations"], summary["safety"]
-    console.print(f"safety filter {'on' if safe['filter'] else 'off'}, current rejection "
-                  f"{'on' if safe['current_rejection'] else 'off'}: "
-                  f"{safe['interventions']} interventions, {safe['infeasible']} infeasible; "
+    viol, safe = summary.violations, summary.safety
+    console.print(f"safety filter {'on' if safe.filter else 'off'}, current rejection "
+                  f"{'on' if safe.current_rejection else 'off'}: "
+                  f"{safe.interventions} interventions, {safe.infeasible} infeasible; "
                   f"boundary breaches {viol['boundary_breaches']}; contacts " + (", ".join(
                       f"{c['a']}–{c['b']} at t={c['t']:.2f} s" for c in viol["contacts"][:5])
                       or "none"))
-    console.print(f"collisions {summary['collisions']}   min clearance "
-                  f"{summary['min_clearance_m']:.3f} m   obstacles triggering avoidance "
-                  f"{summary['obstacles_triggering_avoidance']}   wall {summary['wall_s']:.2f} s "
-                  f"({summary['duration_s'] / max(summary['wall_s'], 1e-9):.0f}× real time)")
+    console.print(f"collisions {summary.collisions}   min clearance "
+                  f"{summary.min_clearance_m:.3f} m   obstacles triggering avoidance "
+                  f"{summary.obstacles_triggering_avoidance}   wall {summary.wall_s:.2f} s "
+                  f"({summary.duration_s / max(summary.wall_s, 1e-9):.0f}× real time)")
     console.file.flush()
-    for f in summary.get("failures", []):       # one unwrapped line per failure
-        print(f"FAIL {f['reason']}", flush=True)
+    for f in summary.failures:       # one unwrapped line per failure
+        print(f"FAIL {f.reason}", flush=True)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -415,8 +414,9 @@ def run(args: argparse.Namespace) -> int:
             total = int(duration * scenario.tick_hz)
             task = bar.add_task(f"simulating {scenario.name}", total=total)
             result = engine.run(duration, lambda k, n: bar.update(task, completed=k))
+    summary = load_summary(result.summary, name="the engine's summary")
     if not args.quiet:
-        print_summary(result.summary)
+        print_summary(summary)
     if args.json:
         Path(args.json).write_text(json.dumps(result.summary, indent=2) + "\n")
     if args.trace and result.trace is not None:
@@ -426,7 +426,7 @@ def run(args: argparse.Namespace) -> int:
 
         write_engine_recording(args.record, scenario, result.trace, trigger=trigger,
                                seed=args.seed)
-    for f in result.summary["failures"]:
+    for f in summary.failures:
         if args.quiet:      # the table printed them otherwise
-            print(f"FAIL {f['reason']}", file=sys.stderr)
-    return 1 if result.summary["failures"] else 0
+            print(f"FAIL {f.reason}", file=sys.stderr)
+    return 1 if summary.failures else 0
