@@ -381,8 +381,9 @@ def print_summary(summary: RunSummary) -> None:
     console.print(f"safety filter {'on' if safe.filter else 'off'}, current rejection "
                   f"{'on' if safe.current_rejection else 'off'}: "
                   f"{safe.interventions} interventions, {safe.infeasible} infeasible; "
-                  f"boundary breaches {viol['boundary_breaches']}; contacts " + (", ".join(
-                      f"{c['a']}–{c['b']} at t={c['t']:.2f} s" for c in viol["contacts"][:5])
+                  f"boundary breaches {viol.boundary_breaches}; contacts " + (
+                      "not counted" if viol.contacts is None else ", ".join(
+                          f"{c.a}–{c.b} at t={c.t:.2f} s" for c in viol.contacts[:5])
                       or "none"))
     console.print(f"collisions {summary.collisions}   min clearance "
                   f"{summary.min_clearance_m:.3f} m   obstacles triggering avoidance "

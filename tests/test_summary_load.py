@@ -12,6 +12,8 @@ import json
 from pathlib import Path
 from typing import Any
 
+import msgspec
+import numpy as np
 import pytest
 
 from simulator.engine import Engine
@@ -139,3 +141,128 @@ def test_the_verdict_judges_the_typed_summary_never_a_defaulted_draft(
         bad = {k: v for k, v in draft.items() if k != key}
         with pytest.raises(SummaryError, match=f"`{key}`"):
             judged(bad, tolerance_m=0.1)
+
+
+# -- the typed blocks: the referee's violations, the deaths and restarts ---------------
+
+@pytest.mark.parametrize("where, block, names", [
+    ("violations", {"contacts_total": 0, "contacts": [], "contact_total": 0},
+     ["unknown field `contact_total`", "$.violations"]),
+    ("violations", {"contacts_total": 1, "contacts": [{"a": "robot1", "b": "pier"}]},
+     ["missing required field `t`", "$.violations.contacts[0]"]),
+    ("violations", {"contacts_total": 1,
+                    "contacts": [{"t": 1.0, "a": "robot1", "b": "pier", "n": 2}]},
+     ["unknown field `n`", "$.violations.contacts[0]"]),
+    ("violations", {"contacts_total": "3"}, ["`$.violations.contacts_total`", "int"]),
+    ("deaths", [{"name": "robot1", "pid": 7, "code": -9}],
+     ["missing required field `at`", "$.deaths[0]"]),
+    ("restarts", [{"name": "robot1", "pid": 8, "at": 1.0, "code": 0}],
+     ["unknown field `code`", "$.restarts[0]"]),
+])
+def test_a_bad_violations_death_or_restart_block_fails_naming_the_field(
+        tmp_path: Path, engine_summary: dict[str, Any], where: str, block: Any,
+        names: list[str]) -> None:
+    """The referee's ``violations`` (and each contact in it), the ``deaths`` and the
+    ``restarts`` are typed: an undeclared key, a contact without its time, a count as a
+    string, a death without its time fail to load with a SummaryError naming the file
+    and the field. Mutation killed: any of them back to a plain ``dict[str, Any]`` (a
+    misspelt ``contact_total`` read as absent, i.e. "contacts not counted"; a contact
+    without ``t`` crashing the verdict), ``forbid_unknown_fields`` off on the new
+    Structs, or a default for ``Contact.t`` / ``Death.at``."""
+    bad = {**copy.deepcopy(engine_summary), where: block}
+    path = _write(tmp_path, bad, name="bad-block.json")
+    with pytest.raises(SummaryError) as info:
+        load_summary(path)
+    message = str(info.value)
+    assert message.startswith(f"{path}: "), message
+    for name in names:
+        assert name in message, (name, message)
+
+
+FULL_VIOLATIONS = {
+    "contacts_total": 2, "contacts": [{"t": 2.55, "a": "robot1", "b": "robot2"}],
+    "boundary_breaches": 0, "boundaries": ["floor", "wall_x+"],
+    "actuator_limit_steps": {"1": 43, "2": 0}, "min_clearance_m": {"1": -0.05, "2": None}}
+
+
+@pytest.mark.parametrize("block", [
+    {},                                                   # physics left no summary
+    FULL_VIOLATIONS,
+    {"contacts_total": 0, "contacts": [], "boundary_breaches": 0, "boundaries": [],
+     "actuator_limit_steps": {}, "min_clearance_m": {}},  # zeros and empties, not absent
+])
+def test_a_violations_block_round_trips_unchanged(
+        engine_summary: dict[str, Any], block: dict[str, Any]) -> None:
+    """``{}`` (a launched run whose physics left nothing) reads back as ``{}``, a full
+    block as the full block — key for key, in physics' order — and a present ``0`` or
+    ``[]`` stays (it is not the default None); the verdict says "not counted" only for
+    the empty one. Mutation killed: ``omit_defaults`` off on Violations (``{}`` written
+    back as six nulls: the layout changes), a default of ``0``/``[]`` instead of None
+    (``{}`` would read as "no contacts" and pass, and a present ``0`` be dropped), or a
+    field order that reorders the block."""
+    from swarm.ops.verdict import failures
+
+    data = {**copy.deepcopy(engine_summary), "violations": copy.deepcopy(block)}
+    typed = load_summary(data)
+    back = to_data(typed)
+    assert back == data
+    assert json.dumps(back["violations"]) == json.dumps(block)
+    not_counted = [f for f in failures(typed) if "contacts not counted" in f.reason]
+    assert bool(not_counted) is (block == {}), not_counted
+
+
+def test_the_physics_process_violations_load_and_are_judged() -> None:
+    """What the physics process writes: ``PoolPhysics.violations()`` (a robot pair in
+    contact, one robot nothing came near: its clearance None) inside its ``SUMMARY``
+    line (JSON, keys sorted) loads as the summary's Violations, and the verdict names
+    the contact. Mutation killed: a key physics writes left undeclared (an unknown-field
+    error for every launched run), ``min_clearance_m`` typed without None, or a key
+    order that depends on the writer (the sorted line read back in another order)."""
+    from simulator.physics import PoolPhysics
+    from swarm.net.node import parse_summary_line, summary_line
+    from swarm.ops.summary import Violations, normalize
+    from swarm.ops.verdict import contact_failures
+
+    ph = PoolPhysics(ids=[1, 2, 3], radii=[0.1] * 3, max_speeds=[1.0] * 3)
+    state = ph.initial_state(np.array([[0.0, 0.0, 0.0], [0.15, 0.0, 0.0], [50.0, 0.0, 0.0]]))
+    ph.step(state, np.zeros((3, 3)), 0.05)
+    line = parse_summary_line(summary_line("physics", None, {"violations": ph.violations()}))
+    assert line is not None
+    written = line["violations"]
+    assert written["min_clearance_m"]["3"] is None and written["contacts_total"] == 1
+    typed = msgspec.convert(written, Violations)
+    assert msgspec.to_builtins(typed) == written
+    assert list(msgspec.to_builtins(typed)) == list(ph.violations())   # one order
+    assert [rid for rid, _ in contact_failures(typed)] == [1, 2]
+    assert normalize({**_minimal_launch(), "violations": written})["violations"] == written
+
+
+def _minimal_launch() -> dict[str, Any]:
+    """The required fields of a summary around no robot."""
+    return {"scenario": "t", "trigger": "event", "trigger_spec": "event", "duration_s": 1.0,
+            "tick_hz": 20.0, "wall_s": 0.0, "collisions": 0, "min_clearance_m": 1.0,
+            "obstacles_triggering_avoidance": [], "leader": {}, "tolerance_m": 0.1,
+            "robots": {}, "blocked_goals": {}, "failures": [], "violations": {},
+            "safety": {"enabled": False, "filter": False, "current_rejection": False,
+                       "interventions": 0, "infeasible": 0, "robots": {}}}
+
+
+def test_deaths_and_restarts_read_as_attributes_by_the_launch_printout(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    """A launched summary's deaths and restarts load as Death/Restart, round-trip
+    unchanged, and ``swarm launch``'s printout names the death from the typed value.
+    Mutation killed: the printout still subscripting ``d['name']`` (a TypeError on a
+    Death), or a death's pid/code not reaching its line."""
+    from swarm.ops.launch import print_summary
+    from swarm.ops.summary import Death, Restart
+
+    deaths = [{"name": "robot1", "pid": 41, "code": -9, "at": 10.0}]
+    restarts = [{"name": "robot1", "pid": 42, "at": 10.6}]
+    data = {**_minimal_launch(), "violations": {"contacts_total": 0, "contacts": []},
+            "deaths": deaths, "restarts": restarts}
+    typed = load_summary(data)
+    assert typed.deaths == [Death(name="robot1", pid=41, code=-9, at=10.0)]
+    assert typed.restarts == [Restart(name="robot1", pid=42, at=10.6)]
+    assert to_data(typed)["deaths"] == deaths and to_data(typed)["restarts"] == restarts
+    print_summary(typed)
+    assert "robot1 (pid 41) died with code -9" in capsys.readouterr().out

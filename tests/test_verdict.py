@@ -16,7 +16,7 @@ import yaml
 
 from simulator.engine import Engine
 from swarm.config.scenario import load_scenario, parse_scenario
-from swarm.ops.summary import RobotSummary, RunSummary
+from swarm.ops.summary import RobotSummary, RunSummary, Violations
 from swarm.ops.verdict import (
     WIRE_COUNTED,
     WIRE_EMPTY,
@@ -136,7 +136,7 @@ def test_contacts_beyond_the_log_and_an_uncounted_run_are_failures() -> None:
     referee's accounting (physics died: ``violations`` empty, as the launcher writes it
     then, or without ``contacts_total``) read as "no contacts"."""
     viol = {"contacts_total": 5, "contacts": [{"t": 1.0, "a": "robot1", "b": "s"}]}
-    lines = contact_failures(viol)
+    lines = contact_failures(msgspec.convert(viol, Violations))
     assert lines[-1] == (None, "4 more contacts after the 1 logged (the referee's contact "
                                "log is full)")
     for missing in ({}, {"boundary_breaches": 0}):
@@ -203,7 +203,8 @@ def test_a_recovered_death_fails_unless_restarts_are_tolerated() -> None:
     ``--tolerate-restarts`` forgiving an unrecovered death too, and a restart *before*
     the death counted as its recovery."""
     death = {"name": "robot1", "pid": 41, "code": -9, "at": 10.0}
-    later, earlier = {"name": "robot1", "pid": 42, "at": 10.6}, {"name": "robot1", "at": 5.0}
+    later = {"name": "robot1", "pid": 42, "at": 10.6}
+    earlier = {"name": "robot1", "pid": 40, "at": 5.0}
     base = {"duration_s": 1.0, "robots": {"1": GOOD}, "violations": NO_CONTACTS,
             "deaths": [death]}
     (f,) = failures(_run(**{**base, "restarts": [later]}))

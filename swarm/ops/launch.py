@@ -535,7 +535,7 @@ def _print_notes(console: Any, run_: RunSummary) -> None:
                       f"{k} {v['msgs']} msgs/{v['bytes']} B"
                       for k, v in (run_.wire or {}).items() if v.get("msgs")), markup=False)
     for d in run_.deaths or []:
-        console.print(f"[red]{d['name']} (pid {d['pid']}) died with code {d['code']}[/red]")
+        console.print(f"[red]{d.name} (pid {d.pid}) died with code {d.code}[/red]")
     console.file.flush()
     for f in run_.failures:
         print(f"FAIL [{tag}] {f.reason}", flush=True)

@@ -37,12 +37,16 @@ from swarm.errors import SwarmError
 
 __all__ = [
     "SUMMARY_VERSION",
+    "Contact",
+    "Death",
     "Failure",
+    "Restart",
     "RobotSafety",
     "RobotSummary",
     "RunSummary",
     "SafetySummary",
     "SummaryError",
+    "Violations",
     "json_schema",
     "json_schema_text",
     "load_summary",
@@ -84,6 +88,50 @@ class Failure(_Strict, kw_only=True):
 
     robot: int | str | None
     reason: str
+
+
+class Contact(_Strict, kw_only=True):
+    """One contact onset of the referee's log: at simulated time ``t`` (s), body ``a``
+    touched body ``b`` (a robot ``"robot<id>"``, an obstacle's or a boundary's name)."""
+
+    t: float
+    a: str
+    b: str
+
+
+class Violations(_Strict, kw_only=True, omit_defaults=True):
+    """The referee's violation accounting (docs/SAFETY.md §3), as physics writes it
+    (``PoolPhysics.violations`` in simulator/physics.py).
+
+    Every field is optional, default None, and a None field is left out of the data:
+    a launched run whose physics left no summary has ``{}`` here (the verdict then says
+    the contacts were not counted), and a present ``0`` or ``[]`` stays as it is.
+    """
+
+    contacts_total: int | None = None          # every onset, logged or not
+    contacts: list[Contact] | None = None      # the logged onsets (at most the log's length)
+    boundary_breaches: int | None = None
+    boundaries: list[str] | None = None        # which names of ``contacts`` are the tank's
+    actuator_limit_steps: dict[str, int] | None = None     # per robot id
+    min_clearance_m: dict[str, float | None] | None = None  # per robot id; None: nothing near
+
+
+class Death(_Strict, kw_only=True):
+    """A process that died unexpectedly (swarm/ops/supervisor.py): its exit code and the
+    wall time ``at`` (s since the epoch)."""
+
+    name: str
+    pid: int
+    code: int
+    at: float
+
+
+class Restart(_Strict, kw_only=True):
+    """A process the supervisor started again: the new ``pid``, at wall time ``at``."""
+
+    name: str
+    pid: int
+    at: float
 
 
 class RobotSummary(_Strict, kw_only=True):
@@ -147,7 +195,7 @@ class RunSummary(_Strict, kw_only=True):
     tolerance_m: float
     robots: dict[str, RobotSummary]
     safety: SafetySummary
-    violations: dict[str, Any]
+    violations: Violations
     blocked_goals: dict[str, str]
     failures: list[Failure]
     # launcher only
@@ -160,8 +208,8 @@ class RunSummary(_Strict, kw_only=True):
     cameras: dict[str, Any] | None = None
     scheduling: dict[str, Any] | None = None
     processes: dict[str, Any] | None = None
-    deaths: list[dict[str, Any]] | None = None
-    restarts: list[dict[str, Any]] | None = None
+    deaths: list[Death] | None = None
+    restarts: list[Restart] | None = None
     tolerate_restarts: bool | None = None
     interrupted: bool | None = None
     logdir: str | None = None

@@ -12,10 +12,11 @@ hold
 * ``localized_t``: simulated time of its first camera fix (None: never);
 * ``final_error_m``: its true formation error at the end.
 
-and the run's ``violations`` (the referee's accounting, docs/SAFETY.md §3): every contact
-onset ``{"t", "a", "b"}`` and the boundary breaches. A contact is a failure whatever the
-final errors are, as in Robotarium's simulator: a robot that touched a sphere, a wall or
-another robot and still ended in its place did not fly safely.
+and the run's ``violations`` (the referee's accounting, docs/SAFETY.md §3; a
+:class:`~swarm.ops.summary.Violations`): every contact onset ``{"t", "a", "b"}`` (a
+:class:`~swarm.ops.summary.Contact`) and the boundary breaches. A contact is a failure
+whatever the final errors are, as in Robotarium's simulator: a robot that touched a
+sphere, a wall or another robot and still ended in its place did not fly safely.
 
 A launched run's summary also holds what only processes can get wrong, each a failure:
 
@@ -23,8 +24,9 @@ A launched run's summary also holds what only processes can get wrong, each a fa
   ``wire.json``: it died, or hung at shutdown and was killed) or ``"empty"`` (it counted
   no message at all): without it nobody knows what the robots sent, so the run fails and
   every reduction is None (shown as "—"), never 100 %;
-* ``deaths`` and ``restarts``: a process that died unexpectedly fails the run, even when
-  the supervisor restarted it and the swarm recovered, unless the summary says
+* ``deaths`` and ``restarts`` (:class:`~swarm.ops.summary.Death`,
+  :class:`~swarm.ops.summary.Restart`): a process that died unexpectedly fails the run,
+  even when the supervisor restarted it and the swarm recovered, unless the summary says
   ``tolerate_restarts`` (``swarm launch --tolerate-restarts``: the reliability tests
   kill processes on purpose); a death nobody recovered from fails in any case.
 
@@ -53,7 +55,15 @@ import msgspec
 
 from swarm.config.scenario import DEFAULT_TOLERANCE_M as _DEFAULT_TOLERANCE_M
 from swarm.config.scenario import Scenario
-from swarm.ops.summary import Failure, RobotSummary, RunSummary, load_summary
+from swarm.ops.summary import (
+    Death,
+    Failure,
+    Restart,
+    RobotSummary,
+    RunSummary,
+    Violations,
+    load_summary,
+)
 
 __all__ = [
     "DEFAULT_TOLERANCE_M",
@@ -230,23 +240,22 @@ def wire_failure(accounting: str | None) -> str | None:
     return None
 
 
-def death_failures(deaths: Sequence[Mapping[str, Any]],
-                   restarts: Sequence[Mapping[str, Any]], *,
+def death_failures(deaths: Sequence[Death], restarts: Sequence[Restart], *,
                    tolerate_restarts: bool = False) -> list[tuple[int | None, str]]:
     """The failure lines of the processes that died: ``[(robot id or None, line), ...]``.
 
     A death the supervisor recovered from (a restart of that process after it) fails
     too, unless ``tolerate_restarts``; one it did not recover from always fails.
 
-    >>> death_failures([{"name": "robot1", "pid": 7, "code": -9, "at": 1.0}],
-    ...                [{"name": "robot1", "pid": 8, "at": 1.5}])[0][1].split(";")[0]
+    >>> death_failures([Death(name="robot1", pid=7, code=-9, at=1.0)],
+    ...                [Restart(name="robot1", pid=8, at=1.5)])[0][1].split(";")[0]
     'robot1 (pid 7) died with exit code -9 and was restarted'
     """
     out: list[tuple[int | None, str]] = []
     for d in deaths:
-        name, at = str(d["name"]), float(d.get("at", 0.0))
-        recovered = any(r["name"] == name and float(r.get("at", 0.0)) >= at for r in restarts)
-        head = f"{name} (pid {d.get('pid')}) died with exit code {d.get('code')}"
+        name, at = d.name, d.at
+        recovered = any(r.name == name and r.at >= at for r in restarts)
+        head = f"{name} (pid {d.pid}) died with exit code {d.code}"
         if not recovered:
             line = f"{head} and was not restarted"
         elif tolerate_restarts:
@@ -263,7 +272,7 @@ def _robot_id(name: str) -> int | None:
     return int(name[5:]) if name.startswith("robot") and name[5:].isdigit() else None
 
 
-def contact_failures(violations: Mapping[str, Any]) -> list[tuple[int | None, str]]:
+def contact_failures(violations: Violations) -> list[tuple[int | None, str]]:
     """The contact failure lines of a run: ``[(robot id, line), ...]``.
 
     One line per robot that touched anything, at its first contact, with how many onsets
@@ -274,15 +283,16 @@ def contact_failures(violations: Mapping[str, Any]) -> list[tuple[int | None, st
     robot None says how many contacts are not itemised. A robot–robot contact gives a line
     to each of the two robots.
 
-    >>> contact_failures({"contacts_total": 1,
-    ...                   "contacts": [{"t": 2.55, "a": "robot1", "b": "sphere"}]})
+    >>> from swarm.ops.summary import Contact
+    >>> contact_failures(Violations(contacts_total=1,
+    ...                             contacts=[Contact(t=2.55, a="robot1", b="sphere")]))
     [(1, 'robot 1 touched sphere at t=2.55 s (1 contact in all: sphere)')]
     """
-    log = list(violations.get("contacts", []))
-    boundaries = set(violations.get("boundaries", ()))
+    log = list(violations.contacts or [])
+    boundaries = set(violations.boundaries or ())
     per_robot: dict[int, list[tuple[float, str]]] = {}
     for c in log:
-        a, b, t = str(c["a"]), str(c["b"]), float(c["t"])
+        a, b, t = c.a, c.b, c.t
         for me, other in ((a, b), (b, a)):
             rid, other_id = _robot_id(me), _robot_id(other)
             if rid is not None:
@@ -296,7 +306,7 @@ def contact_failures(violations: Mapping[str, Any]) -> list[tuple[int | None, st
         n = len(hits)
         out.append((rid, f"robot {rid} {what} {first} at t={t0:.2f} s "
                          f"({n} contact{'s' if n != 1 else ''} in all: {others})"))
-    total = int(violations.get("contacts_total", len(log)))
+    total = len(log) if violations.contacts_total is None else violations.contacts_total
     if total > len(log):
         out.append((None, f"{total - len(log)} more contacts after the {len(log)} logged "
                           "(the referee's contact log is full)"))
@@ -329,7 +339,7 @@ def failures(summary: RunSummary, *, tolerance_m: float = DEFAULT_TOLERANCE_M,
                                    blocked=summary.blocked_goals.get(str(rid))):
             out.append(Failure(robot=int(rid) if str(rid).isdigit() else rid, reason=line))
     violations = summary.violations
-    if not violations or "contacts_total" not in violations:
+    if violations.contacts_total is None:      # {}: physics left no accounting
         out.append(Failure(robot=None, reason="contacts not counted: the referee (physics) "
                                               "left no violation accounting"))
     else:
