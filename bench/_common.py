@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import msgspec
 import yaml
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -144,6 +145,8 @@ def _finite(o: Any) -> Any:
 
 
 def _json_default(o: Any) -> Any:
+    if isinstance(o, msgspec.Struct):      # a typed summary's part (e.g. a Death)
+        return msgspec.to_builtins(o)
     try:
         import numpy as np
 

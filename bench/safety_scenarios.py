@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import msgspec
 from _common import machine_info, md_table, write_results
 
 from simulator.engine import Engine
@@ -33,7 +34,7 @@ def main() -> None:
                     s = load_summary(Engine(sc if safety else sc.without_safety(),
                                             trigger, noise=noise).run().summary)
                     rs = s.robots
-                    clear = [c for c in s.violations["min_clearance_m"].values()
+                    clear = [c for c in (s.violations.min_clearance_m or {}).values()
                              if c is not None]
                     runs.append({
                         "scenario": name, "trigger": trigger, "safety": safety,
@@ -43,7 +44,7 @@ def main() -> None:
                         "reduction_per_robot": {k: r.reduction for k, r in rs.items()},
                         "rms_last10pct_m": {k: r.rms_error_last10pct_m
                                             for k, r in rs.items()},
-                        "contacts": s.violations["contacts"],
+                        "contacts": msgspec.to_builtins(s.violations.contacts or []),
                         "min_clearance_m": min(clear),
                         "interventions": s.safety.interventions,
                         "infeasible": s.safety.infeasible,

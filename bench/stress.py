@@ -31,6 +31,7 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
+import msgspec
 import numpy as np
 from _common import (
     CROSS_CURRENT,
@@ -106,16 +107,17 @@ def one_run(job: tuple[int, int, str, bool, str]) -> dict[str, Any]:
     s = load_summary(engine.run().summary)
     wall = time.perf_counter() - t0
     rs = s.robots.values()
-    v = s.violations
-    clear = [c for c in v["min_clearance_m"].values() if c is not None]
+    v = s.violations                  # typed (swarm/ops/summary.py Violations)
+    contacts = msgspec.to_builtins(v.contacts or [])
+    clear = [c for c in (v.min_clearance_m or {}).values() if c is not None]
     return {
         "robots": n, "seed": seed, "trigger": trigger, "safety": safety,
         "condition": condition,
         "failures": [f.reason for f in s.failures],
         "passed": not s.failures,
         "contacts": s.collisions,
-        "robot_robot_contacts": sum(1 for c in v["contacts"] if c["b"].startswith("robot")),
-        "first_contact": v["contacts"][0] if v["contacts"] else None,
+        "robot_robot_contacts": sum(1 for c in contacts if c["b"].startswith("robot")),
+        "first_contact": contacts[0] if contacts else None,
         "min_clearance_m": min(clear) if clear else None,
         "updates": sum(r.updates for r in rs),
         "commands": sum(engine.ctrl[int(k)].counters.commands for k in s.robots),
