@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import itertools
 import math
 import statistics
 from collections.abc import Callable
@@ -492,7 +493,7 @@ def headlines(results: Results) -> str:
             f"{_span([t['fix_lateness_ms']['lag_p99_ms'] for t in tg], '.0f', ' ms')}, "
             f"start-up {_span([r['robot_startup_cpu_s_mean'] for r in big], '.2f')} CPU s "
             f"per robot; every robot localized and converged with exit 0 in {ok} of "
-            f"{len(big)} (§4.1d).")
+            f"{len(big)}{_normal_scheduling(results)} (§4.1d).")
     import netfaults
 
     broken: dict[str, float] = {}
@@ -542,6 +543,21 @@ def index(results: Results) -> str:
                      ", ".join(dict.fromkeys(f"`{g}`" for g, _ in revs)),
                      ", ".join(dict.fromkeys(d for _, d in revs))])
     return md_table(["question", "§", "result (bench/results/)", "revision", "measured"], rows)
+
+
+def _normal_scheduling(results: Results) -> str:
+    """``"; at --rt-priority 0: …"``: the 64-robot runs of ``scale_rt_base`` when they ran
+    at normal scheduling (the comparison the default's headline needs), else ``""``."""
+    argv = list(results["scale_rt_base"].get("argv") or [])
+    pairs = set(itertools.pairwise(argv))
+    runs = [r for r in _need(results, "scale_rt_base", "runs") if r["n_robots"] == 64]
+    if ("--launch-arg=--rt-priority", "--launch-arg=0") not in pairs or not runs:
+        return ""
+    tg = [r["targets"] for r in runs]
+    ok = sum(t["localized"] == t["converged"] == 64 and t["exit_code"] == 0 for t in tg)
+    return (f"; at normal scheduling (`--rt-priority 0`) in {ok} of {len(runs)}, physics "
+            f"keeping {_span([100 * t['physics_steps_kept'] for t in tg], '.1f', ' %')} of "
+            f"its steps")
 
 
 def revisions(results: Results) -> str:

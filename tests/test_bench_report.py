@@ -100,7 +100,7 @@ def test_the_remeasure_script_runs_the_recorded_command_of_every_result_shown() 
         if not line.startswith("#"):
             script_path = ROOT / line.split()[1]
             assert script_path.is_file(), line
-    assert any(ln.startswith("# safety_cost: ") for ln in lines)
+    assert any(ln.startswith("# mutation: ") for ln in lines)
 
 
 def test_run_all_runs_every_runnable_result_the_documents_show_and_lists_the_rest(
@@ -120,7 +120,7 @@ def test_run_all_runs_every_runnable_result_the_documents_show_and_lists_the_res
             assert (ROOT / run.argv[0]).is_file(), line
         else:
             assert line == f"{run.name}: not re-measured here: {run.command}"
-    assert {r.name for r in all_runs if not r.argv} >= {"safety_cost", "mutation"}
+    assert {r.name for r in all_runs if not r.argv} == {"mutation"}
     assert "--no-plot" not in run_all.as_documented(
         ("bench/frontier.py", "--no-plot", "--out", "x"))
     assert run_all.main(["--only", "no_such_result"]) == 2
