@@ -58,7 +58,7 @@ from swarm.ops.runplan import (
     token_roster,
 )
 from swarm.ops.scene import BRIDGE_READY_PREFIX
-from swarm.ops.summary import RunSummary, load_summary, normalize, to_data
+from swarm.ops.summary import RunSummary, load_summary, to_data
 from swarm.ops.supervisor import (
     POLL_S,
     Child,
@@ -194,13 +194,12 @@ def launch(scenario_arg: str, scenario: Scenario, options: LaunchOptions | None 
     wall = time.time() - wall0
     if stop.is_set():   # interrupted: count only the simulated time that went by
         duration = max(0.0, min(duration, (time.time() - epoch) * o.speed))
-    summary = build_summary(scenario, o.trigger, duration, o.speed, wall, sup, logdir,
-                            o.camera_noise, interrupted=stop.is_set(), safety=o.safety,
-                            tolerate_restarts=o.tolerate_restarts)
-    summary["barrier"] = {**barrier_info, "epoch": epoch,
-                          "late": _late_robots(plan, barrier_info)}
-    summary["secure"] = secured.summary() if secured is not None else None
-    return normalize(summary)       # the one layout of both summaries (swarm/ops/summary.py)
+    return build_summary(scenario, o.trigger, duration, o.speed, wall, sup, logdir,
+                         o.camera_noise, interrupted=stop.is_set(), safety=o.safety,
+                         tolerate_restarts=o.tolerate_restarts,
+                         barrier={**barrier_info, "epoch": epoch,
+                                  "late": _late_robots(plan, barrier_info)},
+                         secure=secured.summary() if secured is not None else None)
 
 
 def _plan(scenario_arg: str, scenario: Scenario, o: LaunchOptions, ns: str,
@@ -335,10 +334,10 @@ def _supervise(sup: Supervisor, plan: RunPlan, end_wall: float,
 def build_summary(scenario: Scenario, trigger: str, duration: float, speed: float,
                   wall: float, sup: Supervisor, logdir: Path, camera_noise: bool,
                   interrupted: bool = False, safety: bool = True,
-                  tolerate_restarts: bool = False) -> dict[str, Any]:
-    """The run summary from the children's summaries and the wire counts, typed, then
-    judged (:func:`swarm.ops.verdict.judged`); ``barrier`` None till :func:`launch`.
-
+                  tolerate_restarts: bool = False, barrier: dict[str, Any] | None = None,
+                  secure: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The run summary (children's summaries, wire counts, ``barrier``, ``secure``; None:
+    not known), typed once and judged (:func:`swarm.ops.verdict.judged`), as plain data.
     Without the wire monitor's counts (``<logdir>/wire.json`` absent, unreadable, or
     counting nothing) the robots' ``state_msgs``, ``cmd_msgs`` and ``reduction`` are None
     and the run fails (``wire_accounting``, swarm/ops/verdict.py)."""
@@ -376,20 +375,14 @@ def build_summary(scenario: Scenario, trigger: str, duration: float, speed: floa
         "wire_accounting": accounting,
         "tolerance_m": scenario.tolerance_m,
         "robots": robots,
-        "cameras": {c.name: sums.get(c.name, {}) for c in scenario.cameras},
-        # physics' and the cameras' scheduling (--rt-priority; swarm/net/priority.py)
-        "scheduling": {name: sums.get(name, {}).get("scheduling")
-                       for name in ("physics", *(c.name for c in scenario.cameras))},
         "leader": sums.get("leader", {}),
-        "processes": {c.name: {"pid": c.pid, "pids": c.pids, "exit_code": c.proc.returncode,
-                               "restarts": c.restarts, **c.usage}
-                      for c in sup.children},
-        "deaths": sup.deaths,
-        "restarts": sup.restarted,
+        **_process_facts(scenario, sup, sums),
         "tolerate_restarts": tolerate_restarts,
         "blocked_goals": blocked_goals(scenario),
         "interrupted": interrupted,
         "logdir": str(logdir),
+        "barrier": barrier,
+        "secure": secure,
     }
     return to_data(judged(out, tolerance_m=scenario.tolerance_m, name="launch summary"))
 
@@ -414,6 +407,23 @@ def _read_wire(path: Path) -> dict[str, Any] | None:
     except (OSError, ValueError):
         return None
     return data if isinstance(data, dict) else None
+
+
+def _process_facts(scenario: Scenario, sup: Supervisor,
+                   sums: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """The summary's facts about the processes themselves: the cameras' summaries,
+    physics' and the cameras' scheduling (``--rt-priority``; swarm/net/priority.py),
+    every child's pids, exit code, restarts and usage, and the deaths and restarts."""
+    return {
+        "cameras": {c.name: sums.get(c.name, {}) for c in scenario.cameras},
+        "scheduling": {name: sums.get(name, {}).get("scheduling")
+                       for name in ("physics", *(c.name for c in scenario.cameras))},
+        "processes": {c.name: {"pid": c.pid, "pids": c.pids, "exit_code": c.proc.returncode,
+                               "restarts": c.restarts, **c.usage}
+                      for c in sup.children},
+        "deaths": sup.deaths,
+        "restarts": sup.restarted,
+    }
 
 
 def _robot_summary(own: dict[str, Any], ref: dict[str, Any], seen: dict[str, Any],
