@@ -35,11 +35,9 @@ from typing import Any
 import numpy as np
 from _common import RESULTS, build, finish, frontier_scenario, machine_info, md_table
 from engine_wire import EngineWire
+from frontier import DISTURBED
 
 from swarm.ops.summary import load_summary
-
-DISTURBED = ("tree20cross", "lake_gusts", "lake_waves", "lake_steered")
-"""The frontier's disturbed scenarios (bench/frontier.py ``DISTURBED``)."""
 
 VARIANTS = ("as shipped", "no obstacles", "no current", "neither")
 
@@ -70,19 +68,20 @@ def run_one(task: dict[str, Any]) -> dict[str, Any]:
     eng = Engine(sc, task["trigger"], seed=0, noise=False)
     meter = EngineWire(eng)
     t0 = time.perf_counter()
-    res = eng.run(None)
+    summary = load_summary(eng.run(None).summary)
     errs = np.array(eng.err_hist)                        # (ticks, robots), eng.ids order
     leader = sc.leader.id
     first = np.array([eng.ctrl[rid].parent_id == leader for rid in eng.ids])
-    tail = max(1, int(np.ceil(0.1 * len(errs))))
     return {"scenario": task["scenario"], "variant": task["variant"],
             "trigger": task["trigger"],
             "err_run_mean_m": float(errs.mean()),
             "err_run_mean_followers_m": float(errs[:, first].mean()),
             "err_run_mean_others_m": float(errs[:, ~first].mean()) if (~first).any() else None,
-            "err_last10_m": float(np.mean(np.sqrt(np.mean(errs[-tail:] ** 2, axis=0)))),
+            # the frontier's own last-10 % error (bench/frontier.py run_point)
+            "err_last10_m": float(np.mean([r.rms_error_last10pct_m
+                                           for r in summary.robots.values()])),
             "link_bytes_per_robot": meter.summary()["link_bytes_per_robot"],
-            "failures": [f.reason for f in load_summary(res.summary).failures],
+            "failures": [f.reason for f in summary.failures],
             "wall_s": time.perf_counter() - t0}
 
 
