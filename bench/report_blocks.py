@@ -483,7 +483,7 @@ def headlines(results: Results) -> str:
            if r["n_robots"] == 64]
     if big:
         tg = [r["targets"] for r in big]
-        ok = sum(t["localized"] == t["converged"] == 64 and t["exit_code"] == 0 for t in tg)
+        ok = _all_converged(tg, 64)
         out.append(
             f"- **64 robot processes on 2 cores at the default settings** ({len(big)} runs): "
             f"physics kept {_span([100 * t['physics_steps_kept'] for t in tg], '.1f', ' %')} "
@@ -545,6 +545,13 @@ def index(results: Results) -> str:
     return md_table(["question", "§", "result (bench/results/)", "revision", "measured"], rows)
 
 
+def _all_converged(targets: list[dict[str, Any]], n: int) -> int:
+    """How many scale runs (their ``targets``) had all ``n`` robots localized and
+    converged, with exit 0."""
+    return sum(t["localized"] == t["converged"] == n and t["exit_code"] == 0
+               for t in targets)
+
+
 def _normal_scheduling(results: Results) -> str:
     """``"; at --rt-priority 0: …"``: the 64-robot runs of ``scale_rt_base`` when they ran
     at normal scheduling (the comparison the default's headline needs), else ``""``."""
@@ -554,7 +561,7 @@ def _normal_scheduling(results: Results) -> str:
     if ("--launch-arg=--rt-priority", "--launch-arg=0") not in pairs or not runs:
         return ""
     tg = [r["targets"] for r in runs]
-    ok = sum(t["localized"] == t["converged"] == 64 and t["exit_code"] == 0 for t in tg)
+    ok = _all_converged(tg, 64)
     return (f"; at normal scheduling (`--rt-priority 0`) in {ok} of {len(runs)}, physics "
             f"keeping {_span([100 * t['physics_steps_kept'] for t in tg], '.1f', ' %')} of "
             f"its steps")
